@@ -1,0 +1,5 @@
+//! The `kerf` command line.
+
+fn main() {
+    println!("kerf");
+}
