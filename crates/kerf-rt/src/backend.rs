@@ -1,0 +1,83 @@
+//! The backend contract.
+//!
+//! A backend executes samples: one commanded position per axis per period, in
+//! order, with the machine events (spindle, coolant, ...) that fall between them.
+//!
+//! Realtime contract: a backend whose [`Backend::pacing`] is
+//! [`Pacing::WallClock`] has [`Backend::execute`] and [`Backend::event`] called
+//! from the realtime loop thread, once per period. There they must not block,
+//! allocate, take a lock or log; everything they need is set up in
+//! [`Backend::start`]. Errors are values, never panics.
+
+/// Most axes a sample carries (X Y Z A B C); [`Setup::axes`] says how many are used.
+pub const MAX_AXES: usize = 6;
+
+/// One commanded position per axis at time `t_s` (seconds since the program's
+/// first sample). Only the first `Setup::axes.len()` entries of `pos_mm` are used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub t_s: f64,
+    pub pos_mm: [f64; MAX_AXES],
+}
+
+/// A machine event that takes effect between two samples, in program order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// The source line whose motion the following samples execute.
+    Line(u32),
+    /// Spindle off (0), clockwise (> 0) or counter-clockwise (< 0) at |rpm|.
+    Spindle { rpm: f64 },
+    Coolant { mist: bool, flood: bool },
+    ToolChange { tool: u32 },
+}
+
+/// What a backend learns before the first sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setup {
+    /// Axis names in sample order ("x", "y", "z", ...).
+    pub axes: Vec<String>,
+    pub period_s: f64,
+    /// Machine position before the first sample.
+    pub start_mm: [f64; MAX_AXES],
+}
+
+/// How samples reach a backend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    /// One sample per period on the wall clock, from the realtime loop.
+    WallClock,
+    /// As fast as the backend takes them (dry run, trace files).
+    AsFastAsPossible,
+    /// The backend runs its own clock (a serial board) and takes samples as
+    /// its buffer frees; `execute` may wait for room.
+    OwnClock,
+}
+
+/// Why a backend stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    #[error("axis {axis} would leave its travel: {pos_mm} mm is outside [{min_mm}, {max_mm}]")]
+    Travel { axis: String, pos_mm: f64, min_mm: f64, max_mm: f64 },
+    #[error("axis {axis} needs {rate_hz:.0} steps/s, more than its maximum {max_hz:.0}")]
+    StepRate { axis: String, rate_hz: f64, max_hz: f64 },
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// An executor of samples. One small trait, as in ramp-maker: set up, take the
+/// next sample, finish.
+pub trait Backend: Send {
+    /// A short name for messages ("dry-run", "sim", "stepdir", "board", "grbl").
+    fn name(&self) -> &'static str;
+    fn pacing(&self) -> Pacing;
+    /// Called once before the first sample; may allocate, open files, handshake.
+    fn start(&mut self, setup: &Setup) -> Result<(), BackendError>;
+    /// Executes the next sample.
+    fn execute(&mut self, sample: &Sample) -> Result<(), BackendError>;
+    /// Applies an event that falls before the next sample.
+    fn event(&mut self, event: &Event) -> Result<(), BackendError>;
+    /// Called once after the last sample (or after a stop); flushes and reports.
+    fn finish(&mut self) -> Result<String, BackendError>;
+}
