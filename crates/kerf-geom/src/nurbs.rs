@@ -1,6 +1,10 @@
 //! Non-uniform rational B-splines.
 
-use crate::Point;
+// The Piegl & Tiller algorithms index several arrays with one loop variable;
+// written as in the book they are easier to check against it.
+#![allow(clippy::needless_range_loop)]
+
+use crate::{Aabb, Cursor, DerivCount, Path, Point, quad};
 
 /// Why a NURBS definition was refused. The interpreter passes these on with the
 /// source line of the block that defined the curve.
@@ -9,21 +13,52 @@ pub enum NurbsError {
     #[error("degree {degree} is not supported (1 to {max})")]
     Degree { degree: usize, max: usize },
     #[error("a degree {degree} curve needs at least {needed} control points, found {found}")]
-    TooFewPoints { degree: usize, needed: usize, found: usize },
+    TooFewPoints {
+        degree: usize,
+        needed: usize,
+        found: usize,
+    },
     #[error("{points} control points of degree {degree} need {expected} knots, found {found}")]
-    KnotCount { points: usize, degree: usize, expected: usize, found: usize },
+    KnotCount {
+        points: usize,
+        degree: usize,
+        expected: usize,
+        found: usize,
+    },
     #[error("{weights} weights for {points} control points")]
     WeightCount { points: usize, weights: usize },
     #[error("knot {index} ({value}) is less than the knot before it ({previous})")]
-    KnotsDecreasing { index: usize, value: f64, previous: f64 },
-    #[error("the first {multiplicity} knots must be equal (clamped start); knot {index} is {value}, not {first}")]
-    NotClampedStart { multiplicity: usize, index: usize, value: f64, first: f64 },
-    #[error("the last {multiplicity} knots must be equal (clamped end); knot {index} is {value}, not {last}")]
-    NotClampedEnd { multiplicity: usize, index: usize, value: f64, last: f64 },
+    KnotsDecreasing {
+        index: usize,
+        value: f64,
+        previous: f64,
+    },
+    #[error(
+        "the first {multiplicity} knots must be equal (clamped start); knot {index} is {value}, not {first}"
+    )]
+    NotClampedStart {
+        multiplicity: usize,
+        index: usize,
+        value: f64,
+        first: f64,
+    },
+    #[error(
+        "the last {multiplicity} knots must be equal (clamped end); knot {index} is {value}, not {last}"
+    )]
+    NotClampedEnd {
+        multiplicity: usize,
+        index: usize,
+        value: f64,
+        last: f64,
+    },
     #[error("the knot vector spans no parameter range (all knots equal {value})")]
     EmptyDomain { value: f64 },
     #[error("knot {index} has multiplicity {multiplicity}; at most {max} allowed there")]
-    KnotMultiplicity { index: usize, multiplicity: usize, max: usize },
+    KnotMultiplicity {
+        index: usize,
+        multiplicity: usize,
+        max: usize,
+    },
     #[error("weight {index} is {value}; weights must be positive")]
     WeightNotPositive { index: usize, value: f64 },
     #[error("{what} {index} is not a finite number")]
@@ -35,12 +70,22 @@ pub enum NurbsError {
 pub const MAX_DEGREE: usize = 7;
 
 /// A clamped NURBS curve in `D` dimensions, validated at construction.
+///
+/// Besides the definition it keeps the weighted control points `w_i P_i` (the
+/// homogeneous numerators, so evaluation does not multiply them again) and the
+/// arc length at the start of every knot span (so a length query integrates at
+/// most two partial spans). Both are functions of the definition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Nurbs<const D: usize> {
     degree: usize,
     points: Vec<Point<D>>,
     weights: Vec<f64>,
     knots: Vec<f64>,
+    /// `w_i P_i`.
+    weighted: Vec<Point<D>>,
+    /// Arc length from the domain start to `knots[degree + j]`, for
+    /// `j` in `0..=points.len() - degree`; the last entry is the total length.
+    span_length: Vec<f64>,
 }
 
 impl<const D: usize> Nurbs<D> {
@@ -55,27 +100,48 @@ impl<const D: usize> Nurbs<D> {
         knots: Vec<f64>,
     ) -> Result<Self, NurbsError> {
         if degree == 0 || degree > MAX_DEGREE {
-            return Err(NurbsError::Degree { degree, max: MAX_DEGREE });
+            return Err(NurbsError::Degree {
+                degree,
+                max: MAX_DEGREE,
+            });
         }
         let n = points.len();
         if n < degree + 1 {
-            return Err(NurbsError::TooFewPoints { degree, needed: degree + 1, found: n });
+            return Err(NurbsError::TooFewPoints {
+                degree,
+                needed: degree + 1,
+                found: n,
+            });
         }
         if weights.len() != n {
-            return Err(NurbsError::WeightCount { points: n, weights: weights.len() });
+            return Err(NurbsError::WeightCount {
+                points: n,
+                weights: weights.len(),
+            });
         }
         let expected = n + degree + 1;
         if knots.len() != expected {
-            return Err(NurbsError::KnotCount { points: n, degree, expected, found: knots.len() });
+            return Err(NurbsError::KnotCount {
+                points: n,
+                degree,
+                expected,
+                found: knots.len(),
+            });
         }
         for (index, p) in points.iter().enumerate() {
             if p.iter().any(|c| !c.is_finite()) {
-                return Err(NurbsError::NonFinite { what: "control point", index });
+                return Err(NurbsError::NonFinite {
+                    what: "control point",
+                    index,
+                });
             }
         }
         for (index, &w) in weights.iter().enumerate() {
             if !w.is_finite() {
-                return Err(NurbsError::NonFinite { what: "weight", index });
+                return Err(NurbsError::NonFinite {
+                    what: "weight",
+                    index,
+                });
             }
             if w <= 0.0 {
                 return Err(NurbsError::WeightNotPositive { index, value: w });
@@ -83,10 +149,17 @@ impl<const D: usize> Nurbs<D> {
         }
         for (index, &k) in knots.iter().enumerate() {
             if !k.is_finite() {
-                return Err(NurbsError::NonFinite { what: "knot", index });
+                return Err(NurbsError::NonFinite {
+                    what: "knot",
+                    index,
+                });
             }
             if index > 0 && k < knots[index - 1] {
-                return Err(NurbsError::KnotsDecreasing { index, value: k, previous: knots[index - 1] });
+                return Err(NurbsError::KnotsDecreasing {
+                    index,
+                    value: k,
+                    previous: knots[index - 1],
+                });
             }
         }
         let first = knots[0];
@@ -96,12 +169,22 @@ impl<const D: usize> Nurbs<D> {
         }
         for (index, &value) in knots.iter().enumerate().take(degree + 1) {
             if value != first {
-                return Err(NurbsError::NotClampedStart { multiplicity: degree + 1, index, value, first });
+                return Err(NurbsError::NotClampedStart {
+                    multiplicity: degree + 1,
+                    index,
+                    value,
+                    first,
+                });
             }
         }
         for (index, &value) in knots.iter().enumerate().skip(expected - degree - 1) {
             if value != last {
-                return Err(NurbsError::NotClampedEnd { multiplicity: degree + 1, index, value, last });
+                return Err(NurbsError::NotClampedEnd {
+                    multiplicity: degree + 1,
+                    index,
+                    value,
+                    last,
+                });
             }
         }
         // An interior knot may repeat up to `degree` times (the curve is then only C0
@@ -116,11 +199,25 @@ impl<const D: usize> Nurbs<D> {
             let at_end = start == 0 || end == expected - 1;
             let max = if at_end { degree + 1 } else { degree };
             if multiplicity > max {
-                return Err(NurbsError::KnotMultiplicity { index: start, multiplicity, max });
+                return Err(NurbsError::KnotMultiplicity {
+                    index: start,
+                    multiplicity,
+                    max,
+                });
             }
             start = end + 1;
         }
-        Ok(Self { degree, points, weights, knots })
+        let weighted = points.iter().zip(&weights).map(|(p, &w)| p * w).collect();
+        let mut curve = Self {
+            degree,
+            points,
+            weights,
+            knots,
+            weighted,
+            span_length: Vec::new(),
+        };
+        curve.span_length = curve.span_lengths();
+        Ok(curve)
     }
 
     pub fn degree(&self) -> usize {
@@ -138,5 +235,327 @@ impl<const D: usize> Nurbs<D> {
     /// The parameter range `[u_min, u_max]`.
     pub fn domain(&self) -> (f64, f64) {
         (self.knots[self.degree], self.knots[self.points.len()])
+    }
+}
+
+/// Binomial coefficients C(k, i) for k < 4 (rational derivatives up to third order).
+const BINOMIAL: [[f64; 4]; 4] = [
+    [1.0, 0.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0, 0.0],
+    [1.0, 2.0, 1.0, 0.0],
+    [1.0, 3.0, 3.0, 1.0],
+];
+
+/// Sub-intervals per knot span and coordinate searched for sign changes of the
+/// derivative in [`Nurbs::bounding_box`], per unit of degree.
+const BOX_SAMPLES_PER_DEGREE: usize = 8;
+
+impl<const D: usize> Nurbs<D> {
+    /// The knot span `k` (`knots[k] <= u < knots[k + 1]`, `degree <= k < n`)
+    /// holding `u`; Piegl & Tiller A2.1, started from the cursor's span.
+    ///
+    /// The hinted span and the next three are tried first (forward walking
+    /// crosses one knot at a time), then a binary search. `u` at or past the
+    /// domain end gives the last non-empty span, below the start the first; a
+    /// NaN gives the first span.
+    #[inline]
+    pub fn find_span(&self, u: f64, cursor: &mut Cursor) -> usize {
+        let p = self.degree;
+        let n = self.points.len();
+        let k = &self.knots;
+        let h = cursor.span;
+        if h >= p && h < n && k[h] <= u {
+            if u < k[h + 1] {
+                return h;
+            }
+            // Clamped: knots[n - 1] < knots[n], so span n - 1 is never empty and
+            // u >= knots[n] belongs to it.
+            if u >= k[n] {
+                cursor.span = n - 1;
+                return n - 1;
+            }
+            for j in h + 1..(h + 4).min(n) {
+                if u < k[j + 1] {
+                    cursor.span = j;
+                    return j;
+                }
+            }
+        }
+        // The number of knots in knots[p..=n] that are <= u, minus one.
+        let below = k[p..=n].partition_point(|&x| x <= u);
+        let span = (p + below).saturating_sub(1).clamp(p, n - 1);
+        cursor.span = span;
+        span
+    }
+
+    /// The basis functions of span `span` at `u` and their first `N - 1`
+    /// derivatives (Piegl & Tiller A2.3), `K = degree + 1`. Rows past the
+    /// degree are zero.
+    #[inline(always)]
+    fn basis_derivs<const K: usize, const N: usize>(&self, span: usize, u: f64) -> [[f64; K]; N] {
+        let p = K - 1;
+        let knots = &self.knots;
+        let mut ndu = [[0.0; K]; K];
+        let mut left = [0.0; K];
+        let mut right = [0.0; K];
+        ndu[0][0] = 1.0;
+        for j in 1..=p {
+            left[j] = u - knots[span + 1 - j];
+            right[j] = knots[span + j] - u;
+            let mut saved = 0.0;
+            for r in 0..j {
+                // Lower triangle: knot differences; upper: basis functions.
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        let mut ders = [[0.0; K]; N];
+        for j in 0..=p {
+            ders[0][j] = ndu[j][p];
+        }
+        let nd = (N - 1).min(p);
+        if nd == 0 {
+            return ders;
+        }
+        let mut a = [[0.0; K]; 2];
+        for r in 0..=p {
+            let (mut s1, mut s2) = (0, 1);
+            a[0][0] = 1.0;
+            for k in 1..=nd {
+                let mut d = 0.0;
+                let pk = p - k;
+                if r >= k {
+                    let rk = r - k;
+                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
+                    d = a[s2][0] * ndu[rk][pk];
+                }
+                // j1 = 1 if r - k >= -1 else k - r;  j2 = k - 1 if r - 1 <= p - k else p - r.
+                let j1 = if r + 1 >= k { 1 } else { k - r };
+                let j2 = if r <= pk + 1 { k - 1 } else { p - r };
+                for j in j1..=j2 {
+                    // r - k + j >= 0 because j >= j1.
+                    let rkj = r + j - k;
+                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rkj];
+                    d += a[s2][j] * ndu[rkj][pk];
+                }
+                if r <= pk {
+                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                    d += a[s2][k] * ndu[r][pk];
+                }
+                ders[k][r] = d;
+                std::mem::swap(&mut s1, &mut s2);
+            }
+        }
+        let mut factor = p as f64;
+        for (k, row) in ders.iter_mut().enumerate().take(nd + 1).skip(1) {
+            for v in row.iter_mut() {
+                *v *= factor;
+            }
+            factor *= (p - k) as f64;
+        }
+        ders
+    }
+
+    /// Rational derivatives in a known span (Piegl & Tiller A4.2).
+    #[inline(always)]
+    fn derivs_in_span_k<const K: usize, const N: usize>(
+        &self,
+        span: usize,
+        u: f64,
+    ) -> [Point<D>; N] {
+        let ders = self.basis_derivs::<K, N>(span, u);
+        let base = span + 1 - K;
+        let mut aw = [Point::<D>::zeros(); N];
+        let mut w = [0.0; N];
+        for j in 0..K {
+            let pw = &self.weighted[base + j];
+            let wj = self.weights[base + j];
+            for k in 0..N {
+                aw[k] += pw * ders[k][j];
+                w[k] += wj * ders[k][j];
+            }
+        }
+        let inv = 1.0 / w[0];
+        let mut ck = [Point::<D>::zeros(); N];
+        for k in 0..N {
+            let mut v = aw[k];
+            for i in 1..=k {
+                v -= ck[k - i] * (BINOMIAL[k][i] * w[i]);
+            }
+            ck[k] = v * inv;
+        }
+        ck
+    }
+
+    /// `[C, C', ...]` at `u` in span `span` (which must hold `u`, or be the
+    /// first or last span for `u` outside the domain).
+    #[inline]
+    fn derivs_in_span<const N: usize>(&self, span: usize, u: f64) -> [Point<D>; N] {
+        match self.degree {
+            1 => self.derivs_in_span_k::<2, N>(span, u),
+            2 => self.derivs_in_span_k::<3, N>(span, u),
+            3 => self.derivs_in_span_k::<4, N>(span, u),
+            4 => self.derivs_in_span_k::<5, N>(span, u),
+            5 => self.derivs_in_span_k::<6, N>(span, u),
+            6 => self.derivs_in_span_k::<7, N>(span, u),
+            7 => self.derivs_in_span_k::<8, N>(span, u),
+            _ => unreachable!("Nurbs::new admits degrees 1..=MAX_DEGREE only"),
+        }
+    }
+
+    /// Arc length from `knots[span]` to `u`, within the span.
+    fn length_in_span(&self, span: usize, a: f64, b: f64) -> f64 {
+        quad::integrate(|u| self.derivs_in_span::<2>(span, u)[1].norm(), a, b)
+    }
+
+    /// Arc length at the start of every span, cumulative (see `span_length`).
+    fn span_lengths(&self) -> Vec<f64> {
+        let p = self.degree;
+        let n = self.points.len();
+        let mut out = Vec::with_capacity(n - p + 1);
+        let mut total = 0.0;
+        out.push(0.0);
+        for k in p..n {
+            let (a, b) = (self.knots[k], self.knots[k + 1]);
+            if b > a {
+                total += self.length_in_span(k, a, b);
+            }
+            out.push(total);
+        }
+        out
+    }
+
+    /// Arc length from the domain start to `u` (extrapolating outside it).
+    fn length_to(&self, u: f64, cursor: &mut Cursor) -> f64 {
+        let span = self.find_span(u, cursor);
+        let p = self.degree;
+        self.span_length[span - p] + self.length_in_span(span, self.knots[span], u)
+    }
+
+    /// The control points' box: holds the curve (convex hull property), but may
+    /// be much larger than it where weights are large.
+    pub fn control_box(&self) -> Aabb<D> {
+        let mut b = Aabb::point(self.points[0]);
+        for p in &self.points[1..] {
+            b.include(p);
+        }
+        b
+    }
+
+    /// The smallest box holding the curve: end points, knots, and every
+    /// extremum of each coordinate, found where the coordinate's derivative
+    /// changes sign ([`BOX_SAMPLES_PER_DEGREE`] x degree sub-intervals per
+    /// span, then bisection to the last bit). An extremum pair closer together
+    /// than a sub-interval can be missed; the result is then still within the
+    /// [`control_box`](Self::control_box).
+    pub fn bounding_box(&self) -> Aabb<D> {
+        let p = self.degree;
+        let n = self.points.len();
+        let mut b = Aabb::point(self.points[0]);
+        b.include(&self.points[n - 1]);
+        let m = BOX_SAMPLES_PER_DEGREE * p;
+        for span in p..n {
+            let (a, z) = (self.knots[span], self.knots[span + 1]);
+            if z <= a {
+                continue;
+            }
+            let mut prev = self.derivs_in_span::<2>(span, a);
+            b.include(&prev[0]);
+            for s in 1..=m {
+                let u = if s == m {
+                    z
+                } else {
+                    a + (z - a) * (s as f64 / m as f64)
+                };
+                let u_prev = a + (z - a) * ((s - 1) as f64 / m as f64);
+                let cur = self.derivs_in_span::<2>(span, u);
+                b.include(&cur[0]);
+                for axis in 0..D {
+                    let (g0, g1) = (prev[1][axis], cur[1][axis]);
+                    if (g0 < 0.0 && g1 > 0.0) || (g0 > 0.0 && g1 < 0.0) {
+                        let root = self.bisect_derivative(span, axis, u_prev, u, g0);
+                        b.include(&self.derivs_in_span::<1>(span, root)[0]);
+                    }
+                }
+                prev = cur;
+            }
+        }
+        b
+    }
+
+    /// A zero of C'_axis in [lo, hi] where it changes sign (g_lo = C'_axis(lo)).
+    fn bisect_derivative(
+        &self,
+        span: usize,
+        axis: usize,
+        mut lo: f64,
+        mut hi: f64,
+        g_lo: f64,
+    ) -> f64 {
+        let positive_at_lo = g_lo > 0.0;
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            let g = self.derivs_in_span::<2>(span, mid)[1][axis];
+            if g == 0.0 {
+                return mid;
+            }
+            if (g > 0.0) == positive_at_lo {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+impl<const D: usize> Path<D> for Nurbs<D> {
+    fn domain(&self) -> (f64, f64) {
+        Nurbs::domain(self)
+    }
+
+    #[inline]
+    fn derivs<const N: usize>(&self, u: f64, cursor: &mut Cursor) -> [Point<D>; N] {
+        let () = DerivCount::<N>::OK;
+        let span = self.find_span(u, cursor);
+        self.derivs_in_span::<N>(span, u)
+    }
+
+    fn start(&self) -> Point<D> {
+        self.points[0]
+    }
+
+    fn end(&self) -> Point<D> {
+        self.points[self.points.len() - 1]
+    }
+
+    fn arc_length(&self, u0: f64, u1: f64) -> f64 {
+        if u1 < u0 {
+            return -self.arc_length(u1, u0);
+        }
+        let mut cursor = Cursor::default();
+        let s0 = self.find_span(u0, &mut cursor);
+        let s1 = self.find_span(u1, &mut cursor);
+        if s0 == s1 {
+            // Directly, without the difference of two long lengths.
+            return self.length_in_span(s0, u0, u1);
+        }
+        let mut c = Cursor { span: s1 };
+        let mut c0 = Cursor { span: s0 };
+        self.length_to(u1, &mut c) - self.length_to(u0, &mut c0)
+    }
+
+    fn length(&self) -> f64 {
+        self.span_length[self.span_length.len() - 1]
+    }
+
+    fn bounding_box(&self) -> Aabb<D> {
+        Nurbs::bounding_box(self)
     }
 }
