@@ -7,7 +7,8 @@
 //! [`Pacing::WallClock`] has [`Backend::execute`] and [`Backend::event`] called
 //! from the realtime loop thread, once per period. There they must not block,
 //! allocate, take a lock or log; everything they need is set up in
-//! [`Backend::start`]. Errors are values, never panics.
+//! [`Backend::start`]. Errors are values, never panics (building the error that
+//! ends a run is the one place the loop thread may allocate).
 
 /// Most axes a sample carries (X Y Z A B C); [`Setup::axes`] says how many are used.
 pub const MAX_AXES: usize = 6;
@@ -20,15 +21,33 @@ pub struct Sample {
     pub pos_mm: [f64; MAX_AXES],
 }
 
+impl Sample {
+    /// A sample at `t_s` with the given leading axes (the rest are 0).
+    pub fn new(t_s: f64, pos_mm: &[f64]) -> Self {
+        let mut p = [0.0; MAX_AXES];
+        for (d, s) in p.iter_mut().zip(pos_mm) {
+            *d = *s;
+        }
+        Self { t_s, pos_mm: p }
+    }
+}
+
 /// A machine event that takes effect between two samples, in program order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
     /// The source line whose motion the following samples execute.
     Line(u32),
     /// Spindle off (0), clockwise (> 0) or counter-clockwise (< 0) at |rpm|.
-    Spindle { rpm: f64 },
-    Coolant { mist: bool, flood: bool },
-    ToolChange { tool: u32 },
+    Spindle {
+        rpm: f64,
+    },
+    Coolant {
+        mist: bool,
+        flood: bool,
+    },
+    ToolChange {
+        tool: u32,
+    },
 }
 
 /// What a backend learns before the first sample.
@@ -53,13 +72,45 @@ pub enum Pacing {
     OwnClock,
 }
 
-/// Why a backend stopped.
+/// Why a backend stopped, or why the loop refused or ended a run (kerf-rt's one
+/// error type).
 #[derive(Debug, thiserror::Error)]
 pub enum BackendError {
+    /// A streamed sample would leave the travel: the machine stops in alarm.
     #[error("axis {axis} would leave its travel: {pos_mm} mm is outside [{min_mm}, {max_mm}]")]
-    Travel { axis: String, pos_mm: f64, min_mm: f64, max_mm: f64 },
+    Travel {
+        axis: String,
+        pos_mm: f64,
+        min_mm: f64,
+        max_mm: f64,
+    },
+    /// A program would leave the travel: refused before it moves.
+    #[error(
+        "line {line}: axis {axis} would leave its travel: {pos_mm} mm is outside [{min_mm}, {max_mm}]"
+    )]
+    TravelRefused {
+        line: u32,
+        axis: String,
+        pos_mm: f64,
+        min_mm: f64,
+        max_mm: f64,
+    },
     #[error("axis {axis} needs {rate_hz:.0} steps/s, more than its maximum {max_hz:.0}")]
-    StepRate { axis: String, rate_hz: f64, max_hz: f64 },
+    StepRate {
+        axis: String,
+        rate_hz: f64,
+        max_hz: f64,
+    },
+    /// The machine is in alarm (after an abort, an emergency stop or a fault);
+    /// [`crate::Control::reset`] clears it.
+    #[error("the machine is in alarm ({0}): reset it before moving")]
+    Alarm(crate::AlarmCause),
+    /// A job is already running on this machine.
+    #[error("a job is already running on this machine")]
+    Busy,
+    /// The motion source failed; its message.
+    #[error("motion source: {0}")]
+    Source(String),
     #[error("{0}")]
     Io(#[from] std::io::Error),
     #[error("{0}")]

@@ -3,7 +3,33 @@
 //! Modules:
 //! - [`backend`]: the `Backend` trait every executor of samples implements, the
 //!   `Sample` and `Event` types that travel to it.
+//! - [`source`]: the `MotionSource` trait (what feeds the loop) and its `Item`s.
+//! - [`control`]: the operator's controls (`Control`: hold, resume, override,
+//!   abort, emergency stop, reset) and the machine's `Status`, lock-free.
+//! - [`job`]: `run_job`, the realtime loop (absolute deadlines, rtrb ring,
+//!   producer thread) and the as-fast-as-possible path; the `Report`.
+//! - [`stats`]: lock-free counters and latency histograms.
+//! - [`dryrun`]: the `dry-run` backend (CSV or JSON lines, as fast as possible).
+//! - [`sim`]: the simulated machine and the travel check of a whole program.
+//! - [`stepdir`]: step and direction signals, the VCD trace, the step-rate pre-pass.
+//! - [`retime`]: hold, resume, override and abort on a finished sample stream
+//!   by time scaling (until the planner obeys the commands itself).
+//! - [`testing`]: sources and a recording backend for tests and benchmarks.
 
 pub mod backend;
+pub mod control;
+pub mod dryrun;
+pub mod job;
+mod os;
+pub mod retime;
+pub mod sim;
+pub mod source;
+pub mod stats;
+pub mod stepdir;
+pub mod testing;
 
-pub use backend::{Backend, BackendError, Event, Pacing, Sample, Setup, MAX_AXES};
+pub use backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
+pub use control::{AlarmCause, Commands, Control, Counters, FEED_OVERRIDE_PCT, State, Status};
+pub use job::{LoopConfig, Outcome, Report, run_job};
+pub use source::{Item, MotionSource};
+pub use stats::{Histogram, HistogramSnapshot};

@@ -1,0 +1,579 @@
+//! Running a job: a motion source, a backend, and (for wall-clock backends) the
+//! realtime loop between them.
+//!
+//! [`run_job`] dispatches on [`Backend::pacing`]:
+//!
+//! - [`Pacing::WallClock`]: two threads. The producer calls the source and
+//!   pushes items into a lock-free ring (rtrb), keeping at most
+//!   `lead_s / period_s` samples queued. The loop thread sleeps to absolute
+//!   deadlines (`start + k * period`, CLOCK_MONOTONIC, TIMER_ABSTIME), so a late
+//!   wake-up never delays the following ones, pops the events up to the next
+//!   sample and executes that sample. An empty ring while the source is still
+//!   running is an underrun: the loop executes the last position again (never a
+//!   jump) and counts it. In its hot path the loop allocates nothing, takes no
+//!   lock and logs nothing; it publishes counters and the status through
+//!   atomics ([`Control`]).
+//! - [`Pacing::AsFastAsPossible`] and [`Pacing::OwnClock`]: one thread calls the
+//!   source and the backend in turn (the backend paces itself, or not at all).
+//!
+//! A job is refused before it moves when the machine is in alarm or busy, or
+//! the backend does not start. Once moving, it ends with a [`Report`] whose
+//! [`Outcome`] says how.
+
+use std::sync::atomic::{
+    AtomicBool, AtomicU64, Ordering::Acquire, Ordering::Relaxed, Ordering::Release,
+};
+use std::time::{Duration, Instant};
+
+use rtrb::RingBuffer;
+
+use crate::backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
+use crate::control::{AlarmCause, Control, Counters, Snapshot};
+use crate::os;
+use crate::source::{Item, MotionSource};
+use crate::stats::HistogramSnapshot;
+
+/// Ring slots kept beyond the lead for the events between samples.
+const EVENT_SLACK: usize = 256;
+
+/// The realtime loop's settings (`period_s` and `[realtime]` in the config).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopConfig {
+    pub period_s: f64,
+    /// Seconds of motion the producer keeps queued ahead of the loop.
+    pub lead_s: f64,
+    /// SCHED_FIFO priority for the loop thread; 0 leaves the scheduler alone.
+    pub fifo_priority: i32,
+    pub lock_memory: bool,
+}
+
+impl LoopConfig {
+    pub fn from_config(c: &kerf_config::Config) -> Self {
+        Self {
+            period_s: c.period_s,
+            lead_s: c.realtime.lead_s,
+            fifo_priority: c.realtime.fifo_priority,
+            lock_memory: c.realtime.lock_memory,
+        }
+    }
+
+    fn period_ns(&self) -> u64 {
+        ((self.period_s * 1e9).round() as u64).max(1)
+    }
+
+    fn lead_samples(&self) -> u64 {
+        ((self.lead_s / self.period_s).ceil() as u64).max(1)
+    }
+}
+
+/// How a job ended.
+#[derive(Debug)]
+pub enum Outcome {
+    /// The source ended normally; every sample was executed.
+    Completed,
+    /// The operator aborted; the source brought the machine to rest. Alarm.
+    Aborted,
+    /// Stopped at once by [`Control::emergency_stop`]. Alarm.
+    EmergencyStop,
+    /// The backend or the source failed; the machine stopped at the last
+    /// executed sample. Alarm.
+    Fault(BackendError),
+}
+
+impl Outcome {
+    pub fn is_completed(&self) -> bool {
+        matches!(self, Outcome::Completed)
+    }
+}
+
+/// What a job did.
+#[derive(Debug)]
+pub struct Report {
+    pub outcome: Outcome,
+    /// The last sample the backend executed: where the machine stopped.
+    pub last: Option<Sample>,
+    /// The source line executing at the end (0 if none).
+    pub line: u32,
+    /// Time of the motion executed: the last sample's `t_s`, seconds.
+    pub program_time_s: f64,
+    /// Wall-clock time from the first sample to the end, seconds.
+    pub wall_time_s: f64,
+    pub counters: Counters,
+    /// Lateness of the loop's wake-ups (empty unless the loop ran).
+    pub lateness: HistogramSnapshot,
+    /// Time spent in each `MotionSource::next` call.
+    pub compute: HistogramSnapshot,
+    /// What the system refused (SCHED_FIFO, mlockall); the job ran anyway.
+    pub warnings: Vec<String>,
+    /// The backend's closing summary ([`Backend::finish`]).
+    pub backend_summary: String,
+}
+
+/// Runs `source` into `backend` on the machine `control`, from `setup.start_mm`.
+///
+/// Errors before motion (alarm, busy, backend start) are `Err`; anything after
+/// the first sample is in the report's outcome. The backend's `finish` is
+/// called once the backend has started, whatever the outcome.
+pub fn run_job<S, B>(
+    source: &mut S,
+    backend: &mut B,
+    setup: &Setup,
+    cfg: &LoopConfig,
+    control: &Control,
+) -> Result<Report, BackendError>
+where
+    S: MotionSource + ?Sized,
+    B: Backend + ?Sized,
+{
+    if !(cfg.period_s.is_finite()
+        && cfg.period_s > 0.0
+        && cfg.lead_s.is_finite()
+        && cfg.lead_s > 0.0)
+    {
+        return Err(BackendError::Other(format!(
+            "loop period {} s and lead {} s must be positive",
+            cfg.period_s, cfg.lead_s
+        )));
+    }
+    control.begin_job(&Snapshot {
+        pos_mm: setup.start_mm,
+        ..Snapshot::default()
+    })?;
+    let mut guard = EndJob {
+        control,
+        alarm: None,
+    };
+    backend.start(setup)?;
+    let mut end = match backend.pacing() {
+        Pacing::WallClock => realtime(source, backend, setup, cfg, control),
+        Pacing::AsFastAsPossible | Pacing::OwnClock => inline(source, backend, setup, control),
+    };
+    match backend.finish() {
+        Ok(summary) => end.backend_summary = summary,
+        Err(e) => {
+            if end.outcome.is_completed() {
+                end.outcome = Outcome::Fault(e);
+            }
+        }
+    }
+    guard.alarm = alarm_of(&end.outcome);
+    drop(guard);
+    let counters = control.counters();
+    Ok(Report {
+        outcome: end.outcome,
+        last: end.last,
+        line: end.line,
+        program_time_s: end.last.map_or(0.0, |s| s.t_s),
+        wall_time_s: end.wall_time_s,
+        counters,
+        lateness: control.lateness_histogram(),
+        compute: control.compute_histogram(),
+        warnings: end.warnings,
+        backend_summary: end.backend_summary,
+    })
+}
+
+/// Releases the machine even if a backend or a source panics.
+struct EndJob<'a> {
+    control: &'a Control,
+    alarm: Option<AlarmCause>,
+}
+
+impl Drop for EndJob<'_> {
+    fn drop(&mut self) {
+        let alarm = if std::thread::panicking() {
+            Some(AlarmCause::Backend)
+        } else {
+            self.alarm
+        };
+        self.control.end_job(alarm);
+    }
+}
+
+fn alarm_of(o: &Outcome) -> Option<AlarmCause> {
+    match o {
+        Outcome::Completed => None,
+        Outcome::Aborted => Some(AlarmCause::Abort),
+        Outcome::EmergencyStop => Some(AlarmCause::EmergencyStop),
+        Outcome::Fault(BackendError::Travel { .. }) => Some(AlarmCause::Travel),
+        Outcome::Fault(BackendError::Source(_)) => Some(AlarmCause::Source),
+        Outcome::Fault(_) => Some(AlarmCause::Backend),
+    }
+}
+
+struct End {
+    outcome: Outcome,
+    last: Option<Sample>,
+    line: u32,
+    wall_time_s: f64,
+    warnings: Vec<String>,
+    backend_summary: String,
+}
+
+/// The executing side, shared by both pacings: applies items to the backend and
+/// keeps the status.
+struct Executor<'a, B: ?Sized> {
+    backend: &'a mut B,
+    control: &'a Control,
+    axes: usize,
+    snap: Snapshot,
+    /// The last executed sample (the start position before the first).
+    last: Sample,
+    executed_any: bool,
+    /// The source's `Held` mark was executed since the last sample that moved.
+    held: bool,
+}
+
+impl<'a, B: Backend + ?Sized> Executor<'a, B> {
+    fn new(backend: &'a mut B, control: &'a Control, setup: &Setup) -> Self {
+        Self {
+            backend,
+            control,
+            axes: setup.axes.len().min(MAX_AXES),
+            snap: Snapshot {
+                pos_mm: setup.start_mm,
+                ..Snapshot::default()
+            },
+            last: Sample {
+                t_s: -setup.period_s,
+                pos_mm: setup.start_mm,
+            },
+            executed_any: false,
+            held: false,
+        }
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), BackendError> {
+        self.backend.event(e)?;
+        match *e {
+            Event::Line(n) => self.snap.line = n,
+            Event::Spindle { rpm } => self.snap.spindle_rpm = rpm,
+            Event::Coolant { mist, flood } => {
+                self.snap.mist = mist;
+                self.snap.flood = flood;
+            }
+            Event::ToolChange { tool } => self.snap.tool = tool,
+        }
+        Ok(())
+    }
+
+    fn held_mark(&mut self) {
+        self.held = true;
+    }
+
+    fn sample(&mut self, s: &Sample) -> Result<(), BackendError> {
+        self.backend.execute(s)?;
+        let dt = s.t_s - self.last.t_s;
+        let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
+        let mut speed2 = 0.0;
+        let mut moved = false;
+        for i in 0..self.axes {
+            let d = s.pos_mm[i] - self.last.pos_mm[i];
+            moved |= d != 0.0;
+            let v = d * inv_dt;
+            self.snap.vel_mm_s[i] = v;
+            speed2 += v * v;
+        }
+        self.snap.feed_mm_s = speed2.sqrt();
+        self.snap.pos_mm = s.pos_mm;
+        self.snap.t_s = s.t_s;
+        if moved {
+            self.held = false;
+        }
+        self.control.set_at_rest(self.held && !moved);
+        self.control.publish(&self.snap);
+        self.last = *s;
+        self.executed_any = true;
+        self.control.shared().samples.fetch_add(1, Relaxed);
+        Ok(())
+    }
+
+    fn last(&self) -> Option<Sample> {
+        self.executed_any.then_some(self.last)
+    }
+
+    fn end(&self, outcome: Outcome, started: Option<Instant>, warnings: Vec<String>) -> End {
+        End {
+            outcome,
+            last: self.last(),
+            line: self.snap.line,
+            wall_time_s: started.map_or(0.0, |s| s.elapsed().as_secs_f64()),
+            warnings,
+            backend_summary: String::new(),
+        }
+    }
+}
+
+fn inline<S, B>(source: &mut S, backend: &mut B, setup: &Setup, control: &Control) -> End
+where
+    S: MotionSource + ?Sized,
+    B: Backend + ?Sized,
+{
+    let started = Instant::now();
+    let mut ex = Executor::new(backend, control, setup);
+    let compute = &control.shared().compute;
+    let outcome = loop {
+        if control.estop_requested() {
+            break Outcome::EmergencyStop;
+        }
+        let cmd = control.commands();
+        let t0 = os::now_ns();
+        let item = source.next(&cmd);
+        compute.record(os::now_ns().saturating_sub(t0));
+        let r = match item {
+            Ok(Some(Item::Sample(s))) => ex.sample(&s),
+            Ok(Some(Item::Event(e))) => ex.event(&e),
+            Ok(Some(Item::Held)) => {
+                ex.held_mark();
+                Ok(())
+            }
+            Ok(None) if cmd.emergency_stop => break Outcome::EmergencyStop,
+            Ok(None) if cmd.abort => break Outcome::Aborted,
+            Ok(None) => break Outcome::Completed,
+            Err(e) => Err(BackendError::Source(e.to_string())),
+        };
+        if let Err(e) = r {
+            break Outcome::Fault(e);
+        }
+    };
+    ex.end(outcome, Some(started), Vec::new())
+}
+
+/// What the two threads of a real-time job share besides the ring.
+struct JobShared {
+    /// Source samples the loop has taken from the ring (the producer keeps
+    /// `pushed - consumed` below the lead).
+    consumed: AtomicU64,
+    /// The producer has queued the lead (or finished): the loop may start its clock.
+    primed: AtomicBool,
+    /// The producer will push nothing more (set after its last push).
+    producer_done: AtomicBool,
+    /// The loop has stopped: the producer should stop too.
+    loop_done: AtomicBool,
+}
+
+/// How the producer ended.
+enum ProducerEnd {
+    /// The source returned `Ok(None)` under these commands.
+    Finished {
+        aborted: bool,
+        estop: bool,
+    },
+    SourceError(String),
+    /// The loop stopped first.
+    LoopStopped,
+}
+
+fn realtime<S, B>(
+    source: &mut S,
+    backend: &mut B,
+    setup: &Setup,
+    cfg: &LoopConfig,
+    control: &Control,
+) -> End
+where
+    S: MotionSource + ?Sized,
+    B: Backend + ?Sized,
+{
+    let lead = cfg.lead_samples();
+    let (producer, consumer) = RingBuffer::<Item>::new(lead as usize + EVENT_SLACK);
+    let shared = JobShared {
+        consumed: AtomicU64::new(0),
+        primed: AtomicBool::new(false),
+        producer_done: AtomicBool::new(false),
+        loop_done: AtomicBool::new(false),
+    };
+    // The producer naps between fills: a quarter of the lead, at most 10 ms.
+    let nap = Duration::from_secs_f64((cfg.lead_s / 4.0).clamp(cfg.period_s.min(0.001), 0.01));
+    std::thread::scope(|scope| {
+        let sh = &shared;
+        let prod = std::thread::Builder::new()
+            .name("kerf-producer".into())
+            .spawn_scoped(scope, move || {
+                produce(source, producer, control, sh, lead, nap)
+            });
+        let prod = match prod {
+            Ok(p) => p,
+            Err(e) => {
+                return End {
+                    outcome: Outcome::Fault(BackendError::Io(e)),
+                    last: None,
+                    line: 0,
+                    wall_time_s: 0.0,
+                    warnings: Vec::new(),
+                    backend_summary: String::new(),
+                };
+            }
+        };
+        let looped = std::thread::Builder::new()
+            .name("kerf-rt".into())
+            .spawn_scoped(scope, move || {
+                rt_loop(consumer, backend, setup, cfg, control, sh)
+            });
+        let mut end = match looped {
+            Ok(h) => match h.join() {
+                Ok(end) => end,
+                Err(p) => std::panic::resume_unwind(p),
+            },
+            Err(e) => {
+                shared.loop_done.store(true, Release);
+                End {
+                    outcome: Outcome::Fault(BackendError::Io(e)),
+                    last: None,
+                    line: 0,
+                    wall_time_s: 0.0,
+                    warnings: Vec::new(),
+                    backend_summary: String::new(),
+                }
+            }
+        };
+        let produced = match prod.join() {
+            Ok(p) => p,
+            Err(p) => std::panic::resume_unwind(p),
+        };
+        // The loop reports `Completed` when it drained the ring; the producer says why it ended.
+        if end.outcome.is_completed() {
+            end.outcome = match produced {
+                ProducerEnd::Finished { estop: true, .. } => Outcome::EmergencyStop,
+                ProducerEnd::Finished { aborted: true, .. } => Outcome::Aborted,
+                ProducerEnd::Finished { .. } | ProducerEnd::LoopStopped => Outcome::Completed,
+                ProducerEnd::SourceError(m) => Outcome::Fault(BackendError::Source(m)),
+            };
+        }
+        end
+    })
+}
+
+/// Sets `producer_done` however the producer ends (a panicking source included).
+struct Done<'a>(&'a AtomicBool);
+
+impl Drop for Done<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Release);
+    }
+}
+
+fn produce<S: MotionSource + ?Sized>(
+    source: &mut S,
+    mut ring: rtrb::Producer<Item>,
+    control: &Control,
+    sh: &JobShared,
+    lead: u64,
+    nap: Duration,
+) -> ProducerEnd {
+    let _done = Done(&sh.producer_done);
+    let compute = &control.shared().compute;
+    let mut pushed: u64 = 0;
+    loop {
+        while pushed.saturating_sub(sh.consumed.load(Acquire)) < lead && !ring.is_full() {
+            if sh.loop_done.load(Acquire) {
+                return ProducerEnd::LoopStopped;
+            }
+            let cmd = control.commands();
+            let t0 = os::now_ns();
+            let item = source.next(&cmd);
+            compute.record(os::now_ns().saturating_sub(t0));
+            match item {
+                Ok(Some(item)) => {
+                    if matches!(item, Item::Sample(_)) {
+                        pushed += 1;
+                    }
+                    // Cannot fail: the ring is not full and this is its only producer.
+                    let _ = ring.push(item);
+                }
+                Ok(None) => {
+                    return ProducerEnd::Finished {
+                        aborted: cmd.abort,
+                        estop: cmd.emergency_stop,
+                    };
+                }
+                Err(e) => return ProducerEnd::SourceError(e.to_string()),
+            }
+        }
+        sh.primed.store(true, Release);
+        if sh.loop_done.load(Acquire) {
+            return ProducerEnd::LoopStopped;
+        }
+        std::thread::sleep(nap);
+    }
+}
+
+fn rt_loop<B: Backend + ?Sized>(
+    mut ring: rtrb::Consumer<Item>,
+    backend: &mut B,
+    setup: &Setup,
+    cfg: &LoopConfig,
+    control: &Control,
+    sh: &JobShared,
+) -> End {
+    let warnings = os::make_realtime(cfg.fifo_priority, cfg.lock_memory);
+    os::prefault_stack();
+    let mut ex = Executor::new(backend, control, setup);
+    // Start the clock once the lead is queued, so the first periods do not underrun.
+    while !sh.primed.load(Acquire) && !sh.producer_done.load(Acquire) {
+        if control.estop_requested() {
+            sh.loop_done.store(true, Release);
+            return ex.end(Outcome::EmergencyStop, None, warnings);
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+
+    let shared = control.shared();
+    let period_ns = cfg.period_ns();
+    let period_s = period_ns as f64 * 1e-9;
+    let started = Instant::now();
+    let start_ns = os::now_ns();
+    // Underrun holds shift the source's timestamps so that time stays one period per sample.
+    let mut t_shift_s = 0.0;
+    let mut k: u64 = 0;
+    let mut consumed: u64 = 0;
+    let outcome = 'periods: loop {
+        let deadline = start_ns + k * period_ns;
+        os::sleep_until_ns(deadline);
+        let woke = os::now_ns();
+        if control.estop_requested() {
+            break Outcome::EmergencyStop;
+        }
+        let sample = loop {
+            match ring.pop() {
+                Ok(Item::Sample(mut s)) => {
+                    consumed += 1;
+                    sh.consumed.store(consumed, Release);
+                    s.t_s += t_shift_s;
+                    break s;
+                }
+                Ok(Item::Event(e)) => {
+                    if let Err(err) = ex.event(&e) {
+                        break 'periods Outcome::Fault(err);
+                    }
+                }
+                Ok(Item::Held) => ex.held_mark(),
+                Err(_) if sh.producer_done.load(Acquire) => {
+                    // Everything pushed before `producer_done` is visible now.
+                    if ring.is_empty() {
+                        break 'periods Outcome::Completed;
+                    }
+                }
+                Err(_) => {
+                    shared.underruns.fetch_add(1, Relaxed);
+                    t_shift_s += period_s;
+                    break Sample {
+                        t_s: ex.last.t_s + period_s,
+                        pos_mm: ex.last.pos_mm,
+                    };
+                }
+            }
+        };
+        if let Err(err) = ex.sample(&sample) {
+            break Outcome::Fault(err);
+        }
+        k += 1;
+        let done = os::now_ns();
+        shared.lateness.record(woke.saturating_sub(deadline));
+        if done > deadline + period_ns {
+            shared.deadline_misses.fetch_add(1, Relaxed);
+        }
+    };
+    sh.loop_done.store(true, Release);
+    ex.end(outcome, Some(started), warnings)
+}

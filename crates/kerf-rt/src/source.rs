@@ -1,0 +1,56 @@
+//! The motion source: what feeds the loop.
+//!
+//! A [`MotionSource`] runs on the producer thread, ahead of the realtime loop
+//! by `realtime.lead_s`. Before each call the producer reads the operator's
+//! [`Commands`]; the source obeys them within the machine's limits (the planner
+//! decelerates along the path on hold and abort, changes the feed smoothly on
+//! override). It yields samples at the machine's period, the events that fall
+//! between them, and a [`Item::Held`] mark when a hold has brought it to rest.
+//!
+//! Contract:
+//! - Samples are one period apart, `t_s` increasing from the first sample (the
+//!   start point, normally at `t_s = 0`); positions never jump.
+//! - While `hold` stays true after the stop, keep yielding samples at the stop
+//!   position (time goes on; the loop needs one sample per period).
+//! - `abort`: bring the machine to rest within the limits, then return `Ok(None)`.
+//! - `emergency_stop`: return `Ok(None)` at once (the loop already stopped).
+//! - `Ok(None)` ends the job; `Err` ends it with an alarm.
+//!
+//! `next` is timed by the producer (the compute-time histogram); it may
+//! allocate, but the lead is all the slack it has.
+
+use crate::backend::{Event, Sample};
+use crate::control::Commands;
+
+/// One thing a motion source yields.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Item {
+    Sample(Sample),
+    /// Applies before the next sample (line numbers, spindle, coolant, tool).
+    Event(Event),
+    /// The hold asked for by [`Commands::hold`] is complete: the machine is at
+    /// rest; the status reads `Hold { at_rest: true }` from here.
+    Held,
+}
+
+/// What produces the sample stream on the producer thread.
+pub trait MotionSource: Send {
+    type Error: std::fmt::Display;
+
+    /// The next item, obeying `cmd`; `Ok(None)` when the job is over.
+    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error>;
+}
+
+impl<S: MotionSource + ?Sized> MotionSource for &mut S {
+    type Error = S::Error;
+    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error> {
+        (**self).next(cmd)
+    }
+}
+
+impl<S: MotionSource + ?Sized> MotionSource for Box<S> {
+    type Error = S::Error;
+    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error> {
+        (**self).next(cmd)
+    }
+}
