@@ -3,7 +3,7 @@
 //! Each axis turns its commanded position into a step count,
 //! `round(pos_mm * steps_per_mm)`. Between two samples the position moves
 //! linearly; every half-step it crosses is a step, its rising edge timed at the
-//! exact crossing (to the nanosecond), so at every sample the count equals the
+//! exact crossing (rounded up to the nanosecond), so at every sample the count equals the
 //! commanded position rounded to steps: never off by more than half a step, no
 //! step lost. Pulses keep the configured timing (`[stepdir]`): high for at least
 //! `min_pulse_s`, low for at least as long before the next, and a direction
@@ -306,7 +306,9 @@ impl Engine {
                 } else {
                     1.0
                 };
-                let desired = t0 + (frac * dt as f64).round() as i64;
+                // At or just after the crossing, and inside (t0, t1]: a sample's count
+                // is the rises up to and including its time.
+                let desired = (t0 + (frac * dt as f64).ceil() as i64).clamp(t0 + 1, t1.max(t0 + 1));
                 if up != st.dir_up {
                     let t_dir = (desired - ds).max(st.last_fall).max(t0);
                     push(

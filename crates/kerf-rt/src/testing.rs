@@ -287,3 +287,55 @@ pub fn conformance<B: Backend>(mut make: impl FnMut() -> B) -> Result<(), String
     let _ = b3.finish();
     Ok(())
 }
+
+/// An operator action a [`Scripted`] source performs.
+pub type Action = Box<dyn FnMut(&crate::Control) + Send>;
+
+/// Wraps a source and acts on the machine when the wrapped source has yielded
+/// a given number of samples: a deterministic operator for tests. It also
+/// records the machine's state before every call.
+pub struct Scripted<S> {
+    inner: S,
+    control: crate::Control,
+    script: Vec<(u64, Action)>,
+    samples: u64,
+    /// `(samples yielded so far, state)` each time the state changed.
+    pub states: Vec<(u64, crate::State)>,
+}
+
+impl<S> Scripted<S> {
+    /// `script`: actions by the number of samples yielded before them, in order.
+    pub fn new(inner: S, control: &crate::Control, script: Vec<(u64, Action)>) -> Self {
+        Self {
+            inner,
+            control: control.clone(),
+            script,
+            samples: 0,
+            states: Vec::new(),
+        }
+    }
+}
+
+impl<S: MotionSource> MotionSource for Scripted<S> {
+    type Error = S::Error;
+    fn next(&mut self, _cmd: &Commands) -> Result<Option<Item>, S::Error> {
+        while let Some((at, _)) = self.script.first() {
+            if *at > self.samples {
+                break;
+            }
+            let (_, mut act) = self.script.remove(0);
+            act(&self.control);
+        }
+        let state = self.control.status().state;
+        if self.states.last().is_none_or(|(_, s)| *s != state) {
+            self.states.push((self.samples, state));
+        }
+        // The commands as they are after the actions.
+        let cmd = self.control.commands();
+        let item = self.inner.next(&cmd)?;
+        if let Some(Item::Sample(_)) = item {
+            self.samples += 1;
+        }
+        Ok(item)
+    }
+}
