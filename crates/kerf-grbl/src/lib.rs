@@ -19,16 +19,20 @@
 //!   `$N=V` writes.
 //! - [`number`]: grbl's number printing and reading.
 //! - [`client`]: board messages and the character-counting streamer.
+//! - [`words`]: grbl's G-code word reader.
+//! - [`fake`]: a fake grbl 1.1h board (state machine and a serial runner).
 
 pub mod client;
 pub mod codes;
 pub mod command;
+pub mod fake;
 pub mod number;
 pub mod realtime;
 pub mod response;
 pub mod settings;
 pub mod splitter;
 pub mod status;
+pub mod words;
 
 pub use client::{Answered, BoardMessage, LineReader, StreamError, Streamer};
 pub use codes::{AlarmCode, ErrorCode};
