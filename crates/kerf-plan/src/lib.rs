@@ -1,1 +1,24 @@
-//! kerf-plan: Feed planner: look-ahead, per-axis velocity/acceleration/jerk limits, chord and corner tolerance, jerk-limited tangential profile.
+//! kerf-plan: the feed planner.
+//!
+//! Moves come in one at a time; the planner turns them into a path of pieces
+//! (lines, arcs, NURBS, corner blends) described along arc length by a window
+//! of nodes, keeps the envelope of speeds it can still brake from, and
+//! generates the jerk-limited tangential motion one sample period at a time.
+//!
+//! Modules:
+//! - [`limits`]: the machine's limits and how each is shared between its uses.
+//! - [`window`]: the look-ahead window of nodes and its envelope (backward pass).
+//! - [`quintic`]: the exact final approach into a stop.
+//! - [`speed`]: the speed limit at a point from the hard limits.
+//! - [`generator`]: the per-period tangential motion generator.
+
+pub mod generator;
+pub mod limits;
+pub mod quintic;
+pub mod speed;
+pub mod window;
+
+pub use generator::{Generator, GeneratorStats};
+pub use limits::{Limits, LimitsError, Shares};
+pub use quintic::Motion;
+pub use window::{Limit, Node, Window};

@@ -1,0 +1,504 @@
+//! The tangential motion generator: one step of arc length per sample period.
+//!
+//! The generator keeps the tangential state (arc length s, speed v,
+//! acceleration a) and picks, every period, the largest constant jerk for the
+//! period such that
+//!
+//! - every axis' acceleration T_i a + K_i v² and jerk T_i j + 3 K_i v a + K'_i v³
+//!   stay within their limits at the next state (bounds evaluated at both nodes
+//!   around it, the stricter wins);
+//! - the speed stays under the envelope of the window (the backward-reachable
+//!   speed), also after the acceleration is ramped down to zero and the braking
+//!   ramped up with a conservative jerk: that look-ahead is what makes a
+//!   jerk-limited follower able to stay under an envelope computed for
+//!   acceleration alone;
+//! - the speed never goes negative.
+//!
+//! Into a stop (the end of what the planner has seen, an exact stop, a hold) it
+//! hands over to a quintic that lands exactly on the stop, at rest, on a sample.
+//!
+//! Realtime contract: `step` allocates nothing once its scratch buffer has grown
+//! to the look-ahead it needs, takes no lock and does no IO.
+
+use crate::limits::Limits;
+use crate::quintic::{Motion, Quintic, shortest_stop};
+use crate::window::{Limit, Window, accel_bounds, jerk_bounds};
+
+/// A committed final approach to a stop.
+#[derive(Debug, Clone, Copy)]
+struct Approach {
+    quintic: Quintic,
+    periods: u32,
+    done: u32,
+    stop_s_mm: f64,
+}
+
+/// Counters of what the generator had to do, for reports and tests.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GeneratorStats {
+    pub steps: u64,
+    /// Steps where the state was already outside the per-axis acceleration
+    /// bounds (should stay 0; more means the shares are too tight).
+    pub excursions: u64,
+    /// Steps where no jerk satisfied every bound and the least bad was taken.
+    pub infeasible_jerk: u64,
+    /// Stops entered through a quintic approach.
+    pub stops: u64,
+    /// A stop was passed with the machine still moving (should stay 0).
+    pub overshoots: u64,
+}
+
+/// The generator. See the module comment.
+#[derive(Debug, Clone)]
+pub struct Generator<const D: usize> {
+    m: Motion,
+    /// Global index of the window node at or before `m.s_mm`.
+    at: u64,
+    approach: Option<Approach>,
+    /// (window version, global index, arc length) of the next stop.
+    stop_cache: Option<(u64, u64, f64)>,
+    /// (arc length, running minimum of the envelope) of the nodes ahead.
+    scratch: Vec<(f64, f64)>,
+    limit: Limit,
+    stats: GeneratorStats,
+}
+
+impl<const D: usize> Generator<D> {
+    /// A generator at rest at arc length `s_mm`.
+    pub fn at_rest(s_mm: f64) -> Self {
+        Self {
+            m: Motion {
+                s_mm,
+                ..Motion::default()
+            },
+            at: 0,
+            approach: None,
+            stop_cache: None,
+            scratch: Vec::with_capacity(4096),
+            limit: Limit::End,
+            stats: GeneratorStats::default(),
+        }
+    }
+
+    pub fn motion(&self) -> Motion {
+        self.m
+    }
+
+    /// What limited the last step.
+    pub fn limit(&self) -> Limit {
+        self.limit
+    }
+
+    pub fn stats(&self) -> GeneratorStats {
+        self.stats
+    }
+
+    /// Global index of the node at or before the current arc length (nodes
+    /// before it are no longer needed).
+    pub fn node_index(&self) -> u64 {
+        self.at
+    }
+
+    /// True when at rest and nothing lies ahead to move to.
+    pub fn is_idle(&self, w: &Window<D>) -> bool {
+        self.approach.is_none()
+            && self.m.v_mm_s == 0.0
+            && self.m.a_mm_s2 == 0.0
+            && w.last().is_none_or(|n| n.s_mm <= self.m.s_mm)
+    }
+
+    /// True when at rest (a stop reached, or never started).
+    pub fn is_at_rest(&self) -> bool {
+        self.approach.is_none() && self.m.v_mm_s == 0.0 && self.m.a_mm_s2 == 0.0
+    }
+
+    /// Advances one period. Returns the new state.
+    pub fn step(&mut self, w: &Window<D>, limits: &Limits<D>) -> Motion {
+        if w.is_empty() {
+            return self.m;
+        }
+        self.stats.steps += 1;
+        let ts = limits.period_s;
+        let hint = w.local(self.at).unwrap_or(0);
+
+        if self.approach.is_some() {
+            return self.approach_step(w, hint, ts);
+        }
+
+        let Some((stop_local, stop_s)) = self.next_stop(w, hint) else {
+            // At or beyond the last node: stay at rest.
+            self.m.j_mm_s3 = 0.0;
+            self.limit = Limit::End;
+            return self.m;
+        };
+        let normal = self.normal_step(w, limits, hint);
+
+        let d = stop_s - self.m.s_mm;
+        if d <= self.approach_check_distance(limits) {
+            let (a_t, j_t) = self.approach_limits(w, limits, hint, stop_s);
+            let v_cap = w.envelope_at(self.m.s_mm, hint).max(self.m.v_mm_s);
+            if let Some((q, n)) = shortest_stop(self.m, d, ts, a_t, j_t, v_cap) {
+                let later = normal.s_mm < stop_s
+                    && shortest_stop(normal, stop_s - normal.s_mm, ts, a_t, j_t, v_cap).is_some();
+                if !later && self.approach_fits_envelope(&q, n, w, hint, ts) {
+                    self.stats.stops += 1;
+                    self.approach = Some(Approach {
+                        quintic: q,
+                        periods: n,
+                        done: 0,
+                        stop_s_mm: stop_s,
+                    });
+                    return self.approach_step(w, hint, ts);
+                }
+            }
+        }
+        if normal.s_mm >= stop_s && w.node(stop_local).is_stop() {
+            // Passing a stop while moving: land on it (a limit breach, counted).
+            self.stats.overshoots += 1;
+            let landed = Motion {
+                s_mm: stop_s,
+                v_mm_s: 0.0,
+                a_mm_s2: 0.0,
+                j_mm_s3: 0.0,
+            };
+            return self.commit(landed, w, hint);
+        }
+        if normal.s_mm >= stop_s && normal.v_mm_s > 0.0 {
+            // The end of what the planner has seen, reached while moving.
+            self.stats.overshoots += 1;
+            let landed = Motion {
+                s_mm: stop_s,
+                v_mm_s: 0.0,
+                a_mm_s2: 0.0,
+                j_mm_s3: 0.0,
+            };
+            return self.commit(landed, w, hint);
+        }
+        self.commit(normal, w, hint)
+    }
+
+    fn approach_step(&mut self, w: &Window<D>, hint: usize, ts: f64) -> Motion {
+        let Some(ap) = self.approach.as_mut() else {
+            return self.m;
+        };
+        ap.done += 1;
+        let next = if ap.done >= ap.periods {
+            let s = ap.stop_s_mm;
+            self.approach = None;
+            Motion {
+                s_mm: s,
+                v_mm_s: 0.0,
+                a_mm_s2: 0.0,
+                j_mm_s3: 0.0,
+            }
+        } else {
+            ap.quintic.at(ap.done as f64 * ts)
+        };
+        self.limit = Limit::End;
+        self.commit(next, w, hint)
+    }
+
+    /// Drops a committed approach whose stop is no longer a stop (the window
+    /// grew past it, or a hold was cleared); the generator carries on from the
+    /// approach's current state.
+    pub fn revise(&mut self, w: &Window<D>) {
+        if let Some(ap) = self.approach {
+            let hint = w.local(self.at).unwrap_or(0);
+            let still = w.next_stop_after(self.m.s_mm, hint).is_some_and(|(k, s)| {
+                s == ap.stop_s_mm && (w.node(k).is_stop() || k + 1 == w.len())
+            });
+            if !still {
+                self.approach = None;
+            }
+        }
+        self.stop_cache = None;
+    }
+
+    /// Tangential acceleration and jerk for a final approach into the stop at
+    /// `stop_s`: what every direction can take after the centripetal
+    /// acceleration of the tightest node on the way at the current speed.
+    fn approach_limits(
+        &self,
+        w: &Window<D>,
+        limits: &Limits<D>,
+        hint: usize,
+        stop_s: f64,
+    ) -> (f64, f64) {
+        let sh = limits.shares;
+        let v2 = self.m.v_mm_s * self.m.v_mm_s;
+        let mut a_t = f64::INFINITY;
+        let mut j_t = f64::INFINITY;
+        let mut k = w.interval(self.m.s_mm, hint);
+        while k < w.len() {
+            let n = w.node(k);
+            for i in 0..D {
+                let t = n.tangent[i].abs().max(1e-12);
+                let centripetal = n.curvature[i].abs() * v2;
+                let a_axis = 0.9 * sh.accel_envelope * limits.accel_mm_s2[i];
+                a_t = a_t.min((a_axis - centripetal).max(0.25 * a_axis) / t);
+                j_t = j_t
+                    .min((1.0 - sh.jerk_curvature - sh.jerk_coupling) * limits.jerk_mm_s3[i] / t);
+            }
+            if n.s_mm > stop_s {
+                break;
+            }
+            k += 1;
+        }
+        (a_t, j_t)
+    }
+
+    fn commit(&mut self, next: Motion, w: &Window<D>, hint: usize) -> Motion {
+        self.m = next;
+        let k = w.interval(next.s_mm, hint);
+        self.at = w.first_index() + k as u64;
+        next
+    }
+
+    /// Distance to a stop within which the quintic approach is considered.
+    fn approach_check_distance(&self, limits: &Limits<D>) -> f64 {
+        let a_t = 0.25 * 0.9 * limits.shares.accel_envelope * limits.min_accel();
+        let j_t = predicted_jerk(limits);
+        let v = self.m.v_mm_s + self.m.a_mm_s2.max(0.0).powi(2) / (2.0 * j_t);
+        2.0 * (v * v / a_t + v * (2.0 * a_t / j_t)) + 1.0
+    }
+
+    fn approach_fits_envelope(
+        &self,
+        q: &Quintic,
+        n: u32,
+        w: &Window<D>,
+        hint: usize,
+        ts: f64,
+    ) -> bool {
+        let mut k = hint;
+        for i in 1..n {
+            let m = q.at(i as f64 * ts);
+            k = w.interval(m.s_mm, k);
+            if m.v_mm_s > w.envelope_at(m.s_mm, k) * (1.0 + 1e-9) + 1e-9 {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn next_stop(&mut self, w: &Window<D>, hint: usize) -> Option<(usize, f64)> {
+        if let Some((version, index, s)) = self.stop_cache
+            && version == w.version()
+            && s > self.m.s_mm
+            && let Some(local) = w.local(index)
+        {
+            return Some((local, s));
+        }
+        let found = w.next_stop_after(self.m.s_mm, hint);
+        self.stop_cache = found.map(|(k, s)| (w.version(), w.first_index() + k as u64, s));
+        found
+    }
+
+    /// The largest jerk for this period that keeps every constraint.
+    fn normal_step(&mut self, w: &Window<D>, limits: &Limits<D>, hint: usize) -> Motion {
+        let ts = limits.period_s;
+        let m = self.m;
+        let share_a = limits.shares.accel_generator;
+        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m);
+        let (jlo, jhi) = if jlo <= jhi {
+            (jlo, jhi)
+        } else {
+            self.stats.infeasible_jerk += 1;
+            let mid = 0.5 * (jlo + jhi);
+            (mid, mid)
+        };
+        let kin = |j: f64| Motion {
+            s_mm: m.s_mm + ts * (m.v_mm_s + ts * (0.5 * m.a_mm_s2 + ts * j / 6.0)),
+            v_mm_s: m.v_mm_s + ts * (m.a_mm_s2 + 0.5 * ts * j),
+            a_mm_s2: m.a_mm_s2 + ts * j,
+            j_mm_s3: j,
+        };
+        let (lo_now, hi_now) = self.accel_interval(w, limits, hint, m.s_mm, m.v_mm_s, share_a);
+        if lo_now > hi_now {
+            self.stats.excursions += 1;
+        }
+        let j_pred = predicted_jerk(limits);
+        let a_pred = predicted_braking(limits);
+        // Look-ahead the braking test needs: the farthest a ramp-down and a
+        // ramp-up of braking can reach from any candidate state.
+        let v_top = m.v_mm_s + m.a_mm_s2.abs() * ts + jhi.abs().max(jlo.abs()) * ts * ts;
+        let a_top = m.a_mm_s2.abs() + jhi.abs().max(jlo.abs()) * ts;
+        let vp_top = v_top + a_top * a_top / (2.0 * j_pred);
+        let horizon =
+            v_top * ts + vp_top * (a_top / j_pred) + vp_top * (a_pred + a_top) / j_pred + 1e-9;
+        self.fill_scratch(w, hint, m.s_mm, m.s_mm + v_top * ts + horizon);
+
+        let lower_ok = |me: &Self, n: &Motion| {
+            if n.v_mm_s < 0.0 {
+                return false;
+            }
+            let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
+            lo > hi || lo > 0.0 || n.a_mm_s2 >= lo
+        };
+        let upper_ok = |me: &Self, n: &Motion| {
+            let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
+            if lo > hi {
+                if n.a_mm_s2 > 0.0 {
+                    return false;
+                }
+            } else if n.a_mm_s2 > hi {
+                return false;
+            }
+            let (vp, sp) = if n.a_mm_s2 > 0.0 {
+                let tr = n.a_mm_s2 / j_pred;
+                (
+                    n.v_mm_s + n.a_mm_s2 * n.a_mm_s2 / (2.0 * j_pred),
+                    n.s_mm + tr * (n.v_mm_s + tr * (0.5 * n.a_mm_s2 - j_pred * tr / 6.0)),
+                )
+            } else {
+                (n.v_mm_s, n.s_mm)
+            };
+            let reach = vp * (a_pred + n.a_mm_s2.min(0.0)).max(0.0) / j_pred;
+            vp <= me.envelope_window(w, hint, sp, reach)
+        };
+
+        // Smallest jerk that keeps the lower constraints (speed >= 0, braking
+        // within the per-axis bounds).
+        let mut j_low = jlo;
+        if !lower_ok(self, &kin(j_low)) {
+            if lower_ok(self, &kin(jhi)) {
+                let (mut a, mut b) = (jlo, jhi);
+                for _ in 0..40 {
+                    let mid = 0.5 * (a + b);
+                    if lower_ok(self, &kin(mid)) {
+                        b = mid;
+                    } else {
+                        a = mid;
+                    }
+                }
+                j_low = b;
+            } else {
+                j_low = jhi;
+            }
+        }
+        let j = if upper_ok(self, &kin(jhi)) {
+            jhi
+        } else if !upper_ok(self, &kin(j_low)) {
+            j_low
+        } else {
+            let (mut a, mut b) = (j_low, jhi);
+            for _ in 0..40 {
+                let mid = 0.5 * (a + b);
+                if upper_ok(self, &kin(mid)) {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+                if b - a <= 1e-9 * (jhi - j_low).abs() {
+                    break;
+                }
+            }
+            a
+        };
+        let next = kin(j);
+        self.limit = self.classify(w, hint, &next, j, jhi);
+        next
+    }
+
+    fn classify(&self, w: &Window<D>, hint: usize, next: &Motion, j: f64, jhi: f64) -> Limit {
+        let k = w.interval(next.s_mm, hint);
+        let node = w.node(k);
+        let cap = node.v_limit_mm_s.min(node.feed_mm_s * w.feed_scale());
+        if next.v_mm_s >= 0.999 * cap {
+            if node.feed_mm_s * w.feed_scale() <= node.v_limit_mm_s {
+                Limit::Commanded
+            } else {
+                node.limit
+            }
+        } else if j < jhi && next.a_mm_s2 < 0.0 {
+            Limit::Acceleration
+        } else if j >= jhi {
+            Limit::Jerk
+        } else {
+            Limit::Acceleration
+        }
+    }
+
+    /// Tangential jerk interval at state `m`, over both nodes of its interval.
+    fn jerk_interval(
+        &self,
+        w: &Window<D>,
+        limits: &Limits<D>,
+        hint: usize,
+        m: Motion,
+    ) -> (f64, f64) {
+        let k = w.interval(m.s_mm, hint);
+        let share = limits.shares.accel_generator;
+        let (mut lo, mut hi) = jerk_bounds(w.node(k), m.v_mm_s, m.a_mm_s2, limits, share);
+        if k + 1 < w.len() {
+            let (l, h) = jerk_bounds(w.node(k + 1), m.v_mm_s, m.a_mm_s2, limits, share);
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        (lo, hi)
+    }
+
+    /// Tangential acceleration interval at arc length `s` and speed `v`, over both
+    /// nodes of the interval holding `s`.
+    fn accel_interval(
+        &self,
+        w: &Window<D>,
+        limits: &Limits<D>,
+        hint: usize,
+        s: f64,
+        v: f64,
+        share: f64,
+    ) -> (f64, f64) {
+        let k = w.interval(s, hint);
+        let (mut lo, mut hi) = accel_bounds(w.node(k), v, limits, share);
+        if k + 1 < w.len() {
+            let (l, h) = accel_bounds(w.node(k + 1), v, limits, share);
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        (lo, hi)
+    }
+
+    /// Collects the running minimum of the envelope over the nodes in (s, until].
+    fn fill_scratch(&mut self, w: &Window<D>, hint: usize, s: f64, until: f64) {
+        self.scratch.clear();
+        let mut k = w.interval(s, hint) + 1;
+        let mut min = f64::INFINITY;
+        while k < w.len() {
+            let n = w.node(k);
+            min = min.min(n.envelope_mm_s);
+            self.scratch.push((n.s_mm, min));
+            if n.s_mm > until {
+                break;
+            }
+            k += 1;
+        }
+    }
+
+    /// The lowest envelope over [sp, sp + reach]: at both ends (interpolated) and
+    /// at every node in between (and every node passed since the current state).
+    fn envelope_window(&self, w: &Window<D>, hint: usize, sp: f64, reach: f64) -> f64 {
+        let end = sp + reach;
+        let mut e = w.envelope_at(sp, hint).min(w.envelope_at(end, hint));
+        let idx = self.scratch.partition_point(|&(s, _)| s <= end);
+        if idx > 0 {
+            e = e.min(self.scratch[idx - 1].1);
+        }
+        e
+    }
+}
+
+/// The jerk the braking look-ahead assumes is available for ramping the
+/// acceleration: the tangential share left after the curvature terms.
+fn predicted_jerk<const D: usize>(limits: &Limits<D>) -> f64 {
+    let s = limits.shares;
+    (1.0 - s.jerk_curvature - s.jerk_coupling).max(0.1) * limits.min_jerk()
+}
+
+/// The braking the look-ahead assumes it must ramp up to.
+fn predicted_braking<const D: usize>(limits: &Limits<D>) -> f64 {
+    let s = limits.shares;
+    // The envelope brakes at up to this along any direction (|T_i| <= 1, and a
+    // diagonal direction can brake at up to sqrt(D) times an axis' limit).
+    s.accel_envelope * limits.min_accel() * (D as f64).sqrt()
+}

@@ -1,0 +1,514 @@
+//! The look-ahead window: the path ahead as a table of nodes along arc length,
+//! each with the local geometry, the speed the hard limits allow there, and the
+//! envelope: the highest speed from which the machine can still meet every later
+//! node's limit and come to rest at the end of what it has seen.
+
+use std::collections::VecDeque;
+
+use kerf_geom::Point;
+
+use crate::limits::Limits;
+
+/// What limits the speed at a node (or, for a sample, the generator right now).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Limit {
+    /// The programmed feed (times the override).
+    Commanded,
+    /// An axis' velocity limit.
+    Velocity,
+    /// The chord tolerance at the sample period.
+    Chord,
+    /// An axis' acceleration limit (centripetal, or braking for what is ahead).
+    Acceleration,
+    /// An axis' jerk limit (change of curvature, or rounding an acceleration change).
+    Jerk,
+    /// A corner: an exact stop, a blend, or a step in curvature.
+    Corner,
+    /// The end of the known path (program end, or the end of the look-ahead).
+    End,
+}
+
+impl Limit {
+    pub fn name(self) -> &'static str {
+        match self {
+            Limit::Commanded => "commanded",
+            Limit::Velocity => "velocity",
+            Limit::Chord => "chord",
+            Limit::Acceleration => "acceleration",
+            Limit::Jerk => "jerk",
+            Limit::Corner => "corner",
+            Limit::End => "end",
+        }
+    }
+}
+
+/// One point of the path ahead.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node<const D: usize> {
+    /// Arc length from the start of the program, mm.
+    pub s_mm: f64,
+    /// Unit tangent dC/ds.
+    pub tangent: Point<D>,
+    /// Curvature vector d²C/ds², 1/mm.
+    pub curvature: Point<D>,
+    /// d³C/ds³, 1/mm².
+    pub curvature_rate: Point<D>,
+    /// Highest speed the hard limits allow here, mm/s (0: stop here).
+    pub v_limit_mm_s: f64,
+    /// Which hard limit set `v_limit_mm_s`.
+    pub limit: Limit,
+    /// The programmed feed here, mm/s (before override).
+    pub feed_mm_s: f64,
+    /// The envelope, mm/s: see the module comment.
+    pub envelope_mm_s: f64,
+    /// Braking the envelope assumes from this node to the next, mm/s²: between
+    /// two nodes the envelope is min(cap, braking parabola back from the next).
+    pub braking_mm_s2: f64,
+    /// A stop the operator asked for (feed hold, abort), not part of the program.
+    pub hold: bool,
+}
+
+impl<const D: usize> Node<D> {
+    /// A node on a straight line (no curvature).
+    pub fn straight(s_mm: f64, tangent: Point<D>, feed_mm_s: f64) -> Self {
+        Self {
+            s_mm,
+            tangent,
+            curvature: Point::zeros(),
+            curvature_rate: Point::zeros(),
+            v_limit_mm_s: f64::INFINITY,
+            limit: Limit::Commanded,
+            feed_mm_s,
+            envelope_mm_s: 0.0,
+            braking_mm_s2: 0.0,
+            hold: false,
+        }
+    }
+
+    /// Whether the machine must be at rest here.
+    pub fn is_stop(&self) -> bool {
+        self.v_limit_mm_s <= 0.0
+    }
+}
+
+/// Per-axis bounds on tangential acceleration at a node for speed `v`, with
+/// `share` of each axis' acceleration limit: the interval of `a` for which every
+/// axis satisfies |T_i a + K_i v²| <= share A_i and the coupling jerk term
+/// 3 |K_i| v |a| stays within its share of J_i. Empty (lo > hi) when the
+/// centripetal part alone exceeds the limit.
+pub fn accel_bounds<const D: usize>(
+    node: &Node<D>,
+    v: f64,
+    limits: &Limits<D>,
+    share: f64,
+) -> (f64, f64) {
+    let x = v * v;
+    let mut lo = f64::NEG_INFINITY;
+    let mut hi = f64::INFINITY;
+    for i in 0..D {
+        let a_max = share * limits.accel_mm_s2[i];
+        let t = node.tangent[i];
+        let c = node.curvature[i] * x;
+        if t.abs() < 1e-12 {
+            if c.abs() > a_max {
+                return (f64::INFINITY, f64::NEG_INFINITY);
+            }
+        } else {
+            let (mut l, mut h) = ((-a_max - c) / t, (a_max - c) / t);
+            if t < 0.0 {
+                std::mem::swap(&mut l, &mut h);
+            }
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        let k = node.curvature[i].abs() * v;
+        if k > 0.0 {
+            let b = limits.shares.jerk_coupling * limits.jerk_mm_s3[i] / (3.0 * k);
+            lo = lo.max(-b);
+            hi = hi.min(b);
+        }
+    }
+    (lo, hi)
+}
+
+/// Per-axis bounds on tangential jerk at a node for speed `v` and tangential
+/// acceleration `a`: every axis' jerk T_i j + 3 K_i v a + K'_i v³ within ±J_i.
+pub fn jerk_bounds<const D: usize>(
+    node: &Node<D>,
+    v: f64,
+    a: f64,
+    limits: &Limits<D>,
+    share: f64,
+) -> (f64, f64) {
+    let mut lo = f64::NEG_INFINITY;
+    let mut hi = f64::INFINITY;
+    for i in 0..D {
+        let j_max = share * limits.jerk_mm_s3[i];
+        let t = node.tangent[i];
+        let c = 3.0 * node.curvature[i] * v * a + node.curvature_rate[i] * v * v * v;
+        if t.abs() < 1e-12 {
+            continue;
+        }
+        let (mut l, mut h) = ((-j_max - c) / t, (j_max - c) / t);
+        if t < 0.0 {
+            std::mem::swap(&mut l, &mut h);
+        }
+        lo = lo.max(l);
+        hi = hi.min(h);
+    }
+    (lo, hi)
+}
+
+/// The nodes ahead, oldest first, with the envelope kept up to date as nodes
+/// arrive. The last node is always treated as a stop: the planner never commits
+/// to a speed it could not brake from within what it has seen.
+#[derive(Debug, Clone)]
+pub struct Window<const D: usize> {
+    nodes: VecDeque<Node<D>>,
+    /// Global index of `nodes[0]` (nodes are numbered from the program start).
+    first: u64,
+    /// Feed override as a fraction (1.0 = 100%).
+    feed_scale: f64,
+    /// Bumped on every change of nodes or envelope, so readers can keep caches.
+    version: u64,
+}
+
+impl<const D: usize> Default for Window<D> {
+    fn default() -> Self {
+        Self {
+            nodes: VecDeque::new(),
+            first: 0,
+            feed_scale: 1.0,
+            version: 0,
+        }
+    }
+}
+
+impl<const D: usize> Window<D> {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Global index of the first node held.
+    pub fn first_index(&self) -> u64 {
+        self.first
+    }
+
+    /// The node with global index `index`, if held.
+    pub fn get(&self, index: u64) -> Option<&Node<D>> {
+        index
+            .checked_sub(self.first)
+            .and_then(|i| self.nodes.get(i as usize))
+    }
+
+    pub fn last(&self) -> Option<&Node<D>> {
+        self.nodes.back()
+    }
+
+    /// Global index of the last node.
+    pub fn last_index(&self) -> Option<u64> {
+        (!self.nodes.is_empty()).then(|| self.first + self.nodes.len() as u64 - 1)
+    }
+
+    /// Arc length of the last node: how far the planner can see.
+    pub fn horizon_mm(&self) -> f64 {
+        self.nodes.back().map_or(0.0, |n| n.s_mm)
+    }
+
+    pub fn feed_scale(&self) -> f64 {
+        self.feed_scale
+    }
+
+    /// Changes whenever nodes are added, removed or their envelope recomputed.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// Appends nodes (arc length non-decreasing) and updates the envelope.
+    pub fn extend(&mut self, nodes: impl IntoIterator<Item = Node<D>>, limits: &Limits<D>) {
+        let old_last = self.nodes.len().checked_sub(1);
+        for n in nodes {
+            debug_assert!(self.nodes.back().is_none_or(|b| n.s_mm >= b.s_mm));
+            self.nodes.push_back(n);
+        }
+        if self.nodes.is_empty() {
+            return;
+        }
+        self.backward_pass(old_last, limits);
+    }
+
+    /// Changes the feed override and recomputes the whole envelope.
+    pub fn set_feed_scale(&mut self, scale: f64, limits: &Limits<D>) {
+        self.feed_scale = scale;
+        self.backward_pass(None, limits);
+    }
+
+    /// Drops the nodes before global index `keep_from`.
+    pub fn drop_before(&mut self, keep_from: u64) {
+        while self.first < keep_from && self.nodes.len() > 1 {
+            self.nodes.pop_front();
+            self.first += 1;
+            self.version += 1;
+        }
+    }
+
+    /// Recomputes the envelope backwards from the last node. `unchanged_until`:
+    /// nodes up to this local index existed before and only the end condition
+    /// changed, so the pass stops where the envelope no longer rises.
+    fn backward_pass(&mut self, unchanged_until: Option<usize>, limits: &Limits<D>) {
+        self.version += 1;
+        let n = self.nodes.len();
+        let share = limits.shares.accel_envelope;
+        let last = n - 1;
+        self.nodes[last].envelope_mm_s = 0.0;
+        // Stop nodes have zero envelope whatever follows them.
+        for k in (0..last).rev() {
+            let x_next = self.nodes[k + 1].envelope_mm_s.powi(2);
+            let node = &self.nodes[k];
+            let ds = self.nodes[k + 1].s_mm - node.s_mm;
+            let v_cap = node
+                .v_limit_mm_s
+                .min(node.feed_mm_s * self.feed_scale)
+                .max(0.0);
+            let x = max_feasible_x(node, v_cap * v_cap, x_next, ds, limits, share);
+            let env = x.sqrt();
+            let (lo, _) = accel_bounds(node, env, limits, share);
+            let braking = if lo.is_finite() { (-lo).max(0.0) } else { 0.0 };
+            let old = self.nodes[k].envelope_mm_s;
+            self.nodes[k].envelope_mm_s = env;
+            self.nodes[k].braking_mm_s2 = braking;
+            if let Some(u) = unchanged_until
+                && k < u
+                && env == old
+            {
+                break;
+            }
+        }
+    }
+
+    /// Envelope at arc length `s`, starting the search at local index `hint`.
+    /// Between two nodes it is the lower of the speed caps (x = v² interpolated
+    /// linearly) and the braking parabola back from the next node.
+    pub fn envelope_at(&self, s: f64, hint: usize) -> f64 {
+        let k = self.interval(s, hint);
+        let a = &self.nodes[k];
+        match self.nodes.get(k + 1) {
+            Some(b) if b.s_mm > a.s_mm => {
+                let f = ((s - a.s_mm) / (b.s_mm - a.s_mm)).clamp(0.0, 1.0);
+                let cap = |n: &Node<D>| {
+                    n.v_limit_mm_s
+                        .min(n.feed_mm_s * self.feed_scale)
+                        .max(0.0)
+                        .powi(2)
+                };
+                let x_cap = cap(a) * (1.0 - f) + cap(b) * f;
+                let x_brake =
+                    b.envelope_mm_s.powi(2) + 2.0 * a.braking_mm_s2 * (b.s_mm - s).max(0.0);
+                let x_node = a.envelope_mm_s.powi(2).max(b.envelope_mm_s.powi(2));
+                x_cap.min(x_brake).min(x_node).max(0.0).sqrt()
+            }
+            Some(b) => a.envelope_mm_s.min(b.envelope_mm_s),
+            None => a.envelope_mm_s,
+        }
+    }
+
+    /// Local index k of the interval [nodes[k], nodes[k+1]] holding `s` (the last
+    /// node if `s` is beyond it), searching forward from `hint`.
+    pub fn interval(&self, s: f64, hint: usize) -> usize {
+        let n = self.nodes.len();
+        let mut k = hint.min(n.saturating_sub(1));
+        while k > 0 && self.nodes[k].s_mm > s {
+            k -= 1;
+        }
+        while k + 1 < n && self.nodes[k + 1].s_mm <= s {
+            k += 1;
+        }
+        // At a node repeated at the same s, stay on the first of them: both are
+        // checked as the interval's ends.
+        k
+    }
+
+    /// Inserts an operator stop (feed hold) at arc length `s` (between the
+    /// nodes around it, with their geometry interpolated) and recomputes the
+    /// envelope. Returns false if `s` is beyond the last node.
+    pub fn insert_hold(&mut self, s: f64, hint: usize, limits: &Limits<D>) -> bool {
+        let Some(last) = self.nodes.back() else {
+            return false;
+        };
+        if s >= last.s_mm {
+            return false;
+        }
+        let k = self.interval(s, hint);
+        let a = &self.nodes[k];
+        let b = &self.nodes[k + 1];
+        let f = if b.s_mm > a.s_mm {
+            ((s - a.s_mm) / (b.s_mm - a.s_mm)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let mut node = a.clone();
+        node.s_mm = s;
+        node.tangent = (a.tangent * (1.0 - f) + b.tangent * f).normalize();
+        node.curvature = a.curvature * (1.0 - f) + b.curvature * f;
+        node.curvature_rate = a.curvature_rate * (1.0 - f) + b.curvature_rate * f;
+        node.v_limit_mm_s = 0.0;
+        node.limit = Limit::End;
+        node.hold = true;
+        self.nodes.insert(k + 1, node);
+        self.backward_pass(None, limits);
+        true
+    }
+
+    /// Removes every operator stop and recomputes the envelope.
+    pub fn clear_holds(&mut self, limits: &Limits<D>) {
+        let before = self.nodes.len();
+        self.nodes.retain(|n| !n.hold);
+        if self.nodes.len() != before && !self.nodes.is_empty() {
+            self.backward_pass(None, limits);
+        }
+    }
+
+    /// Arc length of the first stop strictly after `s` (the last node if none).
+    pub fn next_stop_after(&self, s: f64, hint: usize) -> Option<(usize, f64)> {
+        let mut k = self.interval(s, hint);
+        while k < self.nodes.len() {
+            let n = &self.nodes[k];
+            if n.s_mm > s && (n.is_stop() || k + 1 == self.nodes.len()) {
+                return Some((k, n.s_mm));
+            }
+            k += 1;
+        }
+        None
+    }
+
+    /// The node at local index `k`.
+    pub fn node(&self, k: usize) -> &Node<D> {
+        &self.nodes[k]
+    }
+
+    /// Local index from a global one.
+    pub fn local(&self, index: u64) -> Option<usize> {
+        index
+            .checked_sub(self.first)
+            .map(|i| i as usize)
+            .filter(|&i| i < self.nodes.len())
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &Node<D>> {
+        self.nodes.iter()
+    }
+}
+
+/// The largest x = v² in [0, x_cap] at `node` from which some tangential
+/// acceleration within the per-axis bounds reaches at most `x_next` after `ds`.
+fn max_feasible_x<const D: usize>(
+    node: &Node<D>,
+    x_cap: f64,
+    x_next: f64,
+    ds: f64,
+    limits: &Limits<D>,
+    share: f64,
+) -> f64 {
+    let feasible = |x: f64| {
+        let (lo, hi) = accel_bounds(node, x.sqrt(), limits, share);
+        if lo > hi {
+            return false;
+        }
+        if ds <= 0.0 {
+            return x <= x_next;
+        }
+        lo <= (x_next - x) / (2.0 * ds)
+    };
+    if feasible(x_cap) {
+        return x_cap;
+    }
+    let (mut a, mut b) = (0.0, x_cap);
+    if !feasible(0.0) {
+        return 0.0;
+    }
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if feasible(m) {
+            a = m;
+        } else {
+            b = m;
+        }
+        if b - a <= 1e-12 * b.max(1.0) {
+            break;
+        }
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type P2 = Point<2>;
+
+    fn straight_window(len: f64, feed: f64) -> (Window<2>, Limits<2>) {
+        let limits = Limits::<2>::uniform(0.001, 200.0, 2000.0, 50_000.0);
+        let t = P2::new(1.0, 0.0);
+        let mut w = Window::new();
+        w.extend(
+            (0..=100).map(|i| Node::straight(len * i as f64 / 100.0, t, feed)),
+            &limits,
+        );
+        (w, limits)
+    }
+
+    #[test]
+    fn envelope_on_a_line_is_the_braking_parabola() {
+        let (w, limits) = straight_window(100.0, 150.0);
+        let a = 2000.0 * limits.shares.accel_envelope;
+        for n in w.iter() {
+            let braking = (2.0 * a * (100.0 - n.s_mm)).sqrt();
+            let expect = braking.min(150.0);
+            assert!(
+                (n.envelope_mm_s - expect).abs() < 1e-6 * expect.max(1.0),
+                "{} vs {expect}",
+                n.envelope_mm_s
+            );
+        }
+    }
+
+    #[test]
+    fn extending_the_window_raises_the_envelope_only_near_the_old_end() {
+        let (mut w, limits) = straight_window(100.0, 150.0);
+        let before: Vec<f64> = w.iter().map(|n| n.envelope_mm_s).collect();
+        let t = P2::new(1.0, 0.0);
+        w.extend(
+            (1..=100).map(|i| Node::straight(100.0 + i as f64, t, 150.0)),
+            &limits,
+        );
+        for (i, b) in before.iter().enumerate() {
+            let e = w.node(i).envelope_mm_s;
+            assert!(e >= *b);
+            if *b >= 150.0 {
+                assert_eq!(e, *b);
+            }
+        }
+        assert!((w.node(100).envelope_mm_s - 150.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn accel_bounds_leave_only_what_centripetal_does_not_use() {
+        let limits = Limits::<2>::uniform(0.001, 200.0, 2000.0, 1e9);
+        let mut n = Node::straight(0.0, P2::new(1.0, 0.0), 100.0);
+        n.curvature = P2::new(0.0, 0.1);
+        // Centripetal on y: 0.1 * 100^2 = 1000 <= 2000; tangential along x free to ±2000.
+        let (lo, hi) = accel_bounds(&n, 100.0, &limits, 1.0);
+        assert!((lo + 2000.0).abs() < 1e-9 && (hi - 2000.0).abs() < 1e-9);
+        // Above the centripetal limit the interval is empty.
+        let (lo, hi) = accel_bounds(&n, 150.0, &limits, 1.0);
+        assert!(lo > hi);
+    }
+}
