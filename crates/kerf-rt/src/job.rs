@@ -45,6 +45,9 @@ pub struct LoopConfig {
     /// SCHED_FIFO priority for the loop thread; 0 leaves the scheduler alone.
     pub fifo_priority: i32,
     pub lock_memory: bool,
+    /// The loop sleeps until this long before each deadline, then spins on the
+    /// clock: wake-up latency traded for CPU time. 0 sleeps all the way.
+    pub spin_s: f64,
 }
 
 impl LoopConfig {
@@ -54,6 +57,7 @@ impl LoopConfig {
             lead_s: c.realtime.lead_s,
             fifo_priority: c.realtime.fifo_priority,
             lock_memory: c.realtime.lock_memory,
+            spin_s: 0.0,
         }
     }
 
@@ -521,6 +525,7 @@ fn rt_loop<B: Backend + ?Sized>(
     let shared = control.shared();
     let period_ns = cfg.period_ns();
     let period_s = period_ns as f64 * 1e-9;
+    let spin_ns = ((cfg.spin_s.max(0.0) * 1e9) as u64).min(period_ns);
     let started = Instant::now();
     let start_ns = os::now_ns();
     // Underrun holds shift the source's timestamps so that time stays one period per sample.
@@ -529,8 +534,18 @@ fn rt_loop<B: Backend + ?Sized>(
     let mut consumed: u64 = 0;
     let outcome = 'periods: loop {
         let deadline = start_ns + k * period_ns;
-        os::sleep_until_ns(deadline);
-        let woke = os::now_ns();
+        let woke = if spin_ns > 0 {
+            os::sleep_until_ns(deadline.saturating_sub(spin_ns));
+            let mut now = os::now_ns();
+            while now < deadline {
+                std::hint::spin_loop();
+                now = os::now_ns();
+            }
+            now
+        } else {
+            os::sleep_until_ns(deadline);
+            os::now_ns()
+        };
         if control.estop_requested() {
             break Outcome::EmergencyStop;
         }

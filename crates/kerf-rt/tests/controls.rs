@@ -28,6 +28,7 @@ fn cfg() -> LoopConfig {
         lead_s: 0.05,
         fifo_priority: 0,
         lock_memory: false,
+        spin_s: 0.0,
     }
 }
 

@@ -14,6 +14,7 @@ fn cfg(period_s: f64) -> LoopConfig {
         lead_s: 0.05,
         fifo_priority: 80,
         lock_memory: false,
+        spin_s: 0.0,
     }
 }
 
