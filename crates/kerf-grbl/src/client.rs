@@ -9,6 +9,7 @@
 use std::collections::VecDeque;
 
 use crate::codes::{AlarmCode, ErrorCode};
+use crate::error::Error;
 use crate::status::StatusReport;
 
 /// One line a grbl board sent, classified.
@@ -139,19 +140,6 @@ pub struct Answered<T> {
     pub result: Result<(), u8>,
 }
 
-/// Why the streamer refused a response.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum StreamError {
-    #[error("the board answered '{0}' but no line is waiting for an answer")]
-    UnexpectedResponse(String),
-    #[error("line {index} has {bytes} bytes, more than the board's {capacity}-byte receive buffer")]
-    LineTooLong {
-        index: usize,
-        bytes: usize,
-        capacity: usize,
-    },
-}
-
 /// Character counting over a queue of lines, each with a tag (the caller's:
 /// a source line number, an index).
 #[derive(Debug, Clone)]
@@ -205,14 +193,14 @@ impl<T: Clone> Streamer<T> {
 
     /// The next line to write, if it fits now. Call [`Streamer::sent`] after
     /// writing it. An oversize line is an error unless allowed.
-    pub fn next_to_send(&self) -> Result<Option<&[u8]>, StreamError> {
+    pub fn next_to_send(&self) -> Result<Option<&[u8]>, Error> {
         let Some((bytes, _)) = self.pending.front() else {
             return Ok(None);
         };
         let n = bytes.len();
         if n > self.capacity {
             if !self.allow_oversize {
-                return Err(StreamError::LineTooLong {
+                return Err(Error::LineTooLong {
                     index: self.sent_lines,
                     bytes: n,
                     capacity: self.capacity,
@@ -235,14 +223,14 @@ impl<T: Clone> Streamer<T> {
 
     /// Feeds one board message; returns the line it answered, if it was a
     /// response.
-    pub fn on_message(&mut self, msg: &BoardMessage) -> Result<Option<Answered<T>>, StreamError> {
+    pub fn on_message(&mut self, msg: &BoardMessage) -> Result<Option<Answered<T>>, Error> {
         let result = match msg {
             BoardMessage::Ok => Ok(()),
             BoardMessage::Error(n) => Err(*n),
             _ => return Ok(None),
         };
         let Some((bytes, tag)) = self.in_flight.pop_front() else {
-            return Err(StreamError::UnexpectedResponse(match msg {
+            return Err(Error::UnexpectedResponse(match msg {
                 BoardMessage::Ok => "ok".into(),
                 _ => "error".into(),
             }));
@@ -250,6 +238,11 @@ impl<T: Clone> Streamer<T> {
         self.in_flight_bytes -= bytes;
         self.answered_lines += 1;
         Ok(Some(Answered { tag, result }))
+    }
+
+    /// The tag of the line [`Streamer::next_to_send`] returns.
+    pub fn pending_tag(&self) -> Option<&T> {
+        self.pending.front().map(|(_, t)| t)
     }
 
     /// Forgets everything in flight and pending (after a board reset).

@@ -5,6 +5,7 @@
 //! socket.
 //!
 //! Modules:
+//! - [`error`]: the crate's error type.
 //! - [`codes`]: grbl's `error:N` and `ALARM:N` numbers.
 //! - [`realtime`]: the realtime command bytes and the override arithmetic.
 //! - [`splitter`]: server side, bytes in, realtime commands and lines out;
@@ -20,12 +21,15 @@
 //! - [`number`]: grbl's number printing and reading.
 //! - [`client`]: board messages and the character-counting streamer.
 //! - [`words`]: grbl's G-code word reader.
+//! - [`link`]: IO: streaming to a board over a serial port or a socket.
 //! - [`fake`]: a fake grbl 1.1h board (state machine and a serial runner).
 
 pub mod client;
 pub mod codes;
 pub mod command;
+pub mod error;
 pub mod fake;
+pub mod link;
 pub mod number;
 pub mod realtime;
 pub mod response;
@@ -34,9 +38,10 @@ pub mod splitter;
 pub mod status;
 pub mod words;
 
-pub use client::{Answered, BoardMessage, LineReader, StreamError, Streamer};
+pub use client::{Answered, BoardMessage, LineReader, Streamer};
 pub use codes::{AlarmCode, ErrorCode};
 pub use command::{LineKind, SystemCommand, classify};
+pub use error::{Error, Result};
 pub use realtime::{Overrides, Realtime};
 pub use settings::Settings;
 pub use splitter::{Input, InputSplitter, LineError, RxBuffer, SplitMode, SplitterConfig};

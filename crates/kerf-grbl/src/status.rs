@@ -9,6 +9,7 @@
 //! report later if `WCO:` is in that one), and every 10th report (20th while
 //! busy). [`StatusReport::parse`] reads them on the client side.
 
+use crate::error::Error;
 use crate::number::{RPM_DECIMALS, write_axes, write_fixed, write_rate};
 use crate::realtime::Overrides;
 
@@ -335,22 +336,6 @@ pub struct StatusReport {
     pub accessories: Accessories,
 }
 
-/// Why a status report could not be read.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum StatusParseError {
-    #[error("a status report is enclosed in '<' and '>': {0:?}")]
-    NotEnclosed(String),
-    #[error("unknown machine state {0:?}")]
-    State(String),
-    #[error("field {field:?}: expected {expected}")]
-    Field {
-        field: String,
-        expected: &'static str,
-    },
-    #[error("no MPos: or WPos: field")]
-    NoPosition,
-}
-
 impl StatusReport {
     /// The report with CR LF, as grbl writes it.
     pub fn format(&self, inches: bool) -> String {
@@ -421,16 +406,21 @@ impl StatusReport {
     /// Reads a report line (with or without its line end). Fields kerf does
     /// not know are skipped, as grbl tells senders to; values beyond the
     /// third axis are ignored.
-    pub fn parse(line: &str) -> Result<Self, StatusParseError> {
+    pub fn parse(line: &str) -> Result<Self, Error> {
         let line = line.trim_end_matches(['\r', '\n']);
         let inner = line
             .strip_prefix('<')
             .and_then(|l| l.strip_suffix('>'))
-            .ok_or_else(|| StatusParseError::NotEnclosed(line.chars().take(64).collect()))?;
+            .ok_or_else(|| {
+                Error::Status(format!(
+                    "a status report is enclosed in '<' and '>': {:?}",
+                    line.chars().take(64).collect::<String>()
+                ))
+            })?;
         let mut fields = inner.split('|');
         let state_text = fields.next().unwrap_or("");
         let state = MachineState::parse(state_text)
-            .ok_or_else(|| StatusParseError::State(state_text.into()))?;
+            .ok_or_else(|| Error::Status(format!("unknown machine state {state_text:?}")))?;
         let mut report = StatusReport {
             state,
             position: Position::Machine([0.0; 3]),
@@ -446,9 +436,9 @@ impl StatusReport {
         let mut have_position = false;
         for field in fields {
             let (name, value) = field.split_once(':').unwrap_or((field, ""));
-            let bad = |expected| StatusParseError::Field {
-                field: field.chars().take(64).collect(),
-                expected,
+            let bad = |expected: &str| {
+                let f: String = field.chars().take(64).collect();
+                Error::Status(format!("field {f:?}: expected {expected}"))
             };
             match name {
                 "MPos" => {
@@ -514,7 +504,7 @@ impl StatusReport {
             }
         }
         if !have_position {
-            return Err(StatusParseError::NoPosition);
+            return Err(Error::Status("no MPos: or WPos: field".into()));
         }
         Ok(report)
     }

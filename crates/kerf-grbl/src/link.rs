@@ -1,0 +1,391 @@
+//! Driving a grbl board over a byte stream: the grbl backend's and `kerf
+//! send`'s shared sender.
+//!
+//! [`Link`] wraps anything that reads and writes (a serial port opened by
+//! [`open_serial`], a pseudo-terminal, a TCP socket) and runs grbl's
+//! character-counting protocol with [`Streamer`]: it waits for the banner,
+//! checks the board is idle, streams the lines with never more unanswered
+//! bytes than the board's receive buffer, polls status at 5 Hz and relays it,
+//! passes the operator's realtime commands through at once, stops at the
+//! first `error:N` (feed hold, then a soft reset to flush what the board
+//! still buffers) or `ALARM:N`, and waits for Idle at the end. The port's
+//! read timeout should be short (a few milliseconds): the loop polls.
+
+use std::collections::VecDeque;
+use std::io::{ErrorKind, Read, Write};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use crate::client::{BoardMessage, LineReader, Streamer};
+use crate::error::{Error, Result};
+use crate::realtime::Realtime;
+use crate::status::{MachineState, StatusReport};
+
+/// One line to stream, with the program line it came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ProgramLine {
+    pub text: String,
+    pub source_line: u32,
+}
+
+/// How [`Link`] streams.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkOptions {
+    /// The board's receive buffer (grbl: 128).
+    pub rx_buffer_bytes: usize,
+    /// Time between `?` polls (grbl recommends at most 5 Hz).
+    pub status_interval: Duration,
+    /// How long to wait for the banner before (and after) a soft reset.
+    pub banner_timeout: Duration,
+    /// No byte from the board for this long (while polling) is an error.
+    pub silence_timeout: Duration,
+    /// Send lines longer than the receive buffer alone (kerfd takes them;
+    /// a real grbl would refuse them anyway).
+    pub allow_oversize_lines: bool,
+    /// Append `G4 P0.01` so the last answer comes only when the motion is
+    /// done (grbl's synchronisation idiom), then wait for Idle.
+    pub sync_at_end: bool,
+}
+
+impl Default for LinkOptions {
+    fn default() -> Self {
+        Self {
+            rx_buffer_bytes: 128,
+            status_interval: Duration::from_millis(200),
+            banner_timeout: Duration::from_millis(2500),
+            silence_timeout: Duration::from_secs(10),
+            allow_oversize_lines: false,
+            sync_at_end: true,
+        }
+    }
+}
+
+/// What happened while streaming, for progress bars and logs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// Line `index` (0-based into the program lines) was written.
+    Sent {
+        index: usize,
+    },
+    /// Line `index` was answered `ok`.
+    Acknowledged {
+        index: usize,
+        source_line: u32,
+    },
+    Status(StatusReport),
+    /// `[MSG:...]` and other lines the board pushed.
+    Message(String),
+    /// An operator's realtime command went out.
+    Realtime(Realtime),
+}
+
+/// What a finished job reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub lines: usize,
+    /// Most unanswered bytes at any time (never above the receive buffer).
+    pub peak_in_flight_bytes: usize,
+    /// The board's last status (Idle at the end of a job).
+    pub final_status: Option<StatusReport>,
+    pub elapsed: Duration,
+}
+
+/// Opens a serial port for a grbl board (8N1, no flow control), with a
+/// short read timeout for polling.
+pub fn open_serial(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>> {
+    serialport::new(path, baud)
+        .timeout(Duration::from_millis(2))
+        .open()
+        .map_err(|source| Error::Port {
+            port: path.to_string(),
+            source,
+        })
+}
+
+/// A grbl board on a byte stream. See the module documentation.
+pub struct Link<P> {
+    port: P,
+    options: LinkOptions,
+    reader: LineReader,
+    /// Board lines read but not yet handled.
+    inbox: VecDeque<String>,
+    last_wco: [f64; 3],
+    last_status: Option<StatusReport>,
+    last_byte_at: Instant,
+}
+
+/// The tag of a streamed line: its index, or None for kerf's own sync line.
+type Tag = Option<usize>;
+
+impl<P: Read + Write> Link<P> {
+    pub fn new(port: P, options: LinkOptions) -> Self {
+        Self {
+            port,
+            options,
+            reader: LineReader::default(),
+            inbox: VecDeque::new(),
+            last_wco: [0.0; 3],
+            last_status: None,
+            last_byte_at: Instant::now(),
+        }
+    }
+
+    pub fn into_inner(self) -> P {
+        self.port
+    }
+
+    /// The last `WCO:` the board reported (grbl sends it now and then).
+    pub fn last_wco(&self) -> [f64; 3] {
+        self.last_wco
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> Result<()> {
+        self.port.write_all(bytes)?;
+        self.port.flush().or_else(|e| {
+            if e.kind() == ErrorKind::Other {
+                Ok(())
+            } else {
+                Err(e)
+            }
+        })?;
+        Ok(())
+    }
+
+    /// Reads what is there (waiting at most the port's timeout) into the
+    /// inbox.
+    fn pump(&mut self) -> Result<()> {
+        let mut buf = [0u8; 1024];
+        match self.port.read(&mut buf) {
+            Ok(0) => Ok(()),
+            Ok(n) => {
+                self.last_byte_at = Instant::now();
+                let mut lines = Vec::new();
+                self.reader.feed(&buf[..n], &mut lines);
+                self.inbox.extend(lines);
+                Ok(())
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(())
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn next_message(&mut self) -> Option<BoardMessage> {
+        let line = self.inbox.pop_front()?;
+        let msg = BoardMessage::parse(&line);
+        if let BoardMessage::Status(r) = &msg {
+            if let Some(w) = r.wco_mm {
+                self.last_wco = w;
+            }
+            self.last_status = Some((**r).clone());
+        }
+        Some(msg)
+    }
+
+    fn wait_banner(&mut self, timeout: Duration) -> Result<bool> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            self.pump()?;
+            while let Some(msg) = self.next_message() {
+                if matches!(msg, BoardMessage::Welcome { .. }) {
+                    return Ok(true);
+                }
+            }
+        }
+        Ok(false)
+    }
+
+    /// Waits for the banner (a board that resets when its port opens sends
+    /// one); without one in time, sends a soft reset and waits again.
+    pub fn connect(&mut self) -> Result<()> {
+        if self.wait_banner(self.options.banner_timeout)? {
+            return Ok(());
+        }
+        self.write(&[Realtime::SoftReset.byte()])?;
+        if self.wait_banner(self.options.banner_timeout)? {
+            return Ok(());
+        }
+        Err(Error::NoBanner {
+            seconds: self.options.banner_timeout.as_secs_f64() * 2.0,
+        })
+    }
+
+    /// Sends `?` and waits for the report.
+    pub fn status(&mut self, timeout: Duration) -> Result<StatusReport> {
+        self.write(b"?")?;
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            self.pump()?;
+            while let Some(msg) = self.next_message() {
+                if let BoardMessage::Status(r) = msg {
+                    return Ok(*r);
+                }
+            }
+        }
+        Err(Error::Silent {
+            seconds: timeout.as_secs_f64(),
+        })
+    }
+
+    /// Sends one realtime command.
+    pub fn realtime(&mut self, command: Realtime) -> Result<()> {
+        self.write(&[command.byte()])
+    }
+
+    /// Streams a program; see the module documentation. `controls` carries
+    /// the operator's realtime commands (hold, resume, overrides, reset).
+    pub fn stream(
+        &mut self,
+        lines: &[ProgramLine],
+        controls: &Receiver<Realtime>,
+        on_event: &mut dyn FnMut(&Event),
+    ) -> Result<Summary> {
+        let started = Instant::now();
+        let status = self.status(Duration::from_secs(2))?;
+        if !matches!(status.state, MachineState::Idle | MachineState::Check) {
+            return Err(Error::NotIdle {
+                state: status.state.name(),
+            });
+        }
+        let mut streamer: Streamer<Tag> = Streamer::new(self.options.rx_buffer_bytes)
+            .allow_oversize_lines(self.options.allow_oversize_lines);
+        for (i, l) in lines.iter().enumerate() {
+            streamer.push(&l.text, Some(i));
+        }
+        if self.options.sync_at_end {
+            streamer.push("G4P0.01", None);
+        }
+        let source = |tag: &Tag| tag.and_then(|i| lines.get(i)).map(|l| l.source_line);
+        let mut last_answered_line = 0u32;
+        let mut next_poll = Instant::now();
+        let mut waiting_idle_since: Option<Instant> = None;
+        self.last_byte_at = Instant::now();
+        loop {
+            while let Ok(rt) = controls.try_recv() {
+                self.realtime(rt)?;
+                on_event(&Event::Realtime(rt));
+                if rt == Realtime::SoftReset {
+                    self.wait_banner(self.options.banner_timeout)?;
+                    return Err(Error::ResetByOperator { last_answered_line });
+                }
+            }
+            while let Some(bytes) = streamer.next_to_send()? {
+                let bytes = bytes.to_vec();
+                self.write(&bytes)?;
+                if let Some(Some(index)) = streamer.pending_tag() {
+                    on_event(&Event::Sent { index: *index });
+                }
+                streamer.sent();
+            }
+            let now = Instant::now();
+            if now >= next_poll {
+                self.write(b"?")?;
+                next_poll = now + self.options.status_interval;
+            }
+            if now.duration_since(self.last_byte_at) > self.options.silence_timeout {
+                return Err(Error::Silent {
+                    seconds: self.options.silence_timeout.as_secs_f64(),
+                });
+            }
+            self.pump()?;
+            while let Some(msg) = self.next_message() {
+                match &msg {
+                    BoardMessage::Ok | BoardMessage::Error(_) => {
+                        let Some(answered) = streamer.on_message(&msg)? else {
+                            continue;
+                        };
+                        let line = source(&answered.tag);
+                        match answered.result {
+                            Ok(()) => {
+                                if let (Some(index), Some(source_line)) = (answered.tag, line) {
+                                    last_answered_line = source_line;
+                                    on_event(&Event::Acknowledged { index, source_line });
+                                }
+                            }
+                            Err(code) => {
+                                let text = answered
+                                    .tag
+                                    .and_then(|i| lines.get(i))
+                                    .map(|l| l.text.clone());
+                                self.stop_after_error();
+                                return Err(Error::BoardError {
+                                    code,
+                                    source_line: line.unwrap_or(last_answered_line),
+                                    text: text.unwrap_or_else(|| "G4P0.01".into()),
+                                });
+                            }
+                        }
+                    }
+                    BoardMessage::Alarm(code) => {
+                        let near = streamer
+                            .in_flight()
+                            .next()
+                            .and_then(source)
+                            .unwrap_or(last_answered_line);
+                        return Err(Error::Alarm {
+                            code: *code,
+                            source_line: near,
+                        });
+                    }
+                    BoardMessage::Welcome { .. } => {
+                        return Err(Error::BoardReset { last_answered_line });
+                    }
+                    BoardMessage::Status(r) => {
+                        if streamer.is_done() && r.state == MachineState::Idle {
+                            // Idle twice in a row, a poll apart: the job is over.
+                            if waiting_idle_since.is_some() {
+                                return Ok(Summary {
+                                    lines: lines.len(),
+                                    peak_in_flight_bytes: streamer.peak_in_flight_bytes(),
+                                    final_status: Some((**r).clone()),
+                                    elapsed: started.elapsed(),
+                                });
+                            }
+                            waiting_idle_since = Some(Instant::now());
+                        } else {
+                            waiting_idle_since = None;
+                        }
+                        on_event(&Event::Status((**r).clone()));
+                    }
+                    BoardMessage::Message(m) => on_event(&Event::Message(m.clone())),
+                    BoardMessage::Feedback { tag, body } => {
+                        on_event(&Event::Message(format!("{tag}:{body}")))
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    /// After an `error:N`: hold what is moving, then reset so the lines the
+    /// board still buffers never run. Best effort: the error is what counts.
+    fn stop_after_error(&mut self) {
+        if self.realtime(Realtime::FeedHold).is_err() {
+            return;
+        }
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < deadline {
+            match self.status(Duration::from_secs(2)) {
+                Ok(r)
+                    if matches!(
+                        r.state,
+                        MachineState::Hold { complete: true } | MachineState::Idle
+                    ) =>
+                {
+                    break;
+                }
+                Ok(_) => std::thread::sleep(Duration::from_millis(50)),
+                Err(_) => return,
+            }
+        }
+        if self.realtime(Realtime::SoftReset).is_ok() {
+            let _ = self.wait_banner(self.options.banner_timeout);
+        }
+    }
+}
