@@ -83,6 +83,12 @@ pub struct Nurbs<const D: usize> {
     knots: Vec<f64>,
     /// `w_i P_i`.
     weighted: Vec<Point<D>>,
+    /// Per knot span `k` (from `degree`), the reciprocals of the knot
+    /// differences `knots[k + r + 1] - knots[k + 1 - j + r]` (`1 <= j <= degree`,
+    /// `r < j`) that A2.3 divides by: they do not depend on `u`, and a division
+    /// costs as much as the rest of an evaluation. `degree (degree + 1) / 2`
+    /// entries per span.
+    inv_knot_diff: Vec<f64>,
     /// Arc length from the domain start to `knots[degree + j]`, for
     /// `j` in `0..=points.len() - degree`; the last entry is the total length.
     span_length: Vec<f64>,
@@ -208,12 +214,22 @@ impl<const D: usize> Nurbs<D> {
             start = end + 1;
         }
         let weighted = points.iter().zip(&weights).map(|(p, &w)| p * w).collect();
+        let per_span = degree * (degree + 1) / 2;
+        let mut inv_knot_diff = Vec::with_capacity((n - degree) * per_span);
+        for k in degree..n {
+            for j in 1..=degree {
+                for r in 0..j {
+                    inv_knot_diff.push(1.0 / (knots[k + r + 1] - knots[k + 1 + r - j]));
+                }
+            }
+        }
         let mut curve = Self {
             degree,
             points,
             weights,
             knots,
             weighted,
+            inv_knot_diff,
             span_length: Vec::new(),
         };
         curve.span_length = curve.span_lengths();
@@ -290,11 +306,18 @@ impl<const D: usize> Nurbs<D> {
 
     /// The basis functions of span `span` at `u` and their first `N - 1`
     /// derivatives (Piegl & Tiller A2.3), `K = degree + 1`. Rows past the
-    /// degree are zero.
+    /// degree are zero. The book's lower triangle `ndu[j][r]` (knot
+    /// differences, only ever divided by) is replaced by the precomputed
+    /// reciprocals `inv(j, r)`.
     #[inline(always)]
     fn basis_derivs<const K: usize, const N: usize>(&self, span: usize, u: f64) -> [[f64; K]; N] {
         let p = K - 1;
         let knots = &self.knots;
+        let per_span = p * (p + 1) / 2;
+        // A slice of known length: the constant indices below need no checks.
+        let table = &self.inv_knot_diff[(span - p) * per_span..(span - p + 1) * per_span];
+        let inv = |j: usize, r: usize| table[j * (j - 1) / 2 + r];
+        // Upper triangle and diagonal: ndu[r][j] = N_{span-j+r, j}(u).
         let mut ndu = [[0.0; K]; K];
         let mut left = [0.0; K];
         let mut right = [0.0; K];
@@ -304,9 +327,7 @@ impl<const D: usize> Nurbs<D> {
             right[j] = knots[span + j] - u;
             let mut saved = 0.0;
             for r in 0..j {
-                // Lower triangle: knot differences; upper: basis functions.
-                ndu[j][r] = right[r + 1] + left[j - r];
-                let temp = ndu[r][j - 1] / ndu[j][r];
+                let temp = ndu[r][j - 1] * inv(j, r);
                 ndu[r][j] = saved + right[r + 1] * temp;
                 saved = left[j - r] * temp;
             }
@@ -320,17 +341,19 @@ impl<const D: usize> Nurbs<D> {
         if nd == 0 {
             return ders;
         }
-        let mut a = [[0.0; K]; 2];
+        // The book's a[s1] / a[s2] rows, as two arrays swapped by value (a
+        // row index chosen at run time would keep them out of registers).
         for r in 0..=p {
-            let (mut s1, mut s2) = (0, 1);
-            a[0][0] = 1.0;
+            let mut prev = [0.0; K];
+            let mut cur = [0.0; K];
+            prev[0] = 1.0;
             for k in 1..=nd {
                 let mut d = 0.0;
                 let pk = p - k;
                 if r >= k {
                     let rk = r - k;
-                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
-                    d = a[s2][0] * ndu[rk][pk];
+                    cur[0] = prev[0] * inv(pk + 1, rk);
+                    d = cur[0] * ndu[rk][pk];
                 }
                 // j1 = 1 if r - k >= -1 else k - r;  j2 = k - 1 if r - 1 <= p - k else p - r.
                 let j1 = if r + 1 >= k { 1 } else { k - r };
@@ -338,15 +361,15 @@ impl<const D: usize> Nurbs<D> {
                 for j in j1..=j2 {
                     // r - k + j >= 0 because j >= j1.
                     let rkj = r + j - k;
-                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rkj];
-                    d += a[s2][j] * ndu[rkj][pk];
+                    cur[j] = (prev[j] - prev[j - 1]) * inv(pk + 1, rkj);
+                    d += cur[j] * ndu[rkj][pk];
                 }
                 if r <= pk {
-                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-                    d += a[s2][k] * ndu[r][pk];
+                    cur[k] = -prev[k - 1] * inv(pk + 1, r);
+                    d += cur[k] * ndu[r][pk];
                 }
                 ders[k][r] = d;
-                std::mem::swap(&mut s1, &mut s2);
+                std::mem::swap(&mut prev, &mut cur);
             }
         }
         let mut factor = p as f64;

@@ -1,1 +1,51 @@
-//! kerf-interp: Interpolators: the next curve parameter for a step length (first-, second-order Taylor, Yeh & Hsu speed-controlled, exact chord).
+//! kerf-interp: from segments and a feed to one position per sample period.
+//!
+//! Modules:
+//! - [`interpolator`]: the [`Interpolator`] trait (u_{i+1} from u_i and a
+//!   step length L = V·Ts) and its four implementations: [`FirstOrder`]
+//!   (thesis eq. 8), [`SecondOrder`] (eq. 9), [`SpeedControlled`] (Yeh & Hsu,
+//!   section 5.6, with the cross product under the root) and [`Exact`] (the
+//!   chord equation solved to machine precision); [`AnyInterpolator`] picks
+//!   one at run time.
+//! - [`segment`]: [`Segment`]s (a path with its feed, or a dwell, with the
+//!   source line) and [`MoveConverter`], which turns `kerf_gcode` canonical
+//!   moves into them over the machine's configured axes.
+//! - [`feed`]: the [`FeedSource`] interface that gives each step's length, and
+//!   the constant profile [`ConstantFeed`].
+//! - [`sampler`]: the [`Sampler`] iterator: samples at t = k·Ts, each
+//!   segment ending exactly on its end point, joints sampled once.
+
+pub mod feed;
+pub mod interpolator;
+pub mod sampler;
+pub mod segment;
+
+pub use feed::{ConstantFeed, FeedSource, StepReport};
+pub use interpolator::{
+    Advance, AnyInterpolator, Exact, FirstOrder, Interpolator, SecondOrder, SpeedControlled, State,
+    Stats,
+};
+pub use sampler::{Sample, Sampler};
+pub use segment::{Motion, MoveConverter, Segment, SegmentKind};
+
+/// Why moves could not be turned into segments.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InterpError {
+    #[error("line {line}: feed {feed_mm_s} mm/s is not a positive number")]
+    Feed { line: u32, feed_mm_s: f64 },
+    #[error("line {line}: dwell of {seconds} s is not a non-negative number")]
+    Dwell { line: u32, seconds: f64 },
+    #[error("line {line}: the arc's start or end point lies on its centre")]
+    Arc { line: u32 },
+    #[error("line {line}: the move changes axis {axis}, which the machine does not have")]
+    AxisMissing { line: u32, axis: char },
+    #[error("line {line}: {source}")]
+    Nurbs {
+        line: u32,
+        source: kerf_geom::NurbsError,
+    },
+    #[error(
+        "the machine must have 3 to 6 axes, X Y Z first, with positive velocity limits ({found} axes given)"
+    )]
+    Axes { found: usize },
+}
