@@ -189,11 +189,28 @@ pub struct Board {
     pub baud: u32,
     /// Seconds of motion the host keeps buffered on the board.
     pub lead_s: f64,
+    /// How positions travel: "quantised" (integers of 2^-quantum_bits mm, fits
+    /// a 115200-baud UART at 1 ms) or "exact" (every f64 bit: USB boards, ptys).
+    pub positions: String,
+    /// Quantised positions are multiples of 2^-quantum_bits mm (0..=30).
+    pub quantum_bits: u8,
+    /// The board holds on the path after this long without a frame from the host.
+    pub watchdog_s: f64,
+    /// The host gives the board up (job on hold) after this long without a frame.
+    pub timeout_s: f64,
 }
 
 impl Default for Board {
     fn default() -> Self {
-        Self { port: None, baud: 115_200, lead_s: 0.1 }
+        Self {
+            port: None,
+            baud: 115_200,
+            lead_s: 0.2,
+            positions: "quantised".into(),
+            quantum_bits: 16,
+            watchdog_s: 0.25,
+            timeout_s: 1.0,
+        }
     }
 }
 
