@@ -21,12 +21,14 @@
 //! - [`number`]: grbl's number printing and reading.
 //! - [`client`]: board messages and the character-counting streamer.
 //! - [`words`]: grbl's G-code word reader.
+//! - [`convert`]: kerf programs to grbl G-code; NURBS to checked biarcs.
 //! - [`link`]: IO: streaming to a board over a serial port or a socket.
 //! - [`fake`]: a fake grbl 1.1h board (state machine and a serial runner).
 
 pub mod client;
 pub mod codes;
 pub mod command;
+pub mod convert;
 pub mod error;
 pub mod fake;
 pub mod link;
