@@ -57,10 +57,13 @@ pub struct Generator<const D: usize> {
     approach: Option<Approach>,
     /// (window version, global index, arc length) of the next stop.
     stop_cache: Option<(u64, u64, f64)>,
-    /// (arc length, running minimum of the envelope) of the nodes ahead.
-    scratch: Vec<(f64, f64)>,
+    /// The nodes ahead for the braking test: (arc length, envelope, least
+    /// braking available from the current position up to the node).
+    scratch: Vec<(f64, f64, f64)>,
     limit: Limit,
     stats: GeneratorStats,
+    /// Feed hold: brake to rest within the limits and stay there.
+    hold: bool,
 }
 
 impl<const D: usize> Generator<D> {
@@ -77,7 +80,17 @@ impl<const D: usize> Generator<D> {
             scratch: Vec::with_capacity(4096),
             limit: Limit::End,
             stats: GeneratorStats::default(),
+            hold: false,
         }
+    }
+
+    /// Starts (true) or ends (false) a feed hold.
+    pub fn set_hold(&mut self, on: bool) {
+        self.hold = on;
+    }
+
+    pub fn is_held(&self) -> bool {
+        self.hold
     }
 
     pub fn motion(&self) -> Motion {
@@ -123,6 +136,9 @@ impl<const D: usize> Generator<D> {
 
         if self.approach.is_some() {
             return self.approach_step(w, hint, ts);
+        }
+        if self.hold {
+            return self.hold_step(w, limits, hint);
         }
 
         let Some((stop_local, stop_s)) = self.next_stop(w, hint) else {
@@ -175,6 +191,90 @@ impl<const D: usize> Generator<D> {
             return self.commit(landed, w, hint);
         }
         self.commit(normal, w, hint)
+    }
+
+    /// One period of a feed hold: the hardest braking that keeps every axis
+    /// within its limits and the speed from going negative once the braking is
+    /// ramped out; near rest, a quintic lands the machine at rest.
+    fn hold_step(&mut self, w: &Window<D>, limits: &Limits<D>, hint: usize) -> Motion {
+        let ts = limits.period_s;
+        if self.is_at_rest() {
+            self.m.j_mm_s3 = 0.0;
+            self.limit = Limit::End;
+            return self.m;
+        }
+        let m = self.m;
+        let j_pred = predicted_jerk(limits);
+        let (a_t, j_t) = self.approach_limits(w, limits, hint, m.s_mm + 1.0);
+        // Land when the remaining ramp-out is short.
+        let ramp = if m.a_mm_s2 < 0.0 {
+            -m.a_mm_s2 / j_pred
+        } else {
+            0.0
+        };
+        let ramp_d = m.v_mm_s * ramp + 0.5 * m.a_mm_s2 * ramp * ramp + j_pred * ramp.powi(3) / 6.0;
+        if m.v_mm_s <= 2.0 || m.v_mm_s - m.a_mm_s2.min(0.0).powi(2) / (2.0 * j_pred) <= 1.0 {
+            let d0 = ramp_d.max(m.v_mm_s * ts).max(1e-6);
+            for f in [1.0, 1.3, 1.7, 2.2, 3.0, 4.0, 6.0, 9.0] {
+                if let Some((q, n)) = shortest_stop(m, d0 * f, ts, a_t, j_t, m.v_mm_s) {
+                    self.stats.stops += 1;
+                    self.approach = Some(Approach {
+                        quintic: q,
+                        periods: n,
+                        done: 0,
+                        stop_s_mm: m.s_mm + d0 * f,
+                    });
+                    return self.approach_step(w, hint, ts);
+                }
+            }
+        }
+        let share_a = limits.shares.accel_generator;
+        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m);
+        let (jlo, jhi) = if jlo <= jhi {
+            (jlo, jhi)
+        } else {
+            (0.5 * (jlo + jhi), 0.5 * (jlo + jhi))
+        };
+        let kin = |j: f64| Motion {
+            s_mm: m.s_mm + ts * (m.v_mm_s + ts * (0.5 * m.a_mm_s2 + ts * j / 6.0)),
+            v_mm_s: m.v_mm_s + ts * (m.a_mm_s2 + 0.5 * ts * j),
+            a_mm_s2: m.a_mm_s2 + ts * j,
+            j_mm_s3: j,
+        };
+        let ok = |me: &Self, n: &Motion| {
+            if n.v_mm_s < 0.0 {
+                return false;
+            }
+            if n.a_mm_s2 < 0.0 && n.v_mm_s < n.a_mm_s2 * n.a_mm_s2 / (2.0 * j_pred) {
+                return false;
+            }
+            let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
+            lo > hi || lo > 0.0 || n.a_mm_s2 >= lo
+        };
+        let j = if ok(self, &kin(jlo)) {
+            jlo
+        } else if !ok(self, &kin(jhi)) {
+            jhi
+        } else {
+            let (mut a, mut b) = (jlo, jhi);
+            for _ in 0..40 {
+                let mid = 0.5 * (a + b);
+                if ok(self, &kin(mid)) {
+                    b = mid;
+                } else {
+                    a = mid;
+                }
+            }
+            b
+        };
+        let mut next = kin(j);
+        // Never faster than the normal step would go (a stop ahead may need more).
+        let normal = self.normal_step(w, limits, hint);
+        if normal.s_mm < next.s_mm {
+            next = normal;
+        }
+        self.limit = Limit::End;
+        self.commit(next, w, hint)
     }
 
     fn approach_step(&mut self, w: &Window<D>, hint: usize, ts: f64) -> Motion {
@@ -299,7 +399,21 @@ impl<const D: usize> Generator<D> {
         let ts = limits.period_s;
         let m = self.m;
         let share_a = limits.shares.accel_generator;
-        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m);
+        let kin = |j: f64| Motion {
+            s_mm: m.s_mm + ts * (m.v_mm_s + ts * (0.5 * m.a_mm_s2 + ts * j / 6.0)),
+            v_mm_s: m.v_mm_s + ts * (m.a_mm_s2 + 0.5 * ts * j),
+            a_mm_s2: m.a_mm_s2 + ts * j,
+            j_mm_s3: j,
+        };
+        // Jerk bounds hold at the start of the period and at its end (the
+        // coupling terms change with speed and acceleration over the period).
+        let (mut jlo, mut jhi) = self.jerk_interval(w, limits, hint, m);
+        if jlo <= jhi {
+            let (_, hi2) = self.jerk_interval(w, limits, hint, kin(jhi));
+            let (lo2, _) = self.jerk_interval(w, limits, hint, kin(jlo));
+            jhi = jhi.min(hi2);
+            jlo = jlo.max(lo2);
+        }
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
         } else {
@@ -307,27 +421,18 @@ impl<const D: usize> Generator<D> {
             let mid = 0.5 * (jlo + jhi);
             (mid, mid)
         };
-        let kin = |j: f64| Motion {
-            s_mm: m.s_mm + ts * (m.v_mm_s + ts * (0.5 * m.a_mm_s2 + ts * j / 6.0)),
-            v_mm_s: m.v_mm_s + ts * (m.a_mm_s2 + 0.5 * ts * j),
-            a_mm_s2: m.a_mm_s2 + ts * j,
-            j_mm_s3: j,
-        };
         let (lo_now, hi_now) = self.accel_interval(w, limits, hint, m.s_mm, m.v_mm_s, share_a);
         if lo_now > hi_now {
             self.stats.excursions += 1;
         }
         let j_pred = predicted_jerk(limits);
-        let a_pred = predicted_braking(limits);
-        // Look-ahead the braking test needs: the farthest a ramp-down and a
-        // ramp-up of braking can reach from any candidate state.
+        // The nodes the braking test must see: up to where even the highest
+        // candidate speed, braking at the least braking seen so far after the
+        // longest ramp, has slowed to the envelope.
         let v_top = m.v_mm_s + m.a_mm_s2.abs() * ts + jhi.abs().max(jlo.abs()) * ts * ts;
         let a_top = m.a_mm_s2.abs() + jhi.abs().max(jlo.abs()) * ts;
         let vp_top = v_top + a_top * a_top / (2.0 * j_pred);
-        let horizon =
-            v_top * ts + vp_top * (a_top / j_pred) + vp_top * (a_pred + a_top) / j_pred + 1e-9;
-        self.fill_scratch(w, hint, m.s_mm, m.s_mm + v_top * ts + horizon);
-
+        self.fill_scratch(w, hint, m.s_mm, vp_top, j_pred);
         let lower_ok = |me: &Self, n: &Motion| {
             if n.v_mm_s < 0.0 {
                 return false;
@@ -353,8 +458,8 @@ impl<const D: usize> Generator<D> {
             } else {
                 (n.v_mm_s, n.s_mm)
             };
-            let reach = vp * (a_pred + n.a_mm_s2.min(0.0)).max(0.0) / j_pred;
-            vp <= me.envelope_window(w, hint, sp, reach)
+            let e_sp = w.envelope_at(sp, hint);
+            vp <= e_sp && me.can_brake(vp, sp, e_sp, (-n.a_mm_s2).max(0.0), j_pred)
         };
 
         // Smallest jerk that keeps the lower constraints (speed >= 0, braking
@@ -459,32 +564,66 @@ impl<const D: usize> Generator<D> {
         (lo, hi)
     }
 
-    /// Collects the running minimum of the envelope over the nodes in (s, until].
-    fn fill_scratch(&mut self, w: &Window<D>, hint: usize, s: f64, until: f64) {
+    /// Collects the nodes ahead of `s` the braking test needs for speeds up to
+    /// `v_top` (see [`Self::can_brake`]).
+    fn fill_scratch(&mut self, w: &Window<D>, hint: usize, s: f64, v_top: f64, j_pred: f64) {
         self.scratch.clear();
-        let mut k = w.interval(s, hint) + 1;
-        let mut min = f64::INFINITY;
-        while k < w.len() {
+        let mut k = w.interval(s, hint);
+        let mut cap = w.node(k).braking_mm_s2;
+        let mut cap_hi = cap;
+        k += 1;
+        while k < w.len() && self.scratch.len() < 100_000 {
             let n = w.node(k);
-            min = min.min(n.envelope_mm_s);
-            self.scratch.push((n.s_mm, min));
-            if n.s_mm > until {
+            cap = cap.min(n.braking_mm_s2);
+            cap_hi = cap_hi.max(n.braking_mm_s2);
+            self.scratch.push((n.s_mm, n.envelope_mm_s, cap));
+            // Beyond this even the fastest candidate has room to brake at the
+            // least braking seen, after the longest ramp: the envelope's own
+            // backward pass covers what lies further.
+            let d = n.s_mm - s;
+            let room = v_top * v_top / (2.0 * cap.max(1e-6))
+                + v_top * cap_hi / (2.0 * j_pred)
+                + v_top * 1e-3;
+            if d > room || n.is_stop() && n.envelope_mm_s == 0.0 && d > room {
                 break;
             }
             k += 1;
         }
     }
 
-    /// The lowest envelope over [sp, sp + reach]: at both ends (interpolated) and
-    /// at every node in between (and every node passed since the current state).
-    fn envelope_window(&self, w: &Window<D>, hint: usize, sp: f64, reach: f64) -> f64 {
-        let end = sp + reach;
-        let mut e = w.envelope_at(sp, hint).min(w.envelope_at(end, hint));
-        let idx = self.scratch.partition_point(|&(s, _)| s <= end);
-        if idx > 0 {
-            e = e.min(self.scratch[idx - 1].1);
+    /// Whether, from speed `vp` at `sp` with braking `a0` already applied,
+    /// jerk-limited braking (jerk `j`) can bring the speed under the envelope at
+    /// every node ahead. Braking at `a_b` after ramping from `a0` reaches the
+    /// envelope E_k of a node `d` ahead if
+    /// d >= (vp² - E_k²) / (2 a_b) + vp (a_b - a0) / (2 j)
+    /// (the ramp delays braking by at most half its duration at speed vp; the
+    /// exact distance is shorter by (a_b - a0)³ / (24 j²)). The braking `a_b`
+    /// is at least what the envelope itself uses from `sp` to the node (which
+    /// the backward pass found available), and up to the best trade between
+    /// ramp and braking, sqrt((vp² - E_k²) j / vp), where the least braking
+    /// available on the way allows it.
+    fn can_brake(&self, vp: f64, sp: f64, e_sp: f64, a0: f64, j: f64) -> bool {
+        let start = self.scratch.partition_point(|&(s, _, _)| s <= sp);
+        for &(s_k, e_k, cap) in &self.scratch[start..] {
+            let x = vp * vp - e_k * e_k;
+            if x <= 0.0 {
+                continue;
+            }
+            let d = s_k - sp;
+            if d <= 0.0 {
+                return false;
+            }
+            let a_env = (e_sp * e_sp - e_k * e_k) / (2.0 * d);
+            let a_b = (x * j / vp.max(1e-12)).sqrt().min(cap).max(a_env).max(a0);
+            if !(a_b > 0.0) {
+                return false;
+            }
+            let need = x / (2.0 * a_b) + vp * (a_b - a0).max(0.0) / (2.0 * j);
+            if d < need {
+                return false;
+            }
         }
-        e
+        true
     }
 }
 
@@ -493,12 +632,4 @@ impl<const D: usize> Generator<D> {
 fn predicted_jerk<const D: usize>(limits: &Limits<D>) -> f64 {
     let s = limits.shares;
     (1.0 - s.jerk_curvature - s.jerk_coupling).max(0.1) * limits.min_jerk()
-}
-
-/// The braking the look-ahead assumes it must ramp up to.
-fn predicted_braking<const D: usize>(limits: &Limits<D>) -> f64 {
-    let s = limits.shares;
-    // The envelope brakes at up to this along any direction (|T_i| <= 1, and a
-    // diagonal direction can brake at up to sqrt(D) times an axis' limit).
-    s.accel_envelope * limits.min_accel() * (D as f64).sqrt()
 }

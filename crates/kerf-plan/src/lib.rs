@@ -8,17 +8,25 @@
 //! Modules:
 //! - [`limits`]: the machine's limits and how each is shared between its uses.
 //! - [`window`]: the look-ahead window of nodes and its envelope (backward pass).
+//! - [`piece`]: pieces of path (a geometry over a parameter range) and their nodes.
+//! - [`blend`]: corner blends (quintic Bézier within the corner tolerance).
+//! - [`planner`]: moves in, one tangential state per period out; hold, override, abort.
 //! - [`quintic`]: the exact final approach into a stop.
 //! - [`speed`]: the speed limit at a point from the hard limits.
 //! - [`generator`]: the per-period tangential motion generator.
 
+pub mod blend;
 pub mod generator;
 pub mod limits;
+pub mod piece;
+pub mod planner;
 pub mod quintic;
 pub mod speed;
 pub mod window;
 
 pub use generator::{Generator, GeneratorStats};
 pub use limits::{Limits, LimitsError, Shares};
+pub use piece::{Piece, PieceKind};
+pub use planner::{Action, Output, PlanError, PlanMove, PlannedSample, Planner};
 pub use quintic::Motion;
 pub use window::{Limit, Node, Window};

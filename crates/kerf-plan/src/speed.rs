@@ -18,7 +18,7 @@ pub fn speed_limit<const D: usize>(
     let sh = limits.shares;
     let mut v = f64::INFINITY;
     let mut limit = Limit::Commanded;
-    let mut take = |cand: f64, l: Limit, v: &mut f64, limit: &mut Limit| {
+    let take = |cand: f64, l: Limit, v: &mut f64, limit: &mut Limit| {
         if cand < *v {
             *v = cand;
             *limit = l;

@@ -245,6 +245,17 @@ impl<const D: usize> Window<D> {
         self.backward_pass(old_last, limits);
     }
 
+    /// Makes the last node a stop (a corner found after it was committed).
+    pub fn stop_at_last(&mut self, limits: &Limits<D>) {
+        if let Some(last) = self.nodes.back_mut()
+            && !last.is_stop()
+        {
+            last.v_limit_mm_s = 0.0;
+            last.limit = Limit::Corner;
+            self.backward_pass(None, limits);
+        }
+    }
+
     /// Changes the feed override and recomputes the whole envelope.
     pub fn set_feed_scale(&mut self, scale: f64, limits: &Limits<D>) {
         self.feed_scale = scale;
@@ -269,19 +280,20 @@ impl<const D: usize> Window<D> {
         let share = limits.shares.accel_envelope;
         let last = n - 1;
         self.nodes[last].envelope_mm_s = 0.0;
-        // Stop nodes have zero envelope whatever follows them.
+        let end = &self.nodes[last];
+        self.nodes[last].braking_mm_s2 = interval_braking(end, end, 0.0, limits, share);
         for k in (0..last).rev() {
             let x_next = self.nodes[k + 1].envelope_mm_s.powi(2);
             let node = &self.nodes[k];
-            let ds = self.nodes[k + 1].s_mm - node.s_mm;
+            let next = &self.nodes[k + 1];
+            let ds = next.s_mm - node.s_mm;
             let v_cap = node
                 .v_limit_mm_s
                 .min(node.feed_mm_s * self.feed_scale)
                 .max(0.0);
-            let x = max_feasible_x(node, v_cap * v_cap, x_next, ds, limits, share);
+            let x = max_feasible_x(node, next, v_cap * v_cap, x_next, ds, limits, share);
             let env = x.sqrt();
-            let (lo, _) = accel_bounds(node, env, limits, share);
-            let braking = if lo.is_finite() { (-lo).max(0.0) } else { 0.0 };
+            let braking = interval_braking(node, next, env, limits, share);
             let old = self.nodes[k].envelope_mm_s;
             self.nodes[k].envelope_mm_s = env;
             self.nodes[k].braking_mm_s2 = braking;
@@ -407,10 +419,31 @@ impl<const D: usize> Window<D> {
     }
 }
 
+/// Braking (positive, mm/s²) available over the interval from `a` to `b` at
+/// speed `v`: the per-axis bounds of both ends, the stricter.
+fn interval_braking<const D: usize>(
+    a: &Node<D>,
+    b: &Node<D>,
+    v: f64,
+    limits: &Limits<D>,
+    share: f64,
+) -> f64 {
+    let (lo_a, hi_a) = accel_bounds(a, v, limits, share);
+    let (lo_b, hi_b) = accel_bounds(b, v, limits, share);
+    let lo = lo_a.max(lo_b);
+    if lo.is_finite() && lo <= hi_a.min(hi_b) {
+        (-lo).max(0.0)
+    } else {
+        0.0
+    }
+}
+
 /// The largest x = v² in [0, x_cap] at `node` from which some tangential
-/// acceleration within the per-axis bounds reaches at most `x_next` after `ds`.
+/// acceleration within the per-axis bounds (at both ends of the interval: the
+/// generator checks both) reaches at most `x_next` after `ds`.
 fn max_feasible_x<const D: usize>(
     node: &Node<D>,
+    next: &Node<D>,
     x_cap: f64,
     x_next: f64,
     ds: f64,
@@ -418,7 +451,10 @@ fn max_feasible_x<const D: usize>(
     share: f64,
 ) -> f64 {
     let feasible = |x: f64| {
-        let (lo, hi) = accel_bounds(node, x.sqrt(), limits, share);
+        let v = x.sqrt();
+        let (lo_a, hi_a) = accel_bounds(node, v, limits, share);
+        let (lo_b, hi_b) = accel_bounds(next, v, limits, share);
+        let (lo, hi) = (lo_a.max(lo_b), hi_a.min(hi_b));
         if lo > hi {
             return false;
         }

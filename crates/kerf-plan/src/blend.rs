@@ -1,0 +1,275 @@
+//! Corner blends: where two moves meet at an angle, the planner replaces the
+//! corner by a quintic Bézier curve that leaves the first move tangentially
+//! with zero curvature and joins the second the same way, staying within the
+//! corner tolerance of the programmed path.
+//!
+//! With the trimmed end point P_a and unit tangent t_a of the incoming move, the
+//! trimmed start P_b and tangent t_b of the outgoing one, and the trim length
+//! d (arc length removed from each), the control points are
+//! P_a, P_a + d/2 t_a, P_a + d t_a, P_b - d t_b, P_b - d/2 t_b, P_b. The first
+//! three are collinear, so the curvature is zero where the blend leaves the
+//! first move (and symmetrically at the second): between two lines the path is
+//! curvature-continuous. Between two lines the middle control points coincide
+//! at the corner, and the largest distance to the corner's two lines is a fixed
+//! multiple of d for each turning angle (tabulated once).
+
+use std::sync::OnceLock;
+
+use kerf_geom::{Cursor, Geometry, Nurbs, Path, Point};
+
+use crate::piece::{Piece, PieceKind};
+
+/// How two consecutive pieces join.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Join<const D: usize> {
+    /// Tangent: no corner (the curvature may still step).
+    Tangent,
+    /// A corner the machine must stop at (no blend fits, or blending is off).
+    Stop,
+    /// A corner blended: trim `trim_mm` off the end of the first piece and the
+    /// start of the second, and insert `blend`.
+    Blend { trim_mm: f64, blend: Box<Piece<D>> },
+}
+
+/// Tangents closer than this (radians) make no corner.
+pub const TANGENT_ANGLE: f64 = 1e-6;
+
+/// Decides how `a` (ending) joins `b` (starting). `max_trim_a` / `max_trim_b`
+/// are how much of each piece a blend may take; `tolerance_mm` is the corner
+/// tolerance (None: exact stop).
+pub fn join<const D: usize>(
+    a: &Piece<D>,
+    b: &Piece<D>,
+    tolerance_mm: Option<f64>,
+    max_trim_a: f64,
+    max_trim_b: f64,
+) -> Join<D> {
+    let ta = a.end_tangent();
+    let tb = b.start_tangent();
+    if !(ta.iter().all(|x| x.is_finite()) && tb.iter().all(|x| x.is_finite())) {
+        return Join::Stop;
+    }
+    let angle = ta.dot(&tb).clamp(-1.0, 1.0).acos();
+    if angle <= TANGENT_ANGLE {
+        return Join::Tangent;
+    }
+    let Some(tol) = tolerance_mm.filter(|t| *t > 0.0) else {
+        return Join::Stop;
+    };
+    // Reversals (and nearly so) are not blended: the blend would be a hairpin.
+    if angle > 0.95 * std::f64::consts::PI {
+        return Join::Stop;
+    }
+    let per_d = line_deviation_per_trim(angle);
+    let mut trim = (tol / per_d).min(max_trim_a).min(max_trim_b);
+    let lines = matches!(a.geometry, Geometry::Line(_)) && matches!(b.geometry, Geometry::Line(_));
+    for _ in 0..12 {
+        if !(trim > 1e-9) {
+            return Join::Stop;
+        }
+        let ea = a.trimmed(0.0, trim);
+        let eb = b.trimmed(trim, 0.0);
+        let blend = quintic(
+            &ea.end,
+            &a.geometric(ea.u1, &mut Cursor::default()).tangent,
+            &eb.start,
+            &b.geometric(eb.u0, &mut Cursor::default()).tangent,
+            trim,
+        );
+        let Some(blend) = blend else {
+            return Join::Stop;
+        };
+        if lines || deviation(&blend, a, ea.u1, b, eb.u0) <= tol {
+            let mut piece =
+                Piece::whole(Geometry::Nurbs(blend), b.line, a.feed_mm_s.min(b.feed_mm_s));
+            piece.kind = PieceKind::Blend;
+            piece.start = ea.end;
+            piece.end = eb.start;
+            return Join::Blend {
+                trim_mm: trim,
+                blend: Box::new(piece),
+            };
+        }
+        trim *= 0.6;
+    }
+    Join::Stop
+}
+
+/// The blend's control points (see the module comment) as a degree-5 curve.
+fn quintic<const D: usize>(
+    pa: &Point<D>,
+    ta: &Point<D>,
+    pb: &Point<D>,
+    tb: &Point<D>,
+    trim: f64,
+) -> Option<Nurbs<D>> {
+    let pts = vec![
+        *pa,
+        pa + ta * (0.5 * trim),
+        pa + ta * trim,
+        pb - tb * trim,
+        pb - tb * (0.5 * trim),
+        *pb,
+    ];
+    let mut knots = vec![0.0; 6];
+    knots.extend([1.0; 6]);
+    Nurbs::new(5, pts, vec![1.0; 6], knots).ok()
+}
+
+/// Largest distance from the blend to the part of the path it replaces
+/// (`a` from `ua` to its end, `b` from its start to `ub`), from dense samples.
+fn deviation<const D: usize>(
+    blend: &Nurbs<D>,
+    a: &Piece<D>,
+    ua: f64,
+    b: &Piece<D>,
+    ub: f64,
+) -> f64 {
+    const N_TAIL: usize = 64;
+    let mut c = Cursor::default();
+    let mut poly = Vec::with_capacity(2 * N_TAIL + 2);
+    for i in 0..=N_TAIL {
+        poly.push(
+            a.geometry
+                .point(ua + (a.u1 - ua) * i as f64 / N_TAIL as f64, &mut c),
+        );
+    }
+    for i in 0..=N_TAIL {
+        poly.push(
+            b.geometry
+                .point(b.u0 + (ub - b.u0) * i as f64 / N_TAIL as f64, &mut c),
+        );
+    }
+    let mut worst = 0.0f64;
+    for i in 0..=32 {
+        let p = blend.point(i as f64 / 32.0, &mut c);
+        let d = poly
+            .windows(2)
+            .map(|w| point_segment(&p, &w[0], &w[1]))
+            .fold(f64::INFINITY, f64::min);
+        worst = worst.max(d);
+    }
+    worst
+}
+
+fn point_segment<const D: usize>(p: &Point<D>, a: &Point<D>, b: &Point<D>) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
+const TABLE_N: usize = 512;
+
+/// Largest distance between the blend of two lines meeting at turning angle
+/// `angle` and the two lines, per mm of trim (from a table, interpolated, with
+/// 1% added for the interpolation).
+pub fn line_deviation_per_trim(angle: f64) -> f64 {
+    static TABLE: OnceLock<Vec<f64>> = OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        (0..=TABLE_N)
+            .map(|i| unit_line_deviation(std::f64::consts::PI * i as f64 / TABLE_N as f64))
+            .collect()
+    });
+    let x = (angle / std::f64::consts::PI).clamp(0.0, 1.0) * TABLE_N as f64;
+    let i = (x.floor() as usize).min(TABLE_N - 1);
+    let f = x - i as f64;
+    let v = table[i] * (1.0 - f) + table[i + 1] * f;
+    (v.max(table[i]).max(table[i + 1]) * 1.01).max(1e-12)
+}
+
+/// The deviation of the unit-trim blend between two lines at turning angle
+/// `angle` (exact up to the sampling of the blend, which is dense).
+fn unit_line_deviation(angle: f64) -> f64 {
+    type P2 = Point<2>;
+    let u1 = P2::new(1.0, 0.0);
+    let u2 = P2::new(angle.cos(), angle.sin());
+    let corner = P2::zeros();
+    let pa = corner - u1;
+    let pb = corner + u2;
+    let Some(blend) = quintic(&pa, &u1, &pb, &u2, 1.0) else {
+        return 1.0;
+    };
+    let far_a = corner - u1 * 10.0;
+    let far_b = corner + u2 * 10.0;
+    let mut c = Cursor::default();
+    let mut worst = 0.0f64;
+    for i in 0..=512 {
+        let p = blend.point(i as f64 / 512.0, &mut c);
+        let d = point_segment(&p, &far_a, &corner).min(point_segment(&p, &corner, &far_b));
+        worst = worst.max(d);
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kerf_geom::Line;
+
+    type P2 = Point<2>;
+
+    fn line(a: [f64; 2], b: [f64; 2]) -> Piece<2> {
+        Piece::whole(
+            Geometry::Line(Line::new(P2::new(a[0], a[1]), P2::new(b[0], b[1]))),
+            1,
+            100.0,
+        )
+    }
+
+    #[test]
+    fn a_right_angle_is_blended_within_the_tolerance() {
+        let a = line([0.0, 0.0], [10.0, 0.0]);
+        let b = line([10.0, 0.0], [10.0, 10.0]);
+        let Join::Blend { trim_mm, blend } = join(&a, &b, Some(0.01), 5.0, 5.0) else {
+            panic!("no blend")
+        };
+        let dev = deviation(
+            match &blend.geometry {
+                Geometry::Nurbs(n) => n,
+                _ => unreachable!(),
+            },
+            &a,
+            a.trimmed(0.0, trim_mm).u1,
+            &b,
+            b.trimmed(trim_mm, 0.0).u0,
+        );
+        assert!(dev <= 0.01 && dev > 0.009, "{dev}");
+        assert!((blend.start - P2::new(10.0 - trim_mm, 0.0)).norm() < 1e-12);
+        assert!((blend.end - P2::new(10.0, trim_mm)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn collinear_moves_join_tangentially_and_reversals_stop() {
+        let a = line([0.0, 0.0], [10.0, 0.0]);
+        assert_eq!(
+            join(&a, &line([10.0, 0.0], [20.0, 0.0]), Some(0.01), 5.0, 5.0),
+            Join::Tangent
+        );
+        assert_eq!(
+            join(&a, &line([10.0, 0.0], [0.0, 0.0]), Some(0.01), 5.0, 5.0),
+            Join::Stop
+        );
+        assert_eq!(
+            join(&a, &line([10.0, 0.0], [10.0, 5.0]), None, 5.0, 5.0),
+            Join::Stop
+        );
+    }
+
+    #[test]
+    fn the_blend_has_zero_curvature_at_both_ends() {
+        let a = line([0.0, 0.0], [10.0, 0.0]);
+        let b = line([10.0, 0.0], [12.0, 3.0]);
+        let Join::Blend { blend, .. } = join(&a, &b, Some(0.05), 5.0, 1.5) else {
+            panic!()
+        };
+        let mut c = Cursor::default();
+        for u in [0.0, 1.0] {
+            assert!(blend.geometry.curvature(u, &mut c) < 1e-9);
+        }
+    }
+}

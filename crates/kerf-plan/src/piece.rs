@@ -1,0 +1,336 @@
+//! Pieces of path: a geometry over a parameter sub-range, placed along the
+//! program's arc length, and the nodes that describe it to the window.
+
+use kerf_geom::{Cursor, Geometric, Geometry, Nurbs, Path, Point};
+
+use crate::limits::Limits;
+use crate::speed::{curvature_jump_speed, speed_limit};
+use crate::window::{Limit, Node};
+
+/// What a piece is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PieceKind {
+    /// (Part of) a programmed move.
+    Move,
+    /// A corner blend inserted by the planner between two moves.
+    Blend,
+}
+
+/// A geometry used from `u0` to `u1`, starting at arc length `s0_mm` of the
+/// program.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piece<const D: usize> {
+    pub geometry: Geometry<D>,
+    pub u0: f64,
+    pub u1: f64,
+    /// Arc length of the program at `u0`, mm.
+    pub s0_mm: f64,
+    pub length_mm: f64,
+    /// Source line (for a blend: the line of the move it leads into).
+    pub line: u32,
+    pub kind: PieceKind,
+    /// Programmed feed, mm/s (infinite for rapids: only the axis limits apply).
+    pub feed_mm_s: f64,
+    /// The exact start and end points: the programmed ones where untrimmed.
+    pub start: Point<D>,
+    pub end: Point<D>,
+}
+
+impl<const D: usize> Piece<D> {
+    /// The whole of a programmed move's geometry.
+    pub fn whole(geometry: Geometry<D>, line: u32, feed_mm_s: f64) -> Self {
+        let (u0, u1) = geometry.domain();
+        let length_mm = geometry.length();
+        let start = geometry.start();
+        let end = geometry.end();
+        Self {
+            geometry,
+            u0,
+            u1,
+            s0_mm: 0.0,
+            length_mm,
+            line,
+            kind: PieceKind::Move,
+            feed_mm_s,
+            start,
+            end,
+        }
+    }
+
+    pub fn s1_mm(&self) -> f64 {
+        self.s0_mm + self.length_mm
+    }
+
+    /// Differential geometry at parameter `u`.
+    pub fn geometric(&self, u: f64, cursor: &mut Cursor) -> Geometric<D> {
+        self.geometry.geometric(u, cursor)
+    }
+
+    /// Unit tangent at the start and at the end.
+    pub fn start_tangent(&self) -> Point<D> {
+        self.geometric(self.u0, &mut Cursor::default()).tangent
+    }
+    pub fn end_tangent(&self) -> Point<D> {
+        self.geometric(self.u1, &mut Cursor::default()).tangent
+    }
+
+    /// The parameter at arc length `d` from the start of the piece (Newton on
+    /// the arc length, safeguarded by bisection).
+    pub fn u_at_length(&self, d: f64) -> f64 {
+        if d <= 0.0 {
+            return self.u0;
+        }
+        if d >= self.length_mm {
+            return self.u1;
+        }
+        let mut cursor = Cursor::default();
+        let (mut lo, mut hi) = (self.u0, self.u1);
+        let mut u = self.u0 + (self.u1 - self.u0) * d / self.length_mm;
+        for _ in 0..60 {
+            let f = self.geometry.arc_length(self.u0, u) - d;
+            if f.abs() <= 1e-12 * self.length_mm.max(1.0) {
+                break;
+            }
+            if f > 0.0 {
+                hi = u;
+            } else {
+                lo = u;
+            }
+            let [_, c1] = self.geometry.derivs::<2>(u, &mut cursor);
+            let step = f / c1.norm();
+            let next = u - step;
+            u = if next > lo && next < hi && step.is_finite() {
+                next
+            } else {
+                0.5 * (lo + hi)
+            };
+        }
+        u
+    }
+
+    /// This piece with `d_start` mm removed at its start and `d_end` at its end.
+    pub fn trimmed(&self, d_start: f64, d_end: f64) -> Self {
+        let mut p = self.clone();
+        if d_start > 0.0 {
+            p.u0 = self.u_at_length(d_start);
+            p.start = self.geometry.point(p.u0, &mut Cursor::default());
+        }
+        if d_end > 0.0 {
+            p.u1 = self.u_at_length(self.length_mm - d_end);
+            p.end = self.geometry.point(p.u1, &mut Cursor::default());
+        }
+        p.length_mm = self.length_mm - d_start.max(0.0) - d_end.max(0.0);
+        p
+    }
+
+    /// The nodes describing the piece along arc length, with their hard speed
+    /// limits, including curvature extrema located between samples.
+    pub fn nodes(&self, limits: &Limits<D>, out: &mut Vec<Node<D>>) {
+        let mut cursor = Cursor::default();
+        let mut params = Vec::new();
+        self.sample_params(&mut params, &mut cursor);
+        let mut s = self.s0_mm;
+        let mut prev_u = self.u0;
+        let first = out.len();
+        for (i, &u) in params.iter().enumerate() {
+            if i > 0 {
+                s += self.geometry.arc_length(prev_u, u);
+            }
+            prev_u = u;
+            let g = self.geometric(u, &mut cursor);
+            out.push(self.node(s, &g, limits));
+        }
+        // Exact placement of the last node (the sum of the pieces' lengths may
+        // differ from the whole length by rounding).
+        if let Some(last) = out.last_mut() {
+            last.s_mm = self.s1_mm();
+        }
+        // Curvature steps at interior knots of a NURBS (degree 2 curves are only
+        // C1 at simple knots): split nodes just after the knot.
+        if let Geometry::Nurbs(n) = &self.geometry {
+            self.knot_jumps(n, limits, first, out);
+        }
+    }
+
+    fn node(&self, s: f64, g: &Geometric<D>, limits: &Limits<D>) -> Node<D> {
+        let (v, limit) = if g.tangent.iter().all(|t| t.is_finite()) {
+            speed_limit(&g.tangent, &g.curvature, &g.curvature_rate, limits)
+        } else {
+            (0.0, Limit::Corner)
+        };
+        Node {
+            s_mm: s,
+            tangent: if g.tangent.iter().all(|t| t.is_finite()) {
+                g.tangent
+            } else {
+                Point::zeros()
+            },
+            curvature: finite_or_zero(g.curvature),
+            curvature_rate: finite_or_zero(g.curvature_rate),
+            v_limit_mm_s: v,
+            limit,
+            feed_mm_s: self.feed_mm_s,
+            envelope_mm_s: 0.0,
+            braking_mm_s2: 0.0,
+            hold: false,
+        }
+    }
+
+    /// Parameters to place nodes at: both ends, every knot, and enough in
+    /// between that the tangent turns at most 3 degrees and the arc length is at
+    /// most 2 mm between neighbours; then the curvature maxima between them.
+    fn sample_params(&self, params: &mut Vec<f64>, cursor: &mut Cursor) {
+        const MAX_TURN: f64 = 3.0 * std::f64::consts::PI / 180.0;
+        const MAX_DS: f64 = 2.0;
+        params.push(self.u0);
+        let mut breaks = vec![self.u0];
+        if let Geometry::Nurbs(n) = &self.geometry {
+            for &k in n.knots() {
+                if k > self.u0 && k < self.u1 && breaks.last() != Some(&k) {
+                    breaks.push(k);
+                }
+            }
+        }
+        breaks.push(self.u1);
+        if matches!(self.geometry, Geometry::Line(_)) {
+            params.push(self.u1);
+            return;
+        }
+        for w in breaks.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            // Subdivide uniformly enough for turn and length, then refine.
+            let len = self.geometry.arc_length(a, b);
+            let ga = self.geometric(a, cursor);
+            let gb = self.geometric(b, cursor);
+            let kmax = ga
+                .curvature
+                .norm()
+                .max(gb.curvature.norm())
+                .max(self.geometric(0.5 * (a + b), cursor).curvature.norm());
+            let n_turn = (len * kmax / MAX_TURN).ceil();
+            let n_len = (len / MAX_DS).ceil();
+            let n = (n_turn.max(n_len).max(4.0) as usize).min(100_000);
+            let mut prev = a;
+            for i in 1..=n {
+                let u = a + (b - a) * i as f64 / n as f64;
+                self.refine(prev, u, params, cursor, MAX_TURN, 0);
+                params.push(u);
+                prev = u;
+            }
+        }
+        params.dedup();
+    }
+
+    /// Adds parameters between `a` and `b` where the tangent turns too much, and
+    /// the curvature maximum where the curvature peaks between them.
+    fn refine(
+        &self,
+        a: f64,
+        b: f64,
+        params: &mut Vec<f64>,
+        cursor: &mut Cursor,
+        max_turn: f64,
+        depth: u32,
+    ) {
+        let ga = self.geometric(a, cursor);
+        let gb = self.geometric(b, cursor);
+        let m = 0.5 * (a + b);
+        let gm = self.geometric(m, cursor);
+        let turn = ga.tangent.dot(&gb.tangent).clamp(-1.0, 1.0).acos();
+        if depth < 12 && turn > max_turn {
+            self.refine(a, m, params, cursor, max_turn, depth + 1);
+            params.push(m);
+            self.refine(m, b, params, cursor, max_turn, depth + 1);
+            return;
+        }
+        let (ka, kb, km) = (
+            ga.curvature.norm(),
+            gb.curvature.norm(),
+            gm.curvature.norm(),
+        );
+        if km > ka && km > kb {
+            params.push(self.curvature_peak(a, b, cursor));
+        }
+    }
+
+    /// Golden-section search for the curvature maximum in (a, b).
+    fn curvature_peak(&self, a: f64, b: f64, cursor: &mut Cursor) -> f64 {
+        let k = |u: f64, c: &mut Cursor| self.geometric(u, c).curvature.norm();
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut lo, mut hi) = (a, b);
+        let mut x1 = hi - g * (hi - lo);
+        let mut x2 = lo + g * (hi - lo);
+        let (mut f1, mut f2) = (k(x1, cursor), k(x2, cursor));
+        for _ in 0..60 {
+            if f1 > f2 {
+                hi = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = hi - g * (hi - lo);
+                f1 = k(x1, cursor);
+            } else {
+                lo = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = lo + g * (hi - lo);
+                f2 = k(x2, cursor);
+            }
+            if hi - lo <= 1e-13 * (b - a).abs().max(1e-300) {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// At every interior knot inside the piece where the curvature vector
+    /// steps, the node at the knot takes the left-hand geometry and a node
+    /// 1e-7 mm further on the right-hand one; both carry the speed limit of the
+    /// step.
+    fn knot_jumps(&self, n: &Nurbs<D>, limits: &Limits<D>, first: usize, out: &mut Vec<Node<D>>) {
+        let eps = 1e-9 * (self.u1 - self.u0);
+        let mut inserts = Vec::new();
+        let mut cursor = Cursor::default();
+        for w in n.knots().windows(2) {
+            let k = w[1];
+            if w[0] == k || k <= self.u0 || k >= self.u1 {
+                continue;
+            }
+            let left = self.geometric(k - eps, &mut cursor);
+            let right = self.geometric(k + eps, &mut cursor);
+            let dk = (right.curvature - left.curvature).amax();
+            if !(dk > 1e-9 * left.curvature.amax().max(right.curvature.amax()).max(1e-6)) {
+                continue;
+            }
+            let s = self.s0_mm + self.geometry.arc_length(self.u0, k);
+            let v_jump = curvature_jump_speed(&left.curvature, &right.curvature, limits);
+            inserts.push((s, left, right, v_jump));
+        }
+        for (s, left, right, v_jump) in inserts {
+            let idx = first + out[first..].partition_point(|nd| nd.s_mm < s - 1e-9);
+            let mut l = self.node(s, &left, limits);
+            let mut r = self.node(s + 1e-7, &right, limits);
+            for nd in [&mut l, &mut r] {
+                if v_jump < nd.v_limit_mm_s {
+                    nd.v_limit_mm_s = v_jump;
+                    nd.limit = Limit::Corner;
+                }
+            }
+            // Replace the node at the knot (if any) by the pair.
+            if idx < out.len() && (out[idx].s_mm - s).abs() <= 1e-9 {
+                out[idx] = l;
+                out.insert(idx + 1, r);
+            } else {
+                out.insert(idx, r);
+                out.insert(idx, l);
+            }
+        }
+    }
+}
+
+fn finite_or_zero<const D: usize>(p: Point<D>) -> Point<D> {
+    if p.iter().all(|x| x.is_finite()) {
+        p
+    } else {
+        Point::zeros()
+    }
+}

@@ -1,0 +1,445 @@
+//! The planner: moves in, one tangential motion state per sample period out.
+//!
+//! Moves arrive one at a time ([`Planner::push`]). The newest motion stays
+//! pending until the next one arrives, because its end may still be blended
+//! into the next move's start; [`Planner::flush`] commits it (end of program,
+//! or a pause in the stream: the machine then comes to rest at its end).
+//! Committed pieces are described to the window as nodes; the generator walks
+//! the window one period at a time ([`Planner::next`]).
+//!
+//! Non-motion actions (spindle, coolant, tool change, pause, dwell, end) take
+//! effect with the machine at rest at the point of the program where they
+//! stand: the path comes to a stop there, the action is emitted, and motion
+//! resumes (a dwell holds position for its duration).
+
+use std::collections::VecDeque;
+
+use kerf_geom::{Geometry, Path};
+
+use crate::blend::{Join, join};
+use crate::generator::Generator;
+use crate::limits::Limits;
+use crate::piece::Piece;
+use crate::quintic::Motion;
+use crate::speed::curvature_jump_speed;
+use crate::window::{Limit, Node, Window};
+
+/// A motion for the planner.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanMove<const D: usize> {
+    pub line: u32,
+    pub geometry: Geometry<D>,
+    /// Programmed feed, mm/s; `f64::INFINITY` for a rapid.
+    pub feed_mm_s: f64,
+    /// How the move joins the next: `None` stops exactly at its end (G61),
+    /// `Some(t)` blends within `t` mm (G64 P, or the configured tolerance).
+    pub blend_tolerance_mm: Option<f64>,
+}
+
+/// A non-motion action, executed at rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action {
+    /// Spindle off (0), clockwise (> 0) or counter-clockwise (< 0) at |rpm|.
+    Spindle {
+        rpm: f64,
+    },
+    Coolant {
+        mist: bool,
+        flood: bool,
+    },
+    ToolChange {
+        tool: u32,
+    },
+    /// M0 / M1: the planner holds (as a feed hold) until resumed.
+    Pause {
+        optional: bool,
+    },
+    /// G4: the position is held for this long.
+    Dwell {
+        seconds: f64,
+    },
+    /// M2 / M30.
+    End,
+}
+
+/// One period of the plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedSample {
+    /// Tangential state at the end of the period (arc length of the program).
+    pub motion: Motion,
+    /// Global index of the piece holding `motion.s_mm`.
+    pub piece: u64,
+    /// What limited the speed.
+    pub limit: Limit,
+    /// Source line being executed.
+    pub line: u32,
+}
+
+/// What the planner gives each call to [`Planner::next`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Output {
+    Sample(PlannedSample),
+    /// An action reached (the machine is at rest); takes no time.
+    Action {
+        line: u32,
+        action: Action,
+    },
+}
+
+/// Why a move was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error(
+        "line {line}: the move does not start where the previous one ended ({gap_mm:.6} mm apart)"
+    )]
+    Discontinuous { line: u32, gap_mm: f64 },
+    #[error("line {line}: feed {feed_mm_s} mm/s is not a positive number")]
+    Feed { line: u32, feed_mm_s: f64 },
+    #[error("the machine was aborted: reset it before new motion")]
+    Aborted,
+}
+
+#[derive(Debug, Clone)]
+struct Pending<const D: usize> {
+    piece: Piece<D>,
+    /// Length before any trim, mm: each end may give a blend half of it.
+    original_mm: f64,
+    tolerance_mm: Option<f64>,
+    /// Speed cap for the first node (a curvature step from the previous piece).
+    start_cap: f64,
+    start_stop: bool,
+}
+
+/// The planner. See the module comment.
+#[derive(Debug, Clone)]
+pub struct Planner<const D: usize> {
+    limits: Limits<D>,
+    window: Window<D>,
+    generator: Generator<D>,
+    pieces: VecDeque<Piece<D>>,
+    /// Global index of `pieces[0]`.
+    first_piece: u64,
+    /// Index into `pieces` of the piece at the generator's position.
+    piece_at: usize,
+    pending: Option<Pending<D>>,
+    /// Arc length where committed motion ends, mm.
+    s_end: f64,
+    /// Actions waiting for the machine to reach their arc length at rest.
+    actions: VecDeque<(f64, u32, Action)>,
+    /// Periods of dwell left to hold.
+    dwell_periods: u64,
+    nodes: Vec<Node<D>>,
+    moves_committed: u64,
+    aborted: bool,
+    line: u32,
+}
+
+impl<const D: usize> Planner<D> {
+    pub fn new(limits: Limits<D>) -> Self {
+        Self {
+            limits,
+            window: Window::new(),
+            generator: Generator::at_rest(0.0),
+            pieces: VecDeque::new(),
+            first_piece: 0,
+            piece_at: 0,
+            pending: None,
+            s_end: 0.0,
+            actions: VecDeque::new(),
+            dwell_periods: 0,
+            nodes: Vec::new(),
+            moves_committed: 0,
+            aborted: false,
+            line: 0,
+        }
+    }
+
+    pub fn limits(&self) -> &Limits<D> {
+        &self.limits
+    }
+
+    pub fn window(&self) -> &Window<D> {
+        &self.window
+    }
+
+    pub fn generator(&self) -> &Generator<D> {
+        &self.generator
+    }
+
+    /// The piece with global index `index`, if still held.
+    pub fn piece(&self, index: u64) -> Option<&Piece<D>> {
+        index
+            .checked_sub(self.first_piece)
+            .and_then(|i| self.pieces.get(i as usize))
+    }
+
+    /// Pieces committed and not yet passed (look-ahead depth).
+    pub fn pieces_ahead(&self) -> usize {
+        self.pieces.len().saturating_sub(self.piece_at)
+    }
+
+    /// Whether a motion is waiting for its successor before it is committed.
+    pub fn has_pending(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Adds a motion.
+    pub fn push(&mut self, mv: PlanMove<D>) -> Result<(), PlanError> {
+        if self.aborted {
+            return Err(PlanError::Aborted);
+        }
+        if !(mv.feed_mm_s > 0.0) {
+            return Err(PlanError::Feed {
+                line: mv.line,
+                feed_mm_s: mv.feed_mm_s,
+            });
+        }
+        if !(mv.geometry.length() > 0.0) {
+            return Ok(());
+        }
+        let mut next = Pending {
+            original_mm: mv.geometry.length(),
+            piece: Piece::whole(mv.geometry, mv.line, mv.feed_mm_s),
+            tolerance_mm: mv.blend_tolerance_mm,
+            start_cap: f64::INFINITY,
+            start_stop: false,
+        };
+        match self.pending.take() {
+            Some(mut prev) => {
+                let gap = (prev.piece.end - next.piece.start).norm();
+                if gap > 1e-6 {
+                    self.pending = Some(prev);
+                    return Err(PlanError::Discontinuous {
+                        line: next.piece.line,
+                        gap_mm: gap,
+                    });
+                }
+                let max_a = (0.5 * prev.original_mm).min(prev.piece.length_mm * 0.999);
+                let max_b = 0.5 * next.original_mm;
+                match join(&prev.piece, &next.piece, prev.tolerance_mm, max_a, max_b) {
+                    Join::Tangent => {
+                        let ka = prev
+                            .piece
+                            .geometric(prev.piece.u1, &mut Default::default())
+                            .curvature;
+                        let kb = next
+                            .piece
+                            .geometric(next.piece.u0, &mut Default::default())
+                            .curvature;
+                        let cap = curvature_jump_speed(&ka, &kb, &self.limits);
+                        next.start_cap = cap;
+                        self.commit(prev, cap, false);
+                    }
+                    Join::Stop => {
+                        next.start_stop = true;
+                        self.commit(prev, 0.0, true);
+                    }
+                    Join::Blend { trim_mm, blend } => {
+                        prev.piece = prev.piece.trimmed(0.0, trim_mm);
+                        let ka = prev
+                            .piece
+                            .geometric(prev.piece.u1, &mut Default::default())
+                            .curvature;
+                        let cap_a =
+                            curvature_jump_speed(&ka, &kerf_geom::Point::zeros(), &self.limits);
+                        self.commit(prev, cap_a, false);
+                        let blend = Pending {
+                            original_mm: blend.length_mm,
+                            piece: *blend,
+                            tolerance_mm: None,
+                            start_cap: f64::INFINITY,
+                            start_stop: false,
+                        };
+                        self.commit(blend, f64::INFINITY, false);
+                        next.piece = next.piece.trimmed(trim_mm, 0.0);
+                        let kb = next
+                            .piece
+                            .geometric(next.piece.u0, &mut Default::default())
+                            .curvature;
+                        next.start_cap =
+                            curvature_jump_speed(&kerf_geom::Point::zeros(), &kb, &self.limits);
+                    }
+                }
+            }
+            None => {
+                if let Some(last) = self.pieces.back() {
+                    let gap = (last.end - next.piece.start).norm();
+                    if gap > 1e-6 {
+                        return Err(PlanError::Discontinuous {
+                            line: next.piece.line,
+                            gap_mm: gap,
+                        });
+                    }
+                    // The previous motion was flushed: join it exactly.
+                    next.start_stop = true;
+                    self.window.stop_at_last(&self.limits);
+                }
+            }
+        }
+        self.pending = Some(next);
+        Ok(())
+    }
+
+    /// Adds an action: the path stops where it stands.
+    pub fn push_action(&mut self, line: u32, action: Action) {
+        self.flush();
+        self.actions.push_back((self.s_end, line, action));
+    }
+
+    /// Commits the pending motion: the machine comes to rest at its end unless
+    /// more motion arrives before it gets there (then it stops there anyway, a
+    /// corner decided after the fact cannot be blended).
+    pub fn flush(&mut self) {
+        if let Some(p) = self.pending.take() {
+            self.commit(p, f64::INFINITY, false);
+        }
+    }
+
+    fn commit(&mut self, p: Pending<D>, end_cap: f64, end_stop: bool) {
+        let mut piece = p.piece;
+        piece.s0_mm = self.s_end;
+        self.nodes.clear();
+        piece.nodes(&self.limits, &mut self.nodes);
+        if let Some(first) = self.nodes.first_mut() {
+            if p.start_stop {
+                first.v_limit_mm_s = 0.0;
+                first.limit = Limit::Corner;
+            } else if p.start_cap < first.v_limit_mm_s {
+                first.v_limit_mm_s = p.start_cap;
+                first.limit = Limit::Corner;
+            }
+        }
+        if let Some(last) = self.nodes.last_mut() {
+            if end_stop {
+                last.v_limit_mm_s = 0.0;
+                last.limit = Limit::Corner;
+            } else if end_cap < last.v_limit_mm_s {
+                last.v_limit_mm_s = end_cap;
+                last.limit = Limit::Corner;
+            }
+        }
+        self.s_end = piece.s1_mm();
+        self.pieces.push_back(piece);
+        self.moves_committed += 1;
+        let nodes = std::mem::take(&mut self.nodes);
+        self.window.extend(nodes.iter().cloned(), &self.limits);
+        self.nodes = nodes;
+        self.generator.revise(&self.window);
+    }
+
+    /// The next period (or action). `None` when at rest with nothing committed
+    /// ahead: the program is done, or the stream waits for more moves.
+    pub fn next(&mut self) -> Option<Output> {
+        let s = self.generator.motion().s_mm;
+        if self.generator.is_at_rest()
+            && let Some(&(at, line, action)) = self.actions.front()
+            && at <= s + 1e-9
+        {
+            self.actions.pop_front();
+            if let Action::Dwell { seconds } = action {
+                self.dwell_periods = (seconds / self.limits.period_s).round().max(0.0) as u64;
+            }
+            if let Action::Pause { .. } = action {
+                self.generator.set_hold(true);
+            }
+            self.line = line;
+            return Some(Output::Action { line, action });
+        }
+        if self.dwell_periods > 0 {
+            self.dwell_periods -= 1;
+            return Some(self.sample_here());
+        }
+        if self.generator.is_idle(&self.window)
+            || (self.generator.is_held() && self.generator.is_at_rest())
+        {
+            return None;
+        }
+        // An action ahead is a stop: never move past it.
+        self.generator.step(&self.window, &self.limits);
+        let out = self.sample_here();
+        self.window.drop_before(self.generator.node_index());
+        while self.piece_at > 0 {
+            self.pieces.pop_front();
+            self.first_piece += 1;
+            self.piece_at -= 1;
+        }
+        Some(out)
+    }
+
+    fn sample_here(&mut self) -> Output {
+        let m = self.generator.motion();
+        // The piece holding s (the first one, at a junction).
+        while self.piece_at + 1 < self.pieces.len() && self.pieces[self.piece_at].s1_mm() < m.s_mm {
+            self.piece_at += 1;
+        }
+        let piece = self.first_piece + self.piece_at as u64;
+        if let Some(p) = self.pieces.get(self.piece_at) {
+            self.line = p.line;
+        }
+        Output::Sample(PlannedSample {
+            motion: m,
+            piece,
+            limit: self.generator.limit(),
+            line: self.line,
+        })
+    }
+
+    /// Feed hold: decelerate along the path within every limit and stay at rest.
+    pub fn hold(&mut self) {
+        self.generator.set_hold(true);
+    }
+
+    /// Resume after a hold or a pause.
+    pub fn resume(&mut self) {
+        if !self.aborted {
+            self.generator.set_hold(false);
+        }
+    }
+
+    /// Whether a hold (or pause) is in effect.
+    pub fn is_held(&self) -> bool {
+        self.generator.is_held()
+    }
+
+    /// Feed override, 0.1 ..= 2.0 (10% to 200%); hard limits still apply.
+    pub fn set_feed_override(&mut self, scale: f64) {
+        let scale = scale.clamp(0.1, 2.0);
+        if scale != self.window.feed_scale() {
+            self.window.set_feed_scale(scale, &self.limits);
+            self.generator.revise(&self.window);
+        }
+    }
+
+    pub fn feed_override(&self) -> f64 {
+        self.window.feed_scale()
+    }
+
+    /// Abort: stop as fast as the limits allow; refuse new motion until reset.
+    /// Everything not yet executed is discarded once at rest.
+    pub fn abort(&mut self) {
+        self.aborted = true;
+        self.generator.set_hold(true);
+        self.pending = None;
+        self.actions.clear();
+        self.dwell_periods = 0;
+    }
+
+    pub fn is_aborted(&self) -> bool {
+        self.aborted
+    }
+
+    /// Clears an abort once at rest, discarding the rest of the program.
+    pub fn reset(&mut self) {
+        let s = self.generator.motion().s_mm;
+        self.first_piece += self.pieces.len() as u64;
+        self.window = Window::new();
+        self.generator = Generator::at_rest(s);
+        self.pieces.clear();
+        self.piece_at = 0;
+        self.pending = None;
+        self.actions.clear();
+        self.dwell_periods = 0;
+        self.s_end = s;
+        self.aborted = false;
+    }
+}

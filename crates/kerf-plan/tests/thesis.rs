@@ -1,0 +1,115 @@
+//! The planner on the thesis curve: cycle time against the time-optimal bound,
+//! and every axis' limits by finite differences of the sample positions.
+
+use kerf_geom::{Cursor, Geometry, Nurbs, Path, Point};
+use kerf_plan::{Limits, Output, PlanMove, Planner};
+
+type P3 = Point<3>;
+
+fn thesis(weights: [f64; 7]) -> Geometry<3> {
+    let pts = [
+        (0.0, 0.0),
+        (-150.0, -150.0),
+        (-150.0, 150.0),
+        (0.0, 0.0),
+        (150.0, -150.0),
+        (150.0, 150.0),
+        (0.0, 0.0),
+    ]
+    .iter()
+    .map(|&(x, y)| P3::new(x, y, 0.0))
+    .collect();
+    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
+    Geometry::Nurbs(Nurbs::new(2, pts, weights.to_vec(), knots).unwrap())
+}
+
+/// Runs one move through the planner; returns the positions of every sample.
+fn run(geometry: Geometry<3>, feed: f64, limits: Limits<3>) -> (Vec<P3>, Planner<3>) {
+    let mut planner = Planner::new(limits);
+    let start = geometry.start();
+    planner
+        .push(PlanMove {
+            line: 1,
+            geometry,
+            feed_mm_s: feed,
+            blend_tolerance_mm: Some(0.01),
+        })
+        .unwrap();
+    planner.flush();
+    let mut points = vec![start];
+    let mut cursor = Cursor::default();
+    while let Some(out) = planner.next() {
+        let Output::Sample(s) = out else { continue };
+        let piece = planner.piece(s.piece).unwrap();
+        let u = piece.u_at_length(s.motion.s_mm - piece.s0_mm);
+        points.push(piece.geometry.point(u, &mut cursor));
+        assert!(points.len() < 1_000_000);
+    }
+    (points, planner)
+}
+
+fn fd_ratios(p: &[P3], limits: &Limits<3>) -> [f64; 3] {
+    let ts = limits.period_s;
+    let mut r = [0.0f64; 3];
+    for w in p.windows(4) {
+        for i in 0..3 {
+            let v = (w[1][i] - w[0][i]) / ts;
+            let a = (w[2][i] - 2.0 * w[1][i] + w[0][i]) / (ts * ts);
+            let j = (w[3][i] - 3.0 * w[2][i] + 3.0 * w[1][i] - w[0][i]) / (ts * ts * ts);
+            r[0] = r[0].max(v.abs() / limits.vel_mm_s[i]);
+            r[1] = r[1].max(a.abs() / limits.accel_mm_s2[i]);
+            r[2] = r[2].max(j.abs() / limits.jerk_mm_s3[i]);
+        }
+    }
+    r
+}
+
+#[test]
+fn thesis_curve_within_three_percent_of_the_time_optimal_bound() {
+    // reference-results.md: TOPP-RA bound with the path speed capped at F.
+    for (v, a, bound) in [(200.0, 2000.0, 6.5522), (500.0, 5000.0, 2.8502)] {
+        let mut limits = Limits::<3>::uniform(0.001, v, a, 1e7);
+        limits.chord_tolerance_mm = 0.001;
+        let (p, planner) = run(
+            thesis([1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0]),
+            v,
+            limits.clone(),
+        );
+        let time = (p.len() - 1) as f64 * limits.period_s;
+        let r = fd_ratios(&p, &limits);
+        let stats = planner.generator().stats();
+        println!(
+            "v {v} a {a}: {time:.4} s = {:.4} x bound; fd ratios {r:?}; {stats:?}",
+            time / bound
+        );
+        assert!(time <= 1.03 * bound, "{time} vs bound {bound}");
+        assert!(
+            r[0] <= 1.0 && r[1] <= 1.0 + 1e-3 && r[2] <= 1.0 + 1e-3,
+            "{r:?}"
+        );
+        assert!(p.last().unwrap().norm() < 1e-9, "ends on the end point");
+    }
+}
+
+#[test]
+fn thesis_curve_with_a_realistic_jerk_keeps_every_limit() {
+    for (v, a) in [(200.0, 2000.0), (500.0, 5000.0)] {
+        let limits = Limits::<3>::uniform(0.001, v, a, 50_000.0);
+        let (p, planner) = run(
+            thesis([1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0]),
+            v,
+            limits.clone(),
+        );
+        let time = (p.len() - 1) as f64 * limits.period_s;
+        let r = fd_ratios(&p, &limits);
+        println!(
+            "jerk 5e4, v {v} a {a}: {time:.4} s; fd ratios {r:?}; {:?}",
+            planner.generator().stats()
+        );
+        assert!(
+            r[0] <= 1.0 && r[1] <= 1.0 + 1e-3 && r[2] <= 1.0 + 1e-3,
+            "{r:?}"
+        );
+        assert_eq!(planner.generator().stats().overshoots, 0);
+    }
+}
