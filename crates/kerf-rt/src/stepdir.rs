@@ -9,7 +9,7 @@
 //! `min_pulse_s`, low for at least as long before the next, and a direction
 //! change at least `dir_setup_s` before the next rising edge. An edge those rules
 //! would push past its sample is an error, as is an axis asked for more than its
-//! `max_step_rate_hz`; [`prepass`] finds both before motion.
+//! `max_step_rate_hz`; [`Prepass`] finds both before motion.
 //!
 //! The trace: every edge goes, through a second lock-free ring, to a writer
 //! thread that writes a VCD file (1 ns timescale, one `step` and one `dir`
@@ -414,22 +414,42 @@ fn step_rate(axis: &str, rate_hz: f64, max_hz: f64) -> BackendError {
     }
 }
 
-/// Runs the step generator over a whole sample stream without output: the
-/// check before motion. The error is the one the real run would stop with.
+/// The step generator without output, fed one sample at a time: the check
+/// before motion. Its errors are the ones the real run would stop with.
+pub struct Prepass {
+    engine: Engine,
+}
+
+impl Prepass {
+    pub fn new(cfg: &StepDirConfig, setup: &Setup) -> Result<Self, BackendError> {
+        cfg.validate()?;
+        let mut engine = Engine::new(cfg);
+        engine.start(setup)?;
+        Ok(Self { engine })
+    }
+
+    pub fn sample(&mut self, s: &Sample) -> Result<(), BackendError> {
+        self.engine.step(s, &mut |_: &[Edge]| Ok(()))
+    }
+
+    /// The steps the run would make.
+    pub fn finish(mut self) -> Result<StepSummary, BackendError> {
+        self.engine.flush(&mut |_: &[Edge]| Ok(()))?;
+        Ok(self.engine.summary())
+    }
+}
+
+/// [`Prepass`] over a whole sample stream.
 pub fn prepass(
     cfg: &StepDirConfig,
     setup: &Setup,
     samples: impl IntoIterator<Item = Sample>,
 ) -> Result<StepSummary, BackendError> {
-    cfg.validate()?;
-    let mut e = Engine::new(cfg);
-    e.start(setup)?;
-    let mut discard = |_: &[Edge]| Ok(());
+    let mut p = Prepass::new(cfg, setup)?;
     for s in samples {
-        e.step(&s, &mut discard)?;
+        p.sample(&s)?;
     }
-    e.flush(&mut discard)?;
-    Ok(e.summary())
+    p.finish()
 }
 
 /// The trace writer: the far end of the edge ring.
