@@ -6,7 +6,9 @@
 use kerf_geom::Nurbs;
 
 /// The axes kerf knows, in the order of [`Position`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum Axis {
     X,
     Y,
@@ -131,20 +133,41 @@ pub enum MoveKind {
     /// G0: at the machine's rapid rate.
     Rapid(Linear),
     /// G1 at `feed_mm_s`.
-    Line { geometry: Linear, feed_mm_s: f64, path: PathControl },
+    Line {
+        geometry: Linear,
+        feed_mm_s: f64,
+        path: PathControl,
+    },
     /// G2/G3 at `feed_mm_s`.
-    Arc { geometry: ArcMove, feed_mm_s: f64, path: PathControl },
+    Arc {
+        geometry: ArcMove,
+        feed_mm_s: f64,
+        path: PathControl,
+    },
     /// G06.2 / G6.2 / G5.2 at `feed_mm_s`.
-    Nurbs { geometry: Box<NurbsMove>, feed_mm_s: f64, path: PathControl },
+    Nurbs {
+        geometry: Box<NurbsMove>,
+        feed_mm_s: f64,
+        path: PathControl,
+    },
     /// G4.
-    Dwell { seconds: f64 },
+    Dwell {
+        seconds: f64,
+    },
     Spindle(Spindle),
     /// M7 (mist), M8 (flood), M9 (both off).
-    Coolant { mist: bool, flood: bool },
+    Coolant {
+        mist: bool,
+        flood: bool,
+    },
     /// T selects, M6 changes: `tool` is the tool now in the spindle.
-    ToolChange { tool: u32 },
+    ToolChange {
+        tool: u32,
+    },
     /// M0 (`optional == false`) or M1.
-    Pause { optional: bool },
+    Pause {
+        optional: bool,
+    },
     /// M2 / M30.
     End,
 }

@@ -1,7 +1,31 @@
 //! kerf-gcode: G-code text in, canonical moves out. No IO.
 //!
+//! ```text
+//! text --parse_line_into--> Block --Interpreter::block--> Vec<Move>
+//! ```
+//!
 //! Modules:
 //! - [`canonical`]: the canonical moves the interpreter emits, the spine of the
 //!   whole pipeline (every later stage consumes these types).
+//! - [`block`]: [`Block`] (the words of one line, as written) and its printer
+//!   (`Display`), which writes G-code that parses back to the same block.
+//! - [`parse`]: the nom parser, one line at a time or a whole program.
+//! - [`interp`]: the RS274NGC modal interpreter ([`Interpreter`], [`Config`]),
+//!   Fanuc G06.2, LinuxCNC G6.2 and G5.2/G5.3 NURBS included.
+//! - [`error`]: the one error type ([`Error`], [`ErrorKind`] with stable codes)
+//!   and the warnings.
 
+pub mod block;
 pub mod canonical;
+pub mod error;
+pub mod interp;
+pub mod parse;
+
+pub use block::{Block, Comment, CommentKind, Word};
+pub use canonical::{
+    ArcMove, Axis, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl, Plane, Position,
+    Spindle,
+};
+pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
+pub use interp::{Config, Interpreter, ModalState, Motion, linuxcnc_g52_knots};
+pub use parse::{MAX_LINE_BYTES, lines, parse, parse_line, parse_line_into};

@@ -1,5 +1,43 @@
-//! The `kerf` command line.
+//! The `kerf` command line. One module per subcommand; `main` only parses the
+//! arguments and hands over.
 
-fn main() {
-    println!("kerf");
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod check;
+mod plot;
+mod run;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "kerf",
+    version,
+    about = "kerf: a CNC motion controller that machines NURBS natively"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Validate part programs: parse and interpret every block, report every
+    /// error with its place, print a summary per file.
+    Check(check::Args),
+    /// Run a part program: one position per axis every sample period
+    /// (`--backend dry-run` prints them as CSV or JSON lines).
+    Run(run::Args),
+    /// Draw a part program's samples: the tool path coloured by speed
+    /// deviation, with the NURBS control polygons, and speed against time.
+    Plot(plot::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Check(args) => check::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Plot(args) => plot::run(&args),
+    }
 }

@@ -1,0 +1,317 @@
+//! The crate's one error type and its warnings, each with a stable code.
+//!
+//! Codes are grouped by stage: `E01xx` lexical (reading a line into a
+//! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS. Warnings
+//! are `W0xxx`. A code never changes meaning once released; docs/gcode.md has an
+//! entry and an example for each.
+
+use kerf_geom::NurbsError;
+
+/// An error at a place in the program: 1-based source line and byte column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{line}:{column}: error[{}]: {kind}", kind.code())]
+pub struct Error {
+    pub line: u32,
+    /// 1-based byte column in the line (the CLI turns it into a character column).
+    pub column: u32,
+    pub kind: ErrorKind,
+}
+
+impl Error {
+    pub fn new(line: u32, column: u32, kind: ErrorKind) -> Self {
+        Self { line, column, kind }
+    }
+    pub fn code(&self) -> &'static str {
+        self.kind.code()
+    }
+}
+
+/// What went wrong. The message names what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ErrorKind {
+    // --- E01xx: lexical -------------------------------------------------
+    #[error(
+        "unexpected character {found:?}; expected a word (letter and number), a comment, or the end of the line"
+    )]
+    UnexpectedChar { found: char },
+    #[error("expected a number after '{letter}'")]
+    ExpectedNumber { letter: char },
+    #[error("the number after '{letter}' is out of range (magnitude must be below 1e15)")]
+    NumberOutOfRange { letter: char },
+    #[error("comment is not closed: expected ')' before the end of the line")]
+    UnclosedComment,
+    #[error("'(' inside a comment: comments do not nest")]
+    NestedComment,
+    #[error("comment is not valid UTF-8")]
+    CommentNotUtf8,
+    #[error("parameters ('#') are not supported")]
+    ParametersUnsupported,
+    #[error("expressions ('[...]') are not supported")]
+    ExpressionsUnsupported,
+    #[error(
+        "O-word subroutines and control flow are not supported; a program number 'O' must stand alone on its line"
+    )]
+    OWordUnsupported,
+    #[error("checksum mismatch: the line says *{given}, its bytes before '*' give *{computed}")]
+    ChecksumMismatch { given: u32, computed: u8 },
+    #[error(
+        "malformed checksum: expected '*' followed by a number 0 to 255 at the end of the line"
+    )]
+    MalformedChecksum,
+    #[error("line is longer than {max} bytes")]
+    LineTooLong { max: usize },
+    #[error(
+        "line number 'N' must be a whole number from 0 to 4294967295 and come first in the block"
+    )]
+    BadLineNumber,
+    #[error("'%' (program delimiter) must stand alone on its line")]
+    PercentNotAlone,
+
+    // --- E02xx: modal interpretation ------------------------------------
+    #[error(
+        "{first} and {second} are in the same modal group ({group}); a block may hold only one"
+    )]
+    ModalGroupConflict {
+        group: &'static str,
+        first: String,
+        second: String,
+    },
+    #[error("word '{letter}' appears twice in the block")]
+    RepeatedWord { letter: char },
+    #[error("unknown G code G{code}")]
+    UnknownGCode { code: String },
+    #[error("unknown M code M{code}")]
+    UnknownMCode { code: String },
+    #[error("{what} is not supported")]
+    Unsupported { what: String },
+    #[error("word '{letter}' is not used by any code in this block{hint}")]
+    UnusedWord { letter: char, hint: &'static str },
+    #[error(
+        "axis words need a motion mode: program G0, G1, G2, G3, G06.2 or G5.2 (the active mode is {mode})"
+    )]
+    AxisWordsWithoutMotion { mode: &'static str },
+    #[error("{motion} needs a feed rate: program F (a positive number) first")]
+    NoFeedRate { motion: &'static str },
+    #[error("{motion} with zero feed rate")]
+    ZeroFeedRate { motion: &'static str },
+    #[error("'{letter}' must not be negative (found {value})")]
+    NegativeValue { letter: char, value: f64 },
+    #[error("arc needs a centre: program {offsets} (centre offsets) or R (radius)")]
+    ArcNoCentre { offsets: &'static str },
+    #[error("arc has both R and centre offsets; program one or the other")]
+    ArcMixedFormat,
+    #[error(
+        "arc radius differs at start ({start_mm:.4} mm) and end ({end_mm:.4} mm) by more than {tolerance_mm:.4} mm"
+    )]
+    ArcRadiusMismatch {
+        start_mm: f64,
+        end_mm: f64,
+        tolerance_mm: f64,
+    },
+    #[error("{reason}")]
+    ArcBadRadius { reason: String },
+    #[error("arc needs an end point in the {plane} plane: program {axes}")]
+    ArcNoEndPoint {
+        plane: &'static str,
+        axes: &'static str,
+    },
+    #[error("'{letter}' is not a centre offset in the {plane} plane (use {offsets})")]
+    ArcWrongPlaneOffset {
+        letter: char,
+        plane: &'static str,
+        offsets: &'static str,
+    },
+    #[error("G4 (dwell) needs P, the time in seconds")]
+    DwellNoTime,
+    #[error("'{letter}' must be {expected} (found {value})")]
+    BadInteger {
+        letter: char,
+        expected: &'static str,
+        value: f64,
+    },
+    #[error("{reason}")]
+    UnknownTool { reason: String },
+    #[error("{first} and {second} both use '{letter}'; put them in separate blocks")]
+    WordClaimedTwice {
+        letter: char,
+        first: &'static str,
+        second: &'static str,
+    },
+    #[error("G53 (machine coordinates) needs G0 or G1 as the motion")]
+    G53WithoutLinear,
+    #[error("G92 needs at least one axis word")]
+    G92NoAxes,
+    #[error("axis '{letter}' does not exist on a kerf machine (axes are X Y Z A B C)")]
+    UnsupportedAxis { letter: char },
+    #[error("inverse time (G93) needs F on every feed move")]
+    InverseTimeNoF,
+
+    // --- E03xx: NURBS ---------------------------------------------------
+    #[error("invalid NURBS: {0}")]
+    Nurbs(NurbsError),
+    #[error("NURBS curve started here is not finished at the end of the program ({missing})")]
+    NurbsUnterminated { missing: String },
+    #[error(
+        "control point after knot-only blocks: the curve ends with {rank} K-only blocks, then G00/G01/G02/G03"
+    )]
+    NurbsPointAfterKnots { rank: usize },
+    #[error("every control point block needs a knot K")]
+    NurbsMissingKnot,
+    #[error(
+        "the first control point ({point}) is not the current position ({current}); a NURBS must start where the tool is"
+    )]
+    NurbsStartNotCurrent { point: String, current: String },
+    #[error("{letter} (NURBS {what}) must be a whole number from {min} to {max} (found {value})")]
+    NurbsBadOrder {
+        letter: char,
+        what: &'static str,
+        min: usize,
+        max: usize,
+        value: f64,
+    },
+    #[error("{what} is not allowed inside a NURBS definition (allowed: {allowed})")]
+    NurbsWordNotAllowed { what: String, allowed: &'static str },
+    #[error("{motion} before the NURBS curve started at line {start_line} is complete ({missing})")]
+    NurbsInterrupted {
+        motion: String,
+        start_line: u32,
+        missing: String,
+    },
+    #[error("G5.3 without a G5.2 curve to end")]
+    NurbsG53WithoutG52,
+    #[error("a control point needs both {first} and {second} (only {given} given)")]
+    NurbsPlaneAxes {
+        first: char,
+        second: char,
+        given: char,
+    },
+    #[error("G5.2 control point needs a positive weight P (only the first block may leave it out)")]
+    NurbsMissingWeight,
+    #[error("NURBS weight {letter}{value} must be positive")]
+    NurbsWeightNotPositive { letter: char, value: f64 },
+    #[error("'{letter}' is not allowed in a {dialect} curve: {reason}")]
+    NurbsAxisNotAllowed {
+        letter: char,
+        dialect: &'static str,
+        reason: &'static str,
+    },
+    #[error("NURBS curve has more than {max} control points")]
+    NurbsTooLong { max: usize },
+    #[error("Q (LinuxCNC G6.2 conversion method) must be 1, 2 or 3 (found {value})")]
+    NurbsBadQ { value: f64 },
+    #[error(
+        "P (G5.2 weight) without {first} {second} is allowed only on the first block of the curve"
+    )]
+    NurbsWeightWithoutPoint { first: char, second: char },
+}
+
+impl ErrorKind {
+    /// The stable code, e.g. `E0101`.
+    pub fn code(&self) -> &'static str {
+        use ErrorKind::*;
+        match self {
+            UnexpectedChar { .. } => "E0101",
+            ExpectedNumber { .. } => "E0102",
+            NumberOutOfRange { .. } => "E0103",
+            UnclosedComment => "E0104",
+            NestedComment => "E0105",
+            CommentNotUtf8 => "E0106",
+            ParametersUnsupported => "E0107",
+            ExpressionsUnsupported => "E0108",
+            OWordUnsupported => "E0109",
+            ChecksumMismatch { .. } => "E0110",
+            MalformedChecksum => "E0111",
+            LineTooLong { .. } => "E0112",
+            BadLineNumber => "E0113",
+            PercentNotAlone => "E0114",
+            ModalGroupConflict { .. } => "E0201",
+            RepeatedWord { .. } => "E0202",
+            UnknownGCode { .. } => "E0203",
+            UnknownMCode { .. } => "E0204",
+            Unsupported { .. } => "E0205",
+            UnusedWord { .. } => "E0206",
+            AxisWordsWithoutMotion { .. } => "E0207",
+            NoFeedRate { .. } => "E0208",
+            ZeroFeedRate { .. } => "E0209",
+            NegativeValue { .. } => "E0210",
+            ArcNoCentre { .. } => "E0211",
+            ArcMixedFormat => "E0212",
+            ArcRadiusMismatch { .. } => "E0213",
+            ArcBadRadius { .. } => "E0214",
+            ArcNoEndPoint { .. } => "E0215",
+            ArcWrongPlaneOffset { .. } => "E0216",
+            DwellNoTime => "E0217",
+            BadInteger { .. } => "E0218",
+            UnknownTool { .. } => "E0219",
+            WordClaimedTwice { .. } => "E0220",
+            G53WithoutLinear => "E0221",
+            G92NoAxes => "E0222",
+            UnsupportedAxis { .. } => "E0223",
+            InverseTimeNoF => "E0224",
+            Nurbs(_) => "E0301",
+            NurbsUnterminated { .. } => "E0302",
+            NurbsPointAfterKnots { .. } => "E0303",
+            NurbsMissingKnot => "E0304",
+            NurbsStartNotCurrent { .. } => "E0305",
+            NurbsBadOrder { .. } => "E0306",
+            NurbsWordNotAllowed { .. } => "E0307",
+            NurbsInterrupted { .. } => "E0308",
+            NurbsG53WithoutG52 => "E0309",
+            NurbsPlaneAxes { .. } => "E0310",
+            NurbsMissingWeight => "E0311",
+            NurbsWeightNotPositive { .. } => "E0312",
+            NurbsAxisNotAllowed { .. } => "E0313",
+            NurbsTooLong { .. } => "E0314",
+            NurbsBadQ { .. } => "E0315",
+            NurbsWeightWithoutPoint { .. } => "E0316",
+        }
+    }
+}
+
+/// Every error code, in order (docs and fixtures are checked against this list).
+pub const ERROR_CODES: &[&str] = &[
+    "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
+    "E0111", "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206",
+    "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
+    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301", "E0302",
+    "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312",
+    "E0313", "E0314", "E0315", "E0316",
+];
+
+/// Something accepted but worth telling: the program runs, perhaps not as its
+/// author's controller would have run it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{line}:{column}: warning[{}]: {kind}", kind.code())]
+pub struct Warning {
+    pub line: u32,
+    pub column: u32,
+    pub kind: WarningKind,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WarningKind {
+    #[error(
+        "Q{value} (LinuxCNC's G6.2 conversion method) is ignored: kerf interpolates the NURBS itself"
+    )]
+    G62QIgnored { value: f64 },
+    #[error("L{value} is ignored: LinuxCNC's G5.2 uses order 3 unless L is above 3")]
+    G52LowOrderIgnored { value: f64 },
+    #[error("blocks after the end of the program ({end}) are not executed")]
+    AfterProgramEnd { end: &'static str },
+    #[error("G64 Q{value} (naive CAM tolerance) is ignored")]
+    G64QIgnored { value: f64 },
+}
+
+impl WarningKind {
+    pub fn code(&self) -> &'static str {
+        match self {
+            WarningKind::G62QIgnored { .. } => "W0001",
+            WarningKind::G52LowOrderIgnored { .. } => "W0002",
+            WarningKind::AfterProgramEnd { .. } => "W0003",
+            WarningKind::G64QIgnored { .. } => "W0004",
+        }
+    }
+}
+
+/// Every warning code, in order.
+pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004"];

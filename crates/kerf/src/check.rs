@@ -1,0 +1,611 @@
+//! `kerf check PROGRAM...`: validate part programs.
+//!
+//! Each file is streamed line by line through the parser and the interpreter,
+//! so a program of any size is checked in bounded memory. Exit status: 0 when
+//! every file checks clean, 1 when any has an error, 2 on a usage or IO error.
+
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read, Write as _};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use kerf_gcode::{Block, Config, Interpreter, MAX_LINE_BYTES, Move, MoveKind, parse_line_into};
+use serde::Serialize;
+
+/// Errors reported per file before the rest are only counted.
+const MAX_ERRORS_PER_FILE: usize = 100;
+
+/// File name endings `kerf check DIR` picks up.
+const EXTENSIONS: &[&str] = &["nc", "ngc", "gcode", "tap", "cnc"];
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Part programs, or directories searched (recursively) for .nc .ngc
+    /// .gcode .tap .cnc files.
+    #[arg(required = true, value_name = "PROGRAM")]
+    pub programs: Vec<PathBuf>,
+    /// Print the result as one JSON document on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Default, Serialize)]
+struct MoveCounts {
+    rapid: u64,
+    line: u64,
+    arc: u64,
+    nurbs: u64,
+    dwell: u64,
+    spindle: u64,
+    coolant: u64,
+    tool_change: u64,
+    pause: u64,
+    end: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct Diagnostic {
+    severity: &'static str,
+    code: &'static str,
+    line: u32,
+    /// 1-based character column.
+    column: u32,
+    message: String,
+    /// The source line, when it could be read back.
+    source: Option<String>,
+    #[serde(skip)]
+    byte_column: u32,
+}
+
+#[derive(Debug, Serialize)]
+struct BoundingBox {
+    min_mm: [f64; 3],
+    max_mm: [f64; 3],
+    /// How the NURBS parts of the box were found.
+    nurbs_extent: &'static str,
+}
+
+#[derive(Debug, Default, Serialize)]
+struct FileReport {
+    path: String,
+    ok: bool,
+    /// Blocks holding at least one word.
+    blocks: u64,
+    lines: u64,
+    moves: MoveCounts,
+    nurbs_curves: u64,
+    nurbs_control_points: u64,
+    bounding_box: Option<BoundingBox>,
+    errors: Vec<Diagnostic>,
+    warnings: Vec<Diagnostic>,
+    /// Errors beyond the first MAX_ERRORS_PER_FILE, counted only.
+    errors_not_shown: u64,
+    /// An IO error that stopped the check of this file.
+    io_error: Option<String>,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    ok: bool,
+    files: Vec<FileReport>,
+}
+
+pub fn run(args: &Args) -> ExitCode {
+    let mut files = Vec::new();
+    let mut usage_error = false;
+    let mut reports = Vec::new();
+    for p in &args.programs {
+        match collect(p, &mut files) {
+            Ok(0) if p.is_dir() => {
+                usage_error = true;
+                reports.push(FileReport {
+                    path: p.display().to_string(),
+                    io_error: Some(format!(
+                        "no G-code files ({}) in this directory",
+                        EXTENSIONS.join(" ")
+                    )),
+                    ..FileReport::default()
+                });
+            }
+            Ok(_) => {}
+            Err(e) => {
+                usage_error = true;
+                reports.push(FileReport {
+                    path: p.display().to_string(),
+                    io_error: Some(e.to_string()),
+                    ..FileReport::default()
+                });
+            }
+        }
+    }
+    for f in &files {
+        let report = check_file(f);
+        if report.io_error.is_some() {
+            usage_error = true;
+        }
+        if !args.json {
+            print_report(&report);
+        }
+        reports.push(report);
+    }
+    let ok = reports.iter().all(|r| r.ok);
+    if args.json {
+        let report = Report { ok, files: reports };
+        let mut out = io::stdout().lock();
+        let _ = serde_json::to_writer_pretty(&mut out, &report);
+        let _ = writeln!(out);
+    } else {
+        for r in reports
+            .iter()
+            .filter(|r| r.io_error.is_some() && r.lines == 0)
+        {
+            print_report(r);
+        }
+    }
+    if usage_error {
+        ExitCode::from(2)
+    } else if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Adds `path` (a file) or the G-code files under it (a directory, sorted).
+fn collect(path: &Path, files: &mut Vec<PathBuf>) -> io::Result<usize> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_dir() {
+        files.push(path.to_path_buf());
+        return Ok(1);
+    }
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(path)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    let mut n = 0;
+    for e in entries {
+        if e.is_dir() {
+            n += collect(&e, files)?;
+        } else if e
+            .extension()
+            .and_then(|x| x.to_str())
+            .is_some_and(|x| EXTENSIONS.iter().any(|k| k.eq_ignore_ascii_case(x)))
+        {
+            files.push(e);
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
+/// Reads lines of at most MAX_LINE_BYTES into a reused buffer; a longer line
+/// is skipped to its end and reported as too long, so memory stays bounded.
+struct LineReader<R> {
+    inner: BufReader<R>,
+    line: u32,
+}
+
+enum Line {
+    Text,
+    TooLong,
+    Eof,
+}
+
+impl<R: Read> LineReader<R> {
+    fn next(&mut self, buf: &mut Vec<u8>) -> io::Result<Line> {
+        buf.clear();
+        let mut too_long = false;
+        let mut any = false;
+        loop {
+            let chunk = self.inner.fill_buf()?;
+            if chunk.is_empty() {
+                break;
+            }
+            any = true;
+            let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+                Some(k) => (k, true),
+                None => (chunk.len(), false),
+            };
+            if !too_long {
+                if buf.len() + take > MAX_LINE_BYTES + 1 {
+                    too_long = true;
+                    buf.clear();
+                } else {
+                    buf.extend_from_slice(&chunk[..take]);
+                }
+            }
+            self.inner.consume(if done { take + 1 } else { take });
+            if done {
+                break;
+            }
+        }
+        if !any {
+            return Ok(Line::Eof);
+        }
+        self.line = self.line.saturating_add(1);
+        if buf.last() == Some(&b'\r') {
+            buf.pop();
+        }
+        Ok(if too_long { Line::TooLong } else { Line::Text })
+    }
+}
+
+fn check_file(path: &Path) -> FileReport {
+    let mut report = FileReport {
+        path: path.display().to_string(),
+        ..FileReport::default()
+    };
+    let file = match File::open(path) {
+        Ok(f) => f,
+        Err(e) => {
+            report.io_error = Some(e.to_string());
+            return report;
+        }
+    };
+    let mut reader = LineReader {
+        inner: BufReader::with_capacity(64 * 1024, file),
+        line: 0,
+    };
+    let mut interp = Interpreter::new(Config::default());
+    let mut block = Block::default();
+    let mut moves: Vec<Move> = Vec::new();
+    let mut text = Vec::with_capacity(256);
+    let mut extent = Extent::default();
+    loop {
+        let kind = match reader.next(&mut text) {
+            Ok(k) => k,
+            Err(e) => {
+                report.io_error = Some(format!("line {}: {e}", reader.line + 1));
+                break;
+            }
+        };
+        let line = reader.line;
+        let result = match kind {
+            Line::Eof => break,
+            Line::TooLong => Err(kerf_gcode::Error::new(
+                line,
+                1,
+                kerf_gcode::ErrorKind::LineTooLong {
+                    max: MAX_LINE_BYTES,
+                },
+            )),
+            Line::Text => parse_line_into(line, &text, &mut block).and_then(|()| {
+                if !block.words.is_empty() {
+                    report.blocks += 1;
+                }
+                moves.clear();
+                interp.block(&block, &mut moves)
+            }),
+        };
+        report.lines = u64::from(line);
+        if let Err(e) = result {
+            let source =
+                matches!(kind, Line::Text).then(|| String::from_utf8_lossy(&text).into_owned());
+            let source = if e.line == line { source } else { None };
+            push_error(&mut report, &e, source);
+            continue;
+        }
+        for m in &moves {
+            count(&mut report, &mut extent, m);
+        }
+        for w in interp.take_warnings() {
+            let source = (w.line == line).then(|| String::from_utf8_lossy(&text).into_owned());
+            report.warnings.push(diagnostic(
+                "warning",
+                w.kind.code(),
+                w.line,
+                w.column,
+                w.kind.to_string(),
+                source,
+            ));
+        }
+    }
+    if report.io_error.is_none() {
+        if let Err(e) = interp.finish() {
+            push_error(&mut report, &e, None);
+        }
+    }
+    fill_sources(path, &mut report);
+    report.bounding_box = extent.finish();
+    report.ok =
+        report.errors.is_empty() && report.errors_not_shown == 0 && report.io_error.is_none();
+    report
+}
+
+fn push_error(report: &mut FileReport, e: &kerf_gcode::Error, source: Option<String>) {
+    if report.errors.len() >= MAX_ERRORS_PER_FILE {
+        report.errors_not_shown += 1;
+        return;
+    }
+    report.errors.push(diagnostic(
+        "error",
+        e.code(),
+        e.line,
+        e.column,
+        e.kind.to_string(),
+        source,
+    ));
+}
+
+fn diagnostic(
+    severity: &'static str,
+    code: &'static str,
+    line: u32,
+    byte_column: u32,
+    message: String,
+    source: Option<String>,
+) -> Diagnostic {
+    let mut d = Diagnostic {
+        severity,
+        code,
+        line,
+        column: byte_column,
+        message,
+        source: None,
+        byte_column,
+    };
+    set_source(&mut d, source);
+    d
+}
+
+fn set_source(d: &mut Diagnostic, source: Option<String>) {
+    if let Some(s) = &source {
+        let upto = (d.byte_column as usize).saturating_sub(1).min(s.len());
+        let prefix = String::from_utf8_lossy(&s.as_bytes()[..upto]);
+        d.column = prefix.chars().count() as u32 + 1;
+    }
+    d.source = source;
+}
+
+/// Reads back the source lines of diagnostics about earlier lines (a NURBS
+/// error names the block that started the curve), in one more streaming pass.
+fn fill_sources(path: &Path, report: &mut FileReport) {
+    let mut wanted: Vec<u32> = report
+        .errors
+        .iter()
+        .chain(&report.warnings)
+        .filter(|d| d.source.is_none() && d.line > 0)
+        .map(|d| d.line)
+        .collect();
+    if wanted.is_empty() {
+        return;
+    }
+    wanted.sort_unstable();
+    wanted.dedup();
+    let Ok(file) = File::open(path) else { return };
+    let mut reader = LineReader {
+        inner: BufReader::new(file),
+        line: 0,
+    };
+    let mut text = Vec::new();
+    let mut found = Vec::new();
+    let last = wanted.last().copied().unwrap_or(0);
+    while let Ok(Line::Text | Line::TooLong) = reader.next(&mut text) {
+        if wanted.binary_search(&reader.line).is_ok() {
+            found.push((reader.line, String::from_utf8_lossy(&text).into_owned()));
+        }
+        if reader.line >= last {
+            break;
+        }
+    }
+    for d in report.errors.iter_mut().chain(report.warnings.iter_mut()) {
+        if d.source.is_none() {
+            if let Ok(k) = found.binary_search_by_key(&d.line, |(l, _)| *l) {
+                let s = found[k].1.clone();
+                set_source(d, Some(s));
+            }
+        }
+    }
+}
+
+fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
+    let c = &mut report.moves;
+    match &m.kind {
+        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => {
+            if matches!(m.kind, MoveKind::Rapid(_)) {
+                c.rapid += 1;
+            } else {
+                c.line += 1;
+            }
+            extent.include(g.from.xyz());
+            extent.include(g.to.xyz());
+        }
+        MoveKind::Arc { geometry, .. } => {
+            c.arc += 1;
+            extent.include_arc(geometry);
+        }
+        MoveKind::Nurbs { geometry, .. } => {
+            c.nurbs += 1;
+            report.nurbs_curves += 1;
+            report.nurbs_control_points += geometry.curve.points().len() as u64;
+            // The control polygon's box holds the curve (convex hull property);
+            // kerf-geom has no tight curve box yet.
+            for p in geometry.curve.points() {
+                extent.include([p[0], p[1], p[2]]);
+            }
+            extent.nurbs = true;
+        }
+        MoveKind::Dwell { .. } => c.dwell += 1,
+        MoveKind::Spindle(_) => c.spindle += 1,
+        MoveKind::Coolant { .. } => c.coolant += 1,
+        MoveKind::ToolChange { .. } => c.tool_change += 1,
+        MoveKind::Pause { .. } => c.pause += 1,
+        MoveKind::End => c.end += 1,
+    }
+}
+
+/// The box around every motion's path (X Y Z).
+#[derive(Default)]
+struct Extent {
+    min: [f64; 3],
+    max: [f64; 3],
+    any: bool,
+    /// A NURBS contributed its control polygon (an outer bound).
+    nurbs: bool,
+}
+
+impl Extent {
+    fn include(&mut self, p: [f64; 3]) {
+        if !self.any {
+            self.min = p;
+            self.max = p;
+            self.any = true;
+            return;
+        }
+        for i in 0..3 {
+            self.min[i] = self.min[i].min(p[i]);
+            self.max[i] = self.max[i].max(p[i]);
+        }
+    }
+
+    /// End points, and each point where the arc crosses a plane axis direction.
+    fn include_arc(&mut self, arc: &kerf_gcode::ArcMove) {
+        self.include(arc.from.xyz());
+        self.include(arc.to.xyz());
+        let (a, b, _) = arc.plane.axes();
+        let c = arc.center;
+        let radius = |p: &kerf_gcode::Position| (p.0[a] - c[a]).hypot(p.0[b] - c[b]);
+        let r = radius(&arc.from).max(radius(&arc.to));
+        let angle = |p: &kerf_gcode::Position| (p.0[b] - c[b]).atan2(p.0[a] - c[a]);
+        let tau = std::f64::consts::TAU;
+        let (ts, te) = (angle(&arc.from), angle(&arc.to));
+        // Counter-clockwise sweep from `lo` of length `sweep` covers the arc.
+        let (lo, mut sweep) = if arc.clockwise {
+            (te, ts - te)
+        } else {
+            (ts, te - ts)
+        };
+        while sweep <= 0.0 {
+            sweep += tau;
+        }
+        let full =
+            arc.extra_turns > 0 || (arc.from.0[a] == arc.to.0[a] && arc.from.0[b] == arc.to.0[b]);
+        for k in 0..4 {
+            let theta = f64::from(k) * tau / 4.0;
+            let mut d = (theta - lo) % tau;
+            if d < 0.0 {
+                d += tau;
+            }
+            if full || d <= sweep {
+                let mut p = arc.from.xyz();
+                p[a] = c[a] + r * theta.cos();
+                p[b] = c[b] + r * theta.sin();
+                let normal = 3 - a - b;
+                p[normal] = arc.from.0[normal];
+                self.include(p);
+            }
+        }
+    }
+
+    fn finish(&self) -> Option<BoundingBox> {
+        self.any.then_some(BoundingBox {
+            min_mm: self.min,
+            max_mm: self.max,
+            nurbs_extent: if self.nurbs {
+                "control polygon (outer bound)"
+            } else {
+                "none"
+            },
+        })
+    }
+}
+
+fn print_report(r: &FileReport) {
+    let mut err = io::stderr().lock();
+    for d in r.errors.iter().chain(&r.warnings) {
+        let _ = err.write_all(render(&r.path, d).as_bytes());
+    }
+    if r.errors_not_shown > 0 {
+        let _ = writeln!(
+            err,
+            "{}: {} more errors not shown",
+            r.path, r.errors_not_shown
+        );
+    }
+    if let Some(e) = &r.io_error {
+        let _ = writeln!(err, "{}: error: {e}", r.path);
+    }
+    drop(err);
+    if r.ok {
+        println!("{}", summary(r));
+    } else if r.io_error.is_none() {
+        let n = r.errors.len() as u64 + r.errors_not_shown;
+        println!(
+            "{}: FAILED: {n} error{}",
+            r.path,
+            if n == 1 { "" } else { "s" }
+        );
+    }
+}
+
+/// `file:line:col: error[E....]: message`, the line, a caret under the column.
+fn render(path: &str, d: &Diagnostic) -> String {
+    let mut s = format!(
+        "{path}:{}:{}: {}[{}]: {}\n",
+        d.line, d.column, d.severity, d.code, d.message
+    );
+    if let Some(src) = &d.source {
+        let num = d.line.to_string();
+        let pad = " ".repeat(num.len());
+        let upto = (d.byte_column as usize).saturating_sub(1).min(src.len());
+        let under: String = String::from_utf8_lossy(&src.as_bytes()[..upto])
+            .chars()
+            .map(|c| if c == '\t' { '\t' } else { ' ' })
+            .collect();
+        let _ = write!(s, "{pad} |\n{num} | {src}\n{pad} | {under}^\n");
+    }
+    s
+}
+
+fn fmt_mm(v: f64) -> String {
+    let r = (v * 1e4).round() / 1e4 + 0.0;
+    format!("{r}")
+}
+
+fn summary(r: &FileReport) -> String {
+    let m = &r.moves;
+    let other = m.dwell + m.spindle + m.coolant + m.tool_change + m.pause + m.end;
+    let total = m.rapid + m.line + m.arc + m.nurbs + other;
+    let mut s = format!(
+        "{}: ok: {} blocks, {} moves (rapid {}, line {}, arc {}, nurbs {}, other {}), {} NURBS curve{} ({} control points)",
+        r.path,
+        r.blocks,
+        total,
+        m.rapid,
+        m.line,
+        m.arc,
+        m.nurbs,
+        other,
+        r.nurbs_curves,
+        if r.nurbs_curves == 1 { "" } else { "s" },
+        r.nurbs_control_points
+    );
+    match &r.bounding_box {
+        Some(b) => {
+            let _ = write!(
+                s,
+                ", bounding box X {}..{} Y {}..{} Z {}..{} mm",
+                fmt_mm(b.min_mm[0]),
+                fmt_mm(b.max_mm[0]),
+                fmt_mm(b.min_mm[1]),
+                fmt_mm(b.max_mm[1]),
+                fmt_mm(b.min_mm[2]),
+                fmt_mm(b.max_mm[2])
+            );
+            if r.nurbs_curves > 0 {
+                s.push_str(" (NURBS by control polygon)");
+            }
+        }
+        None => s.push_str(", no motion"),
+    }
+    if !r.warnings.is_empty() {
+        let _ = write!(
+            s,
+            ", {} warning{}",
+            r.warnings.len(),
+            if r.warnings.len() == 1 { "" } else { "s" }
+        );
+    }
+    s
+}
