@@ -1,0 +1,682 @@
+//! `kerf run PROGRAM --backend dry-run`: one sample per period on the output.
+//!
+//! Two streaming passes over the file, so a program of any length runs in
+//! bounded memory: the first parses, interprets and converts every block and
+//! stops with the errors if there are any (a program that fails validation
+//! produces no samples at all); the second does the same again and feeds the
+//! moves, one at a time, to the sampler, whose samples are written through a
+//! `BufWriter` as they come.
+//!
+//! Output: `t,x,y,z` (plus any further configured axes), one row per sample
+//! from the start point at t = 0; `--format jsonl` gives one JSON object per
+//! line with the same keys. Every number is printed with `ryu`: the shortest
+//! decimal that parses back to the same f64 (what Rust's `{}` prints too, but
+//! in exponent form for very small or large values and several times faster;
+//! serde_json uses the same algorithm, so CSV and JSON lines show the same
+//! digits).
+//!
+//! Exit status: 0 done, 1 the program failed validation, 2 a usage or IO error.
+
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use kerf_config::{Config, Interpolator as InterpKind};
+use kerf_gcode::canonical::Position;
+use kerf_gcode::{Block, Interpreter, MAX_LINE_BYTES, Move, parse_line_into};
+use kerf_geom::Point;
+use kerf_interp::{
+    AnyInterpolator, ConstantFeed, Interpolator as _, MoveConverter, Sample, Sampler, Segment,
+    Stats,
+};
+
+/// Options shared by `kerf run` and `kerf plot`: what to sample and how.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SampleArgs {
+    /// The part program.
+    #[arg(value_name = "PROGRAM")]
+    pub program: PathBuf,
+    /// Sample period in seconds (default: the config's period_s, 0.001 if
+    /// none).
+    #[arg(long, value_name = "SECONDS")]
+    pub period: Option<f64>,
+    /// Interpolator: first-order, second-order, speed-controlled or exact
+    /// (default: the config's interpolator).
+    #[arg(long, value_name = "NAME")]
+    pub interp: Option<InterpKind>,
+    /// Feed profile along the path.
+    #[arg(long, value_enum, default_value_t = Profile::Constant)]
+    pub profile: Profile,
+    /// Machine configuration (TOML); default: the built-in machine.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// How the feed varies along a move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Profile {
+    /// Each move at its programmed feed from its first sample to its last,
+    /// no acceleration (rapids at the axes' velocity limits): the thesis'
+    /// setting.
+    Constant,
+}
+
+/// Where the samples go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendKind {
+    /// Print the samples (CSV or JSON lines) as fast as they are computed.
+    DryRun,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Header `t,x,y,z[,a,...]`, one row per sample.
+    Csv,
+    /// One JSON object per sample: {"t":..,"x":..,...}.
+    Jsonl,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub sample: SampleArgs,
+    /// What executes the samples.
+    #[arg(long, value_enum, default_value_t = BackendKind::DryRun)]
+    pub backend: BackendKind,
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+    /// Write the samples to FILE instead of standard output.
+    #[arg(long, short, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// Why a command stopped.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad options, an unreadable file: exit 2.
+    Usage(String),
+    /// The program failed validation (messages with file:line:col): exit 1.
+    Invalid(Vec<String>),
+    /// The reader of the output went away (`kerf run ... | head`): exit 0.
+    BrokenPipe,
+}
+
+impl Failure {
+    pub fn report(self, command: &str) -> ExitCode {
+        match self {
+            Failure::Usage(m) => {
+                eprintln!("kerf {command}: {m}");
+                ExitCode::from(2)
+            }
+            Failure::Invalid(messages) => {
+                for m in &messages {
+                    eprintln!("{m}");
+                }
+                eprintln!("kerf {command}: the program has errors; nothing was run");
+                ExitCode::from(1)
+            }
+            Failure::BrokenPipe => ExitCode::SUCCESS,
+        }
+    }
+}
+
+fn io_failure(what: &str, e: io::Error) -> Failure {
+    if e.kind() == io::ErrorKind::BrokenPipe {
+        Failure::BrokenPipe
+    } else {
+        Failure::Usage(format!("{what}: {e}"))
+    }
+}
+
+/// Everything a run needs, resolved from the options and the configuration.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub program: PathBuf,
+    pub config: Config,
+    pub period_s: f64,
+    pub interp: InterpKind,
+    pub profile: Profile,
+    /// Axis names in output order ("x", "y", "z", ...).
+    pub axes: Vec<String>,
+}
+
+impl Setup {
+    pub fn new(args: &SampleArgs) -> Result<Self, Failure> {
+        let config = match &args.config {
+            None => Config::builtin(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
+                Config::parse(&text)
+                    .map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?
+            }
+        };
+        let period_s = args.period.unwrap_or(config.period_s);
+        if !(period_s.is_finite() && (1e-5..=0.1).contains(&period_s)) {
+            return Err(Failure::Usage(format!(
+                "--period {period_s}: expected a period from 1e-5 to 0.1 seconds"
+            )));
+        }
+        if !(3..=6).contains(&config.axes.len()) {
+            return Err(Failure::Usage(format!(
+                "the machine has {} axes; kerf runs 3 to 6",
+                config.axes.len()
+            )));
+        }
+        let axes = config.axes.iter().map(|a| a.name.clone()).collect();
+        Ok(Self {
+            program: args.program.clone(),
+            interp: args.interp.unwrap_or(config.interpolator),
+            profile: args.profile,
+            period_s,
+            config,
+            axes,
+        })
+    }
+
+    /// The machine position before the first move: every axis at home.
+    fn start_position(&self) -> Position {
+        let mut p = Position::default();
+        for (axis, index) in self.config.axes.iter().zip(self.config.axis_indices()) {
+            if let Some(slot) = p.0.get_mut(index) {
+                *slot = axis.home_mm;
+            }
+        }
+        p
+    }
+}
+
+/// Reads lines of at most MAX_LINE_BYTES into a reused buffer; a longer line
+/// is skipped to its end and reported as too long, so memory stays bounded.
+struct LineReader<R> {
+    inner: BufReader<R>,
+    line: u32,
+}
+
+enum Line {
+    Text,
+    TooLong,
+    Eof,
+}
+
+impl<R: Read> LineReader<R> {
+    fn next(&mut self, buf: &mut Vec<u8>) -> io::Result<Line> {
+        buf.clear();
+        let mut too_long = false;
+        let mut any = false;
+        loop {
+            let chunk = self.inner.fill_buf()?;
+            if chunk.is_empty() {
+                break;
+            }
+            any = true;
+            let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+                Some(k) => (k, true),
+                None => (chunk.len(), false),
+            };
+            if !too_long {
+                if buf.len() + take > MAX_LINE_BYTES + 1 {
+                    too_long = true;
+                    buf.clear();
+                } else {
+                    buf.extend_from_slice(&chunk[..take]);
+                }
+            }
+            self.inner.consume(if done { take + 1 } else { take });
+            if done {
+                break;
+            }
+        }
+        if !any {
+            return Ok(Line::Eof);
+        }
+        self.line = self.line.saturating_add(1);
+        if buf.last() == Some(&b'\r') {
+            buf.pop();
+        }
+        Ok(if too_long { Line::TooLong } else { Line::Text })
+    }
+}
+
+/// The canonical moves of a program, streamed: parse, interpret, one block
+/// at a time. Errors come out as items, with file:line:col.
+struct Moves {
+    path: String,
+    reader: LineReader<File>,
+    interp: Interpreter,
+    block: Block,
+    text: Vec<u8>,
+    pending: std::collections::VecDeque<Move>,
+    buffer: Vec<Move>,
+    finished: bool,
+}
+
+impl Moves {
+    fn open(path: &Path, start: Position) -> Result<Self, Failure> {
+        let file =
+            File::open(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
+        let config = kerf_gcode::Config {
+            initial_position: start,
+            ..kerf_gcode::Config::default()
+        };
+        Ok(Self {
+            path: path.display().to_string(),
+            reader: LineReader {
+                inner: BufReader::with_capacity(64 * 1024, file),
+                line: 0,
+            },
+            interp: Interpreter::new(config),
+            block: Block::default(),
+            text: Vec::with_capacity(256),
+            pending: std::collections::VecDeque::new(),
+            buffer: Vec::new(),
+            finished: false,
+        })
+    }
+
+    fn error(&self, e: &kerf_gcode::Error) -> String {
+        format!(
+            "{}:{}:{}: error {}: {}",
+            self.path,
+            e.line,
+            e.column,
+            e.code(),
+            e.kind
+        )
+    }
+
+    /// Warnings of the blocks read so far, as messages.
+    fn warnings(&mut self) -> Vec<String> {
+        let path = self.path.clone();
+        self.interp
+            .take_warnings()
+            .map(|w| {
+                format!(
+                    "{path}:{}:{}: warning {}: {}",
+                    w.line,
+                    w.column,
+                    w.kind.code(),
+                    w.kind
+                )
+            })
+            .collect()
+    }
+}
+
+/// An item of [`Moves`]: a move, or a message (an error, or IO trouble).
+enum Item {
+    Move(Move),
+    Error(String),
+    Io(String),
+}
+
+impl Iterator for Moves {
+    type Item = Item;
+
+    fn next(&mut self) -> Option<Item> {
+        loop {
+            if let Some(m) = self.pending.pop_front() {
+                return Some(Item::Move(m));
+            }
+            if self.finished {
+                return None;
+            }
+            let kind = match self.reader.next(&mut self.text) {
+                Ok(k) => k,
+                Err(e) => {
+                    self.finished = true;
+                    return Some(Item::Io(format!(
+                        "{}: line {}: {e}",
+                        self.path,
+                        self.reader.line + 1
+                    )));
+                }
+            };
+            let line = self.reader.line;
+            let result = match kind {
+                Line::Eof => {
+                    self.finished = true;
+                    return match self.interp.finish() {
+                        Ok(()) => None,
+                        Err(e) => Some(Item::Error(self.error(&e))),
+                    };
+                }
+                Line::TooLong => Err(kerf_gcode::Error::new(
+                    line,
+                    1,
+                    kerf_gcode::ErrorKind::LineTooLong {
+                        max: MAX_LINE_BYTES,
+                    },
+                )),
+                Line::Text => parse_line_into(line, &self.text, &mut self.block).and_then(|()| {
+                    self.buffer.clear();
+                    self.interp.block(&self.block, &mut self.buffer)
+                }),
+            };
+            match result {
+                Ok(()) => self.pending.extend(self.buffer.drain(..)),
+                Err(e) => return Some(Item::Error(self.error(&e))),
+            }
+        }
+    }
+}
+
+/// Most errors listed before the rest are only counted.
+const MAX_ERRORS: usize = 100;
+
+/// Pass 1: every block parses, interprets and converts. Warnings go to
+/// standard error.
+fn validate<const D: usize>(setup: &Setup, converter: &MoveConverter<D>) -> Result<(), Failure> {
+    let mut moves = Moves::open(&setup.program, setup.start_position())?;
+    let mut errors = Vec::new();
+    let mut more = 0usize;
+    while let Some(item) = moves.next() {
+        let message = match item {
+            Item::Move(m) => match converter.convert_owned(m) {
+                Ok(_) => None,
+                Err(e) => Some(format!("{}:{e}", moves.path)),
+            },
+            Item::Error(m) => Some(m),
+            Item::Io(m) => return Err(Failure::Usage(m)),
+        };
+        if let Some(m) = message {
+            if errors.len() < MAX_ERRORS {
+                errors.push(m);
+            } else {
+                more += 1;
+            }
+        }
+        for w in moves.warnings() {
+            eprintln!("{w}");
+        }
+    }
+    if more > 0 {
+        errors.push(format!("{}: {more} more errors", moves.path));
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Invalid(errors))
+    }
+}
+
+/// Pass 2: the program's segments, one at a time. The first error (the file
+/// changed since pass 1, an IO error) ends the stream and is kept.
+struct Segments<const D: usize> {
+    moves: Moves,
+    converter: MoveConverter<D>,
+    error: Option<String>,
+    /// Called with every segment before the sampler gets it (the plot keeps
+    /// the NURBS control polygons).
+    on_segment: Option<OnSegment<D>>,
+}
+
+type OnSegment<const D: usize> = Box<dyn FnMut(&Segment<D>)>;
+
+impl<const D: usize> Iterator for Segments<D> {
+    type Item = Segment<D>;
+
+    fn next(&mut self) -> Option<Segment<D>> {
+        if self.error.is_some() {
+            return None;
+        }
+        loop {
+            let item = self.moves.next()?;
+            let _ = self.moves.warnings();
+            match item {
+                Item::Move(m) => match self.converter.convert_owned(m) {
+                    Ok(Some(segment)) => {
+                        if let Some(f) = self.on_segment.as_mut() {
+                            f(&segment);
+                        }
+                        return Some(segment);
+                    }
+                    Ok(None) => continue,
+                    Err(e) => self.error = Some(format!("{}:{e}", self.moves.path)),
+                },
+                Item::Error(m) | Item::Io(m) => self.error = Some(m),
+            }
+            return None;
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    pub samples: u64,
+    pub duration_s: f64,
+    pub stats: Stats,
+}
+
+/// Receives samples: `t`, the source line, one position per configured axis.
+pub trait SampleSink {
+    fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()>;
+}
+
+/// Called with every segment (the plot keeps control polygons from it).
+pub type SegmentHook = Box<dyn FnMut(&dyn SegmentView)>;
+
+/// The parts of a segment the plot needs, without its dimension.
+pub trait SegmentView {
+    /// X Y of the NURBS control points, if the segment is a NURBS.
+    fn control_polygon_xy(&self) -> Option<Vec<[f64; 2]>>;
+    /// The commanded feed, mm/s (None for a dwell).
+    fn feed_mm_s(&self) -> Option<f64>;
+    /// A G0 move.
+    fn is_rapid(&self) -> bool;
+}
+
+impl<const D: usize> SegmentView for Segment<D> {
+    fn control_polygon_xy(&self) -> Option<Vec<[f64; 2]>> {
+        match &self.kind {
+            kerf_interp::SegmentKind::Motion(m) => match &m.path {
+                kerf_geom::Geometry::Nurbs(c) => {
+                    Some(c.points().iter().map(|p| [p[0], p[1]]).collect())
+                }
+                _ => None,
+            },
+            kerf_interp::SegmentKind::Dwell { .. } => None,
+        }
+    }
+    fn feed_mm_s(&self) -> Option<f64> {
+        match &self.kind {
+            kerf_interp::SegmentKind::Motion(m) => Some(m.feed_mm_s),
+            kerf_interp::SegmentKind::Dwell { .. } => None,
+        }
+    }
+    fn is_rapid(&self) -> bool {
+        matches!(&self.kind, kerf_interp::SegmentKind::Motion(m) if m.rapid)
+    }
+}
+
+/// Validates the program, then samples it into `sink`.
+pub fn sample_program(
+    setup: &Setup,
+    sink: &mut dyn SampleSink,
+    hook: Option<SegmentHook>,
+) -> Result<Summary, Failure> {
+    match setup.axes.len() {
+        3 => sample_d::<3>(setup, sink, hook),
+        4 => sample_d::<4>(setup, sink, hook),
+        5 => sample_d::<5>(setup, sink, hook),
+        6 => sample_d::<6>(setup, sink, hook),
+        n => Err(Failure::Usage(format!(
+            "the machine has {n} axes; kerf runs 3 to 6"
+        ))),
+    }
+}
+
+fn sample_d<const D: usize>(
+    setup: &Setup,
+    sink: &mut dyn SampleSink,
+    hook: Option<SegmentHook>,
+) -> Result<Summary, Failure> {
+    let converter = MoveConverter::<D>::from_config(&setup.config)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+    validate(setup, &converter)?;
+    let start = setup.start_position();
+    let on_segment = hook.map(|mut h| Box::new(move |s: &Segment<D>| h(s)) as OnSegment<D>);
+    let mut segments = Segments {
+        moves: Moves::open(&setup.program, start)?,
+        converter: converter.clone(),
+        error: None,
+        on_segment,
+    };
+    let start_point = Point::<D>::from_fn(|k, _| start.0[setup.config.axis_indices()[k]]);
+    let feed = match setup.profile {
+        Profile::Constant => ConstantFeed::new(setup.period_s),
+    };
+    let mut sampler = Sampler::new(
+        start_point,
+        &mut segments,
+        AnyInterpolator::new(setup.interp),
+        feed,
+        setup.period_s,
+    );
+    let mut last: Option<Sample<D>> = None;
+    for s in sampler.by_ref() {
+        sink.sample(s.t_s, s.line, s.position.as_slice())
+            .map_err(|e| io_failure("writing the samples", e))?;
+        last = Some(s);
+    }
+    let stats = sampler.interpolator().stats();
+    if let Some(e) = segments.error {
+        return Err(Failure::Usage(format!(
+            "{e} (the program changed while it ran?)"
+        )));
+    }
+    Ok(Summary {
+        samples: last.map_or(0, |s| s.index + 1),
+        duration_s: last.map_or(0.0, |s| s.t_s),
+        stats,
+    })
+}
+
+/// Writes samples as CSV or JSON lines.
+struct Writer<W: Write> {
+    out: W,
+    format: Format,
+    keys: Vec<String>,
+    number: ryu::Buffer,
+}
+
+impl<W: Write> Writer<W> {
+    fn header(&mut self) -> io::Result<()> {
+        if self.format == Format::Csv {
+            writeln!(self.out, "t,{}", self.keys.join(","))?;
+        }
+        Ok(())
+    }
+}
+
+impl<W: Write> SampleSink for Writer<W> {
+    fn sample(&mut self, t_s: f64, _line: u32, position: &[f64]) -> io::Result<()> {
+        match self.format {
+            Format::Csv => {
+                self.out.write_all(self.number.format(t_s).as_bytes())?;
+                for v in position {
+                    self.out.write_all(b",")?;
+                    self.out.write_all(self.number.format(*v).as_bytes())?;
+                }
+                self.out.write_all(b"\n")
+            }
+            Format::Jsonl => {
+                self.out.write_all(b"{\"t\":")?;
+                self.out.write_all(self.number.format(t_s).as_bytes())?;
+                for (key, v) in self.keys.iter().zip(position) {
+                    write!(self.out, ",\"{key}\":")?;
+                    self.out.write_all(self.number.format(*v).as_bytes())?;
+                }
+                self.out.write_all(b"}\n")
+            }
+        }
+    }
+}
+
+pub fn run(args: &Args) -> ExitCode {
+    match run_inner(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => f.report("run"),
+    }
+}
+
+fn run_inner(args: &Args) -> Result<(), Failure> {
+    let setup = Setup::new(&args.sample)?;
+    let BackendKind::DryRun = args.backend;
+    let out: Box<dyn Write> = match &args.output {
+        None => Box::new(io::stdout().lock()),
+        Some(path) => Box::new(
+            File::create(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?,
+        ),
+    };
+    let mut writer = Writer {
+        out: BufWriter::with_capacity(1 << 16, out),
+        format: args.format,
+        keys: setup.axes.clone(),
+        number: ryu::Buffer::new(),
+    };
+    // Validation comes first; the header only once the program is known good.
+    let mut pending = HeaderOnFirst {
+        writer: &mut writer,
+        header_written: false,
+    };
+    let summary = sample_program(&setup, &mut pending, None)?;
+    if !pending.header_written {
+        pending
+            .writer
+            .header()
+            .map_err(|e| io_failure("writing the samples", e))?;
+    }
+    writer
+        .out
+        .flush()
+        .map_err(|e| io_failure("writing the samples", e))?;
+    eprintln!("{}", describe(&setup, &summary));
+    Ok(())
+}
+
+/// Writes the header before the first sample (after validation passed).
+struct HeaderOnFirst<'a, W: Write> {
+    writer: &'a mut Writer<W>,
+    header_written: bool,
+}
+
+impl<W: Write> SampleSink for HeaderOnFirst<'_, W> {
+    fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()> {
+        if !self.header_written {
+            self.header_written = true;
+            self.writer.header()?;
+        }
+        self.writer.sample(t_s, line, position)
+    }
+}
+
+/// One line for standard error: what ran and what the interpolator counted.
+pub fn describe(setup: &Setup, summary: &Summary) -> String {
+    let s = &summary.stats;
+    let mut text = format!(
+        "kerf: {} samples over {} s ({} interpolator, period {} s, {} profile)",
+        summary.samples,
+        summary.duration_s,
+        setup.interp.name(),
+        setup.period_s,
+        match setup.profile {
+            Profile::Constant => "constant",
+        }
+    );
+    if setup.interp == InterpKind::SpeedControlled {
+        text += &format!(
+            "; {} steps with a negative discriminant (compensation set to 0)",
+            s.negative_discriminants
+        );
+    }
+    if s.unconverged > 0 || s.fallbacks > 0 {
+        text += &format!(
+            "; {} unconverged steps, {} Taylor fallbacks",
+            s.unconverged, s.fallbacks
+        );
+    }
+    text
+}
