@@ -1,0 +1,330 @@
+//! Sample streams and an in-memory link for tests and the bench.
+//!
+//! The streams stand in for the planner's output until it exists: a circle
+//! with a trapezoidal speed profile, the thesis curve sampled by the
+//! first-order interpolator (thesis eq. 8) at constant feed, and a bounded
+//! random walk. [`SimLink`] joins a [`HostLink`] and a [`Board`] through two
+//! [`Injector`]s on a simulated clock: deterministic, and much faster than
+//! real time.
+
+use kerf_rt::{MAX_AXES, Sample};
+
+use crate::board::{Board, BoardSpec, Executed};
+use crate::error::LinkError;
+use crate::host::{HostLink, LinkOptions, Phase, StreamSetup};
+use crate::inject::{Faults, Injector, Rng};
+
+/// A circle of `radius_mm` about the origin in XY, starting and ending at rest
+/// at (radius, 0, 0): the speed ramps at `accel_mm_s2` to `feed_mm_s`, holds for
+/// `turns` turns in all, and ramps down. Z climbs 0.5 mm per turn (a helix) so
+/// every axis moves.
+pub fn circle(
+    radius_mm: f64,
+    feed_mm_s: f64,
+    accel_mm_s2: f64,
+    turns: f64,
+    period_s: f64,
+) -> Vec<Sample> {
+    let length = turns * std::f64::consts::TAU * radius_mm;
+    let t_ramp = feed_mm_s / accel_mm_s2;
+    let d_ramp = 0.5 * feed_mm_s * t_ramp;
+    let (t_ramp, v_peak) = if 2.0 * d_ramp > length {
+        let t = (length / accel_mm_s2).sqrt();
+        (t, accel_mm_s2 * t)
+    } else {
+        (t_ramp, feed_mm_s)
+    };
+    let cruise = (length - v_peak * t_ramp) / v_peak;
+    let total = 2.0 * t_ramp + cruise.max(0.0);
+    let s_at = |t: f64| {
+        if t < t_ramp {
+            0.5 * accel_mm_s2 * t * t
+        } else if t < t_ramp + cruise {
+            0.5 * v_peak * t_ramp + v_peak * (t - t_ramp)
+        } else {
+            let r = (total - t).max(0.0);
+            length - 0.5 * accel_mm_s2 * r * r
+        }
+    };
+    let n = (total / period_s).ceil() as usize;
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 * period_s;
+            let theta = s_at(t.min(total)) / radius_mm;
+            let z = 0.5 * theta / std::f64::consts::TAU;
+            Sample::new(t, &[radius_mm * theta.cos(), radius_mm * theta.sin(), z])
+        })
+        .collect()
+}
+
+const THESIS_CTRL: [[f64; 2]; 7] = [
+    [0.0, 0.0],
+    [-150.0, -150.0],
+    [-150.0, 150.0],
+    [0.0, 0.0],
+    [150.0, -150.0],
+    [150.0, 150.0],
+    [0.0, 0.0],
+];
+const THESIS_W: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
+const THESIS_KNOTS: [f64; 10] = [0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
+
+/// The thesis' section 6.2 curve (degree 2, 7 weighted control points) at `u`.
+pub fn thesis_point(u: f64) -> [f64; 2] {
+    let u = u.clamp(0.0, 1.0);
+    let k = THESIS_KNOTS;
+    // The span k[i] <= u < k[i + 1], the last one for u = 1.
+    let mut i = 2;
+    while i < 6 && u >= k[i + 1] {
+        i += 1;
+    }
+    let mut n = [0.0f64; 3];
+    n[0] = 1.0;
+    let (mut left, mut right) = ([0.0f64; 3], [0.0f64; 3]);
+    for j in 1..=2 {
+        left[j] = u - k[i + 1 - j];
+        right[j] = k[i + j] - u;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let denom = right[r + 1] + left[j - r];
+            let temp = if denom != 0.0 { n[r] / denom } else { 0.0 };
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+    let (mut x, mut y, mut w) = (0.0, 0.0, 0.0);
+    for (j, nj) in n.iter().enumerate() {
+        let c = i - 2 + j;
+        let wn = nj * THESIS_W[c];
+        x += wn * THESIS_CTRL[c][0];
+        y += wn * THESIS_CTRL[c][1];
+        w += wn;
+    }
+    [x / w, y / w]
+}
+
+/// The thesis curve at constant feed by the first-order interpolator
+/// (u += F T / |C'(u)|, the derivative by central difference), z = 0, ending
+/// exactly at u = 1.
+pub fn thesis_curve(feed_mm_s: f64, period_s: f64) -> Vec<Sample> {
+    let mut out = Vec::new();
+    let mut u = 0.0f64;
+    let h = 1e-7;
+    let mut k = 0usize;
+    loop {
+        let p = thesis_point(u);
+        out.push(Sample::new(k as f64 * period_s, &[p[0], p[1], 0.0]));
+        if u >= 1.0 {
+            break;
+        }
+        let a = thesis_point((u - h).max(0.0));
+        let b = thesis_point((u + h).min(1.0));
+        let du = ((u + h).min(1.0) - (u - h).max(0.0)).max(1e-12);
+        let speed = ((b[0] - a[0]).hypot(b[1] - a[1]) / du).max(1e-6);
+        u = (u + feed_mm_s * period_s / speed).min(1.0);
+        k += 1;
+    }
+    out
+}
+
+/// `n` samples of a random walk on `axes` axes with bounded velocity and
+/// acceleration, inside +-`bound_mm`.
+pub fn random_walk(
+    n: usize,
+    axes: usize,
+    seed: u64,
+    max_v_mm_s: f64,
+    max_a_mm_s2: f64,
+    bound_mm: f64,
+    period_s: f64,
+) -> Vec<Sample> {
+    let mut rng = Rng::new(seed);
+    let mut p = [0.0f64; MAX_AXES];
+    let mut v = [0.0f64; MAX_AXES];
+    (0..n)
+        .map(|k| {
+            if k > 0 {
+                for a in 0..axes.min(MAX_AXES) {
+                    let acc = (rng.unit() * 2.0 - 1.0) * max_a_mm_s2
+                        - 0.5 * max_a_mm_s2 * p[a] / bound_mm;
+                    v[a] = (v[a] + acc * period_s).clamp(-max_v_mm_s, max_v_mm_s);
+                    p[a] = (p[a] + v[a] * period_s).clamp(-bound_mm, bound_mm);
+                }
+            }
+            Sample::new(k as f64 * period_s, &p[..axes.min(MAX_AXES)])
+        })
+        .collect()
+}
+
+/// A stream setup for the first `axes` of x y z a b c at 800 steps/mm.
+pub fn setup_for(samples: &[Sample], axes: usize, period_s: f64) -> StreamSetup {
+    let names = ["x", "y", "z", "a", "b", "c"];
+    StreamSetup {
+        period_s,
+        axis_names: names[..axes].iter().map(|s| s.to_string()).collect(),
+        axis_ids: (0..axes as u8).collect(),
+        steps_per_mm: vec![800.0; axes],
+        start_mm: samples.first().map_or([0.0; MAX_AXES], |s| s.pos_mm),
+    }
+}
+
+/// A host and a board joined by two faulty lines on a simulated clock.
+pub struct SimLink {
+    pub host: HostLink,
+    pub board: Board,
+    /// Host to board.
+    pub fwd: Injector,
+    /// Board to host.
+    pub back: Injector,
+    pub now_us: u64,
+    /// Simulated time per step.
+    pub step_us: u64,
+    /// Every executed sample.
+    pub executed: Vec<Executed>,
+    /// Every tick's commanded position and rate, when `trace` is set.
+    pub trace: Option<Vec<([f64; MAX_AXES], f64)>>,
+    next_tick_us: u64,
+    out: Vec<u8>,
+    buf: Vec<u8>,
+}
+
+impl SimLink {
+    pub fn new(spec: BoardSpec, opts: LinkOptions, fwd: Faults, back: Faults, seed: u64) -> Self {
+        Self {
+            host: HostLink::new(opts, "sim", seed as u32),
+            board: Board::new(spec),
+            fwd: Injector::new(fwd, seed ^ 0x1111),
+            back: Injector::new(back, seed ^ 0x2222),
+            now_us: 1,
+            step_us: 50,
+            executed: Vec::new(),
+            trace: None,
+            next_tick_us: 0,
+            out: Vec::new(),
+            buf: Vec::new(),
+        }
+    }
+
+    /// Advances the clock by one step: the host sends, the lines carry, the
+    /// board receives and ticks on its period, the host receives.
+    pub fn step(&mut self) {
+        self.now_us += self.step_us;
+        let now = self.now_us;
+        self.host.flush_if_hungry();
+        self.host.poll(now, &mut self.out);
+        self.fwd.push(&self.out, now);
+        self.out.clear();
+        self.fwd.pop_ready(now, &mut self.buf);
+        if !self.buf.is_empty() {
+            self.board.receive(&self.buf, now);
+            self.buf.clear();
+        }
+        let period_us = (self.board.period_s().unwrap_or(0.001) * 1e6) as u64;
+        if self.board.streaming() {
+            while self.next_tick_us <= now {
+                let t = self.board.tick(now);
+                if let Some(e) = t.passed {
+                    self.executed.push(e);
+                }
+                if let (Some(tr), Some(c)) = (self.trace.as_mut(), t.commanded) {
+                    tr.push((c, t.rate));
+                }
+                self.next_tick_us += period_us.max(1);
+            }
+        } else {
+            self.next_tick_us = now;
+            self.board.poll(now);
+        }
+        let out = self.board.take_output();
+        self.back.push(&out, now);
+        self.back.pop_ready(now, &mut self.buf);
+        if !self.buf.is_empty() {
+            self.host.receive(&self.buf, now);
+            self.buf.clear();
+        }
+    }
+
+    /// Steps until `done` or until `max_s` of simulated time passed; true if done.
+    pub fn run_until(&mut self, max_s: f64, mut done: impl FnMut(&SimLink) -> bool) -> bool {
+        let end = self.now_us + (max_s * 1e6) as u64;
+        while self.now_us < end {
+            if done(self) {
+                return true;
+            }
+            self.step();
+        }
+        done(self)
+    }
+
+    fn wait_phase(&mut self, want: Phase) -> Result<(), LinkError> {
+        self.run_until(5.0, |s| {
+            matches!(s.host.phase(), Phase::Failed) || s.host.phase() == want
+        });
+        if self.host.phase() == want {
+            return Ok(());
+        }
+        Err(self
+            .host
+            .take_failure()
+            .unwrap_or_else(|| LinkError::Usage(format!("the link did not reach {want:?}"))))
+    }
+
+    /// HELLO, ABORT, CONFIG and START, as the backend does them.
+    pub fn connect(&mut self, setup: &StreamSetup) -> Result<(), LinkError> {
+        self.host.hello(self.now_us);
+        self.wait_phase(Phase::Ready)?;
+        self.host.reset_board(self.now_us);
+        self.wait_phase(Phase::Ready)?;
+        self.host.configure(setup, self.now_us)?;
+        self.wait_phase(Phase::Ready)?;
+        self.host.start(self.now_us)?;
+        self.wait_phase(Phase::Streaming)
+    }
+
+    /// Pushes `samples` as the lead allows, ends the stream and runs until the
+    /// board finished it (or the link failed, or `max_s` passed).
+    pub fn stream(&mut self, samples: &[Sample], axes: usize, max_s: f64) -> Result<(), LinkError> {
+        let units = self.host.options().units;
+        let end = self.now_us + (max_s * 1e6) as u64;
+        let mut next = 0usize;
+        let mut ended = false;
+        while self.now_us < end {
+            match self.host.phase() {
+                Phase::Done => return Ok(()),
+                Phase::Failed => {
+                    return Err(self
+                        .host
+                        .take_failure()
+                        .unwrap_or_else(|| LinkError::Usage("failed".into())));
+                }
+                _ => {}
+            }
+            let mut room = self.host.room();
+            while room > 0 && next < samples.len() {
+                let mut raw = [0i64; MAX_AXES];
+                for a in 0..axes {
+                    raw[a] = units
+                        .to_link(samples[next].pos_mm[a])
+                        .ok_or(LinkError::Position {
+                            index: next as u32,
+                            axis: a.to_string(),
+                            value_mm: samples[next].pos_mm[a],
+                            units: units.to_string(),
+                        })?;
+                }
+                self.host.push_sample(&raw)?;
+                next += 1;
+                room -= 1;
+            }
+            if next == samples.len() && !ended {
+                self.host.end()?;
+                ended = true;
+            }
+            self.step();
+        }
+        Err(LinkError::Usage(format!(
+            "the stream did not finish within {max_s} s of simulated time"
+        )))
+    }
+}
