@@ -1,13 +1,19 @@
 //! The real-time faces of `kerf run`: `--backend sim` (the simulated machine)
 //! and `--backend stepdir` (step/dir signals, `--output trace.vcd`).
 //!
-//! Before the first sample: the program's bounding box is checked against the
-//! travel (refused with its line), and the whole sample stream is pre-passed
-//! once (its length for the progress bar, its peak axis speeds for the
-//! override's limits, and for stepdir every step rate and pulse). Then the
-//! program runs in real time through `kerf_rt::run_job`, with a progress bar on
-//! a terminal (nothing when stdout is not one) and the operator's keys and
-//! signals, and ends with a summary.
+//! Before the first sample, one pass over the program (validation included)
+//! finds the extent of every axis, checked against the travel (refused with
+//! the line that leaves it), the peak axis speeds (the override's limits) and,
+//! for stepdir, every step rate and pulse (refused with its line). Then the
+//! program runs in real time through `kerf_rt::run_job`: the sampler on its own
+//! thread, time-scaled under the operator's commands by
+//! `kerf_rt::retime::Retimed` (until the planner obeys them itself), executed
+//! by the loop. A progress bar shows on a terminal (nothing when stdout is not
+//! one), the keys and signals below act on the machine, and a summary closes:
+//! program time, wall time, samples, deadline misses, worst lateness,
+//! underruns, then the backend's own. Exit status: 0 completed, 1 refused
+//! before motion, 2 usage or IO, 3 stopped before the end (abort, emergency
+//! stop, fault).
 //!
 //! Keys (when stdin is a terminal; no Enter needed):
 //!
@@ -26,18 +32,20 @@
 //! stop; SIGTSTP (Ctrl-Z) holds, SIGCONT resumes; SIGUSR1 and SIGUSR2 raise and
 //! lower the override by 10 %.
 
-use std::io::{IsTerminal, Write};
-use std::path::Path;
+use std::io::{self, IsTerminal, Write};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::time::Duration;
 
-use kerf_config::Config;
 use kerf_rt::retime::{RetimeLimits, Retimed};
 use kerf_rt::sim::{self, Bounds, Sim};
-use kerf_rt::stepdir::{self, StepDir, StepDirConfig};
-use kerf_rt::{Backend, Control, Event, Item, LoopConfig, MAX_AXES, Outcome, Report, Sample, Setup, State, run_job};
+use kerf_rt::stepdir::{Prepass, StepDir, StepDirConfig};
+use kerf_rt::{
+    Backend, Control, Event, Item, LoopConfig, MAX_AXES, Outcome, Report, Sample, State, run_job,
+};
+
+use crate::run::{self, Failure, SampleSink};
 
 /// The real-time backends `kerf run` drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,191 +63,330 @@ impl Choice {
     }
 }
 
-/// A program's sample stream, built afresh for each pass.
-pub type Items<'a> = Box<dyn Iterator<Item = Result<Item, String>> + Send + 'a>;
+/// Exit status of a run that started but did not complete (abort, emergency
+/// stop, fault); 0, 1 and 2 are as for the dry run.
+const STOPPED: u8 = 3;
 
-/// Turns the interpolator's samples into the loop's items: a `Line` event
-/// whenever the source line changes, then the sample.
-pub fn items_of<const D: usize, I>(samples: I) -> impl Iterator<Item = Result<Item, String>> + Send
-where
-    I: Iterator<Item = kerf_interp::Sample<D>> + Send,
-{
-    let mut line = 0u32;
-    let mut pending: Option<Sample> = None;
-    let mut samples = samples;
-    std::iter::from_fn(move || {
-        if let Some(s) = pending.take() {
-            return Some(Ok(Item::Sample(s)));
-        }
-        let s = samples.next()?;
-        let mut pos = [0.0; MAX_AXES];
-        for (p, v) in pos.iter_mut().zip(s.position.iter()) {
-            *p = *v;
-        }
-        let sample = Sample { t_s: s.t_s, pos_mm: pos };
-        if s.line != line && s.line != 0 {
-            line = s.line;
-            pending = Some(sample);
-            return Some(Ok(Item::Event(Event::Line(line))));
-        }
-        Some(Ok(Item::Sample(sample)))
-    })
-}
-
-/// The bounding box of a program's motion segments, line by line.
-pub fn bounds_of<const D: usize>(segments: impl IntoIterator<Item = kerf_interp::Segment<D>>) -> Bounds {
-    use kerf_geom::Path as _;
-    let mut b = Bounds::new();
-    for seg in segments {
-        if let kerf_interp::SegmentKind::Motion(m) = &seg.kind {
-            let bb = m.path.bounding_box();
-            b.include_box(seg.line, bb.min.as_slice(), bb.max.as_slice());
-        }
-    }
-    b
-}
-
-/// What `kerf run` hands over for a real-time run.
-pub struct Job<'a, 's> {
-    pub config: &'a Config,
-    pub period_s: f64,
-    pub choice: Choice,
-    /// The VCD trace of `stepdir` (none: no trace).
-    pub output: Option<&'a Path>,
-    /// For messages: the program's file name.
-    pub program: &'a str,
-    /// Where the machine is before the first sample.
-    pub start_mm: [f64; MAX_AXES],
-    pub bounds: Bounds,
-    /// Builds the sample stream (called twice: the pre-pass, then the run).
-    pub items: &'a mut dyn FnMut() -> Items<'s>,
-}
-
-/// Runs `job` in real time; messages on stderr, the summary on stdout.
-pub fn run(job: Job<'_, '_>) -> ExitCode {
-    match run_inner(job) {
+/// `kerf run PROGRAM --backend sim|stepdir`.
+pub fn run(args: &run::Args, choice: Choice) -> ExitCode {
+    match run_inner(args, choice) {
         Ok(code) => code,
-        Err(e) => {
-            eprintln!("kerf run: {e}");
-            ExitCode::FAILURE
-        }
+        Err(f) => f.report("run"),
     }
 }
 
-/// Peaks of the stream found by the pre-pass.
-struct Pre {
-    samples: u64,
-    peak_vel_mm_s: Vec<f64>,
+fn sample_of(t_s: f64, position: &[f64]) -> Sample {
+    Sample::new(t_s, position)
 }
 
-fn prepass(job: &mut Job<'_, '_>, setup: &Setup) -> Result<Pre, String> {
-    let n = job.config.axes.len().min(MAX_AXES);
-    let mut peak = vec![0.0f64; n];
-    let mut count = 0u64;
-    let mut prev: Option<Sample> = None;
-    let mut error = None;
-    let stream = (job.items)().map_while(|it| match it {
-        Ok(Item::Sample(s)) => Some(Some(s)),
-        Ok(_) => Some(None),
-        Err(e) => {
-            error = Some(e);
-            None
-        }
-    });
-    let mut samples = stream.flatten().inspect(|s| {
-        count += 1;
-        if let Some(p) = prev {
+/// Pass 1: the program's extent per axis, its peak axis speeds, its length,
+/// and for stepdir every step rate and pulse, before anything moves.
+struct Check {
+    bounds: Bounds,
+    peak_vel_mm_s: [f64; MAX_AXES],
+    first: Option<Sample>,
+    prev: Option<Sample>,
+    samples: u64,
+    steps: Option<Prepass>,
+    /// Why the step generator refused the program, with the line.
+    refused: Option<String>,
+    steps_config: Option<StepDirConfig>,
+    axes: Vec<String>,
+    period_s: f64,
+}
+
+impl SampleSink for Check {
+    fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()> {
+        let s = sample_of(t_s, position);
+        self.bounds.include_point(line, position);
+        if let Some(p) = self.prev {
             let dt = s.t_s - p.t_s;
             if dt > 0.0 {
-                for (i, v) in peak.iter_mut().enumerate() {
+                for (i, v) in self
+                    .peak_vel_mm_s
+                    .iter_mut()
+                    .enumerate()
+                    .take(position.len())
+                {
                     *v = v.max((s.pos_mm[i] - p.pos_mm[i]).abs() / dt);
                 }
             }
         }
-        prev = Some(*s);
-    });
-    if job.choice == Choice::StepDir {
-        let cfg = StepDirConfig::from_config(job.config).map_err(|e| e.to_string())?;
-        stepdir::prepass(&cfg, setup, &mut samples).map_err(|e| format!("{}: refused before motion: {e}", job.program))?;
-    } else {
-        samples.by_ref().for_each(drop);
+        if self.first.is_none() {
+            self.first = Some(s);
+            if let Some(cfg) = &self.steps_config {
+                let setup = kerf_rt::Setup {
+                    axes: self.axes.clone(),
+                    period_s: self.period_s,
+                    start_mm: s.pos_mm,
+                };
+                match Prepass::new(cfg, &setup) {
+                    Ok(p) => self.steps = Some(p),
+                    Err(e) => return self.refuse(format!("{e}")),
+                }
+            }
+        }
+        if let Some(p) = &mut self.steps
+            && let Err(e) = p.sample(&s)
+        {
+            return self.refuse(format!("line {line}: {e}"));
+        }
+        self.prev = Some(s);
+        self.samples += 1;
+        Ok(())
     }
-    drop(samples);
-    if let Some(e) = error {
-        return Err(e);
-    }
-    Ok(Pre { samples: count, peak_vel_mm_s: peak })
 }
 
-fn run_inner(mut job: Job<'_, '_>) -> Result<ExitCode, String> {
-    let config = job.config;
-    let axes: Vec<String> = config.axes.iter().map(|a| a.name.clone()).collect();
-    let setup = Setup { axes, period_s: job.period_s, start_mm: job.start_mm };
-    sim::check_travel(&job.bounds, &sim::machine_axes(config)).map_err(|e| format!("{}: {e}", job.program))?;
-    let pre = prepass(&mut job, &setup)?;
+impl Check {
+    fn refuse(&mut self, why: String) -> io::Result<()> {
+        self.refused = Some(why);
+        Err(io::Error::other("refused"))
+    }
+}
 
-    let mut backend: Box<dyn Backend> = match job.choice {
-        Choice::Sim => Box::new(Sim::new(config)),
+/// Pass 2: the samples, as the loop's items, into a bounded channel; a `Line`
+/// event whenever the source line changes.
+struct Feed {
+    tx: std::sync::mpsc::SyncSender<Result<Item, String>>,
+    line: u32,
+}
+
+impl SampleSink for Feed {
+    fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()> {
+        let gone = |_| io::Error::from(io::ErrorKind::BrokenPipe);
+        if line != self.line && line != 0 {
+            self.line = line;
+            self.tx
+                .send(Ok(Item::Event(Event::Line(line))))
+                .map_err(gone)?;
+        }
+        self.tx
+            .send(Ok(Item::Sample(sample_of(t_s, position))))
+            .map_err(gone)
+    }
+}
+
+fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
+    let setup = run::Setup::new(&args.sample)?;
+    let config = &setup.config;
+    let program = setup.program.display().to_string();
+    if choice == Choice::Sim && args.output.is_some() {
+        return Err(Failure::Usage(
+            "--output is for --backend dry-run (samples) and stepdir (the VCD trace)".into(),
+        ));
+    }
+    let steps_config = match choice {
         Choice::StepDir => {
-            let cfg = StepDirConfig::from_config(config).map_err(|e| e.to_string())?;
-            let vcd: Option<Box<dyn Write + Send>> = match job.output {
+            Some(StepDirConfig::from_config(config).map_err(|e| Failure::Usage(e.to_string()))?)
+        }
+        Choice::Sim => None,
+    };
+
+    // Pass 1, before motion: validation, travel, step rates.
+    let mut check = Check {
+        bounds: Bounds::new(),
+        peak_vel_mm_s: [0.0; MAX_AXES],
+        first: None,
+        prev: None,
+        samples: 0,
+        steps: None,
+        refused: None,
+        steps_config: steps_config.clone(),
+        axes: setup.axes.clone(),
+        period_s: setup.period_s,
+    };
+    let checked = run::sample_program(&setup, &mut check, None);
+    if let Some(why) = check.refused.take() {
+        return Err(Failure::Invalid(vec![format!("{program}: {why}")]));
+    }
+    checked?;
+    sim::check_travel(&check.bounds, &sim::machine_axes(config))
+        .map_err(|e| Failure::Invalid(vec![format!("{program}: {e}")]))?;
+    if let Some(p) = check.steps.take() {
+        p.finish()
+            .map_err(|e| Failure::Invalid(vec![format!("{program}: {e}")]))?;
+    }
+    let start_mm = check.first.map_or([0.0; MAX_AXES], |s| s.pos_mm);
+    let rt_setup = kerf_rt::Setup {
+        axes: setup.axes.clone(),
+        period_s: setup.period_s,
+        start_mm,
+    };
+
+    let mut backend: Box<dyn Backend> = match (choice, steps_config) {
+        (Choice::StepDir, Some(cfg)) => {
+            let vcd: Option<Box<dyn Write + Send>> = match &args.output {
                 Some(p) => {
-                    let f = std::fs::File::create(p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
-                    Some(Box::new(std::io::BufWriter::new(f)))
+                    let f = std::fs::File::create(p)
+                        .map_err(|e| Failure::Usage(format!("{}: {e}", p.display())))?;
+                    Some(Box::new(io::BufWriter::with_capacity(1 << 16, f)))
                 }
                 None => None,
             };
-            Box::new(StepDir::new(cfg, vcd).map_err(|e| e.to_string())?)
+            Box::new(StepDir::new(cfg, vcd).map_err(|e| Failure::Usage(e.to_string()))?)
         }
+        _ => Box::new(Sim::new(config)),
     };
 
+    // Pass 2, in real time: the sampler on its own thread, time-scaled under
+    // the operator's commands on the producer thread, executed by the loop.
+    let (tx, rx) = std::sync::mpsc::sync_channel(4096);
+    let stream_setup = setup.clone();
+    let sampler = std::thread::Builder::new()
+        .name("kerf-sampler".into())
+        .spawn(move || {
+            let mut feed = Feed { tx, line: 0 };
+            match run::sample_program(&stream_setup, &mut feed, None) {
+                Ok(_) | Err(Failure::BrokenPipe) => {}
+                Err(Failure::Usage(m)) => drop(feed.tx.send(Err(m))),
+                Err(Failure::Invalid(m)) => drop(feed.tx.send(Err(m.join("; ")))),
+            }
+        })
+        .map_err(|e| Failure::Usage(format!("cannot start the sampler: {e}")))?;
     let v_max: Vec<f64> = config.axes.iter().map(|a| a.max_velocity_mm_s).collect();
     let a_max: Vec<f64> = config.axes.iter().map(|a| a.max_accel_mm_s2).collect();
     let j_max: Vec<f64> = config.axes.iter().map(|a| a.max_jerk_mm_s3).collect();
-    let limits = RetimeLimits::for_axes(&pre.peak_vel_mm_s, &v_max, &a_max, &j_max);
+    let limits = RetimeLimits::for_axes(
+        &check.peak_vel_mm_s[..v_max.len().min(MAX_AXES)],
+        &v_max,
+        &a_max,
+        &j_max,
+    );
     let pulled = Arc::new(AtomicU64::new(0));
     let counter = pulled.clone();
-    let stream = (job.items)().inspect(move |it| {
+    let stream = rx.into_iter().inspect(move |it| {
         if let Ok(Item::Sample(_)) = it {
             counter.fetch_add(1, Ordering::Relaxed);
         }
     });
-    let mut source = Retimed::new(stream, job.period_s, limits);
-    let loop_cfg = LoopConfig { period_s: job.period_s, ..LoopConfig::from_config(config) };
+    let mut source = Retimed::new(stream, setup.period_s, limits);
+    let loop_cfg = LoopConfig {
+        period_s: setup.period_s,
+        ..LoopConfig::from_config(config)
+    };
     let control = Control::new();
 
-    let ui = Ui::start(&control, pulled, pre.samples);
-    let result = run_job(&mut source, &mut *backend, &setup, &loop_cfg, &control);
+    let ui = Ui::start(&control, pulled, check.samples);
+    let result = run_job(&mut source, &mut *backend, &rt_setup, &loop_cfg, &control);
     ui.stop();
-    let report = result.map_err(|e| format!("{}: {e}", job.program))?;
+    drop(source);
+    let _ = sampler.join();
+    let report = result.map_err(|e| Failure::Usage(format!("{program}: {e}")))?;
     for w in &report.warnings {
         eprintln!("kerf run: warning: {w}");
     }
-    println!("kerf run: {} on {}, period {} s", job.program, job.choice.describe(), job.period_s);
-    print!("{}", summary(&report));
-    if !report.backend_summary.is_empty() {
-        println!("{}", report.backend_summary);
+    let mut out = io::stdout().lock();
+    let text = format!(
+        "kerf run: {program} on {}, period {} s\n{}{}\n{}",
+        choice.describe(),
+        setup.period_s,
+        summary(&report),
+        report.backend_summary,
+        match (&args.output, choice) {
+            (Some(p), Choice::StepDir) => format!("trace written to {}\n", p.display()),
+            _ => String::new(),
+        }
+    );
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| Failure::Usage(format!("stdout: {e}")))?;
+    Ok(if report.outcome.is_completed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(STOPPED)
+    })
+}
+
+/// `--backend dry-run`: run.rs's sample stream printed by kerf-rt's dry-run
+/// backend, through the same `Backend` trait as the machines, as fast as the
+/// samples come. The backend starts (the CSV header) at the first sample, once
+/// the program has passed validation, or at `finish` if there was none.
+pub struct DrySink {
+    backend: kerf_rt::dryrun::DryRun,
+    axes: Vec<String>,
+    period_s: f64,
+    started: bool,
+}
+
+impl DrySink {
+    pub fn new(
+        out: Box<dyn Write + Send>,
+        format: kerf_rt::dryrun::Format,
+        setup: &run::Setup,
+    ) -> Self {
+        Self {
+            backend: kerf_rt::dryrun::DryRun::new(out, format),
+            axes: setup.axes.clone(),
+            period_s: setup.period_s,
+            started: false,
+        }
     }
-    if let Some(p) = job.output.filter(|_| job.choice == Choice::StepDir) {
-        println!("trace written to {}", p.display());
+
+    fn start(&mut self, start_mm: &[f64]) -> io::Result<()> {
+        if !self.started {
+            self.started = true;
+            let start_mm = sample_of(0.0, start_mm).pos_mm;
+            self.backend
+                .start(&kerf_rt::Setup {
+                    axes: self.axes.clone(),
+                    period_s: self.period_s,
+                    start_mm,
+                })
+                .map_err(into_io)?;
+        }
+        Ok(())
     }
-    Ok(if report.outcome.is_completed() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+
+    /// Writes the header if no sample came, and flushes.
+    pub fn finish(mut self) -> io::Result<()> {
+        self.start(&[])?;
+        self.backend.finish().map(drop).map_err(into_io)
+    }
+}
+
+impl SampleSink for DrySink {
+    fn sample(&mut self, t_s: f64, _line: u32, position: &[f64]) -> io::Result<()> {
+        self.start(position)?;
+        self.backend
+            .execute(&sample_of(t_s, position))
+            .map_err(into_io)
+    }
+}
+
+/// Keeps an IO error's kind (a closed pipe stays a closed pipe).
+fn into_io(e: kerf_rt::BackendError) -> io::Error {
+    match e {
+        kerf_rt::BackendError::Io(e) => e,
+        other => io::Error::other(other.to_string()),
+    }
 }
 
 fn axes_text(pos: &[f64; MAX_AXES], names: usize) -> String {
     let letters = ["x", "y", "z", "a", "b", "c"];
-    (0..names.min(MAX_AXES)).map(|i| format!("{}={}", letters[i], pos[i])).collect::<Vec<_>>().join(" ")
+    (0..names.min(MAX_AXES))
+        .map(|i| format!("{}={}", letters[i], pos[i]))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The closing summary: how it ended, program time, wall time, samples,
 /// deadline misses, worst lateness, underruns.
 pub fn summary(r: &Report) -> String {
-    let stop = r.last.map(|s| axes_text(&s.pos_mm, 3)).unwrap_or_else(|| "the start".into());
+    let stop = r
+        .last
+        .map(|s| axes_text(&s.pos_mm, 3))
+        .unwrap_or_else(|| "the start".into());
     let how = match &r.outcome {
         Outcome::Completed => "completed".to_string(),
-        Outcome::Aborted => format!("aborted at line {}, stopped at {stop}; the machine is in alarm", r.line),
+        Outcome::Aborted => format!(
+            "aborted at line {}, stopped at {stop}; the machine is in alarm",
+            r.line
+        ),
         Outcome::EmergencyStop => format!("emergency stop at line {}, stopped at {stop}", r.line),
-        Outcome::Fault(e) => format!("stopped by a fault at line {}: {e}; stopped at {stop}", r.line),
+        Outcome::Fault(e) => format!(
+            "stopped by a fault at line {}: {e}; stopped at {stop}",
+            r.line
+        ),
     };
     format!(
         "{how}\nprogram time {:.3} s, wall time {:.3} s, samples {}, deadline misses {}, worst lateness {:.1} us, underruns {}\n",
@@ -330,8 +477,14 @@ extern "C" fn on_signal(sig: libc::c_int) {
     PENDING.fetch_or(bit, Ordering::SeqCst);
 }
 
-const SIGNALS: [libc::c_int; 6] =
-    [libc::SIGINT, libc::SIGTERM, libc::SIGTSTP, libc::SIGCONT, libc::SIGUSR1, libc::SIGUSR2];
+const SIGNALS: [libc::c_int; 6] = [
+    libc::SIGINT,
+    libc::SIGTERM,
+    libc::SIGTSTP,
+    libc::SIGCONT,
+    libc::SIGUSR1,
+    libc::SIGUSR2,
+];
 
 /// The handlers installed for a run, and the ones they replaced.
 struct Signals {
@@ -377,7 +530,14 @@ impl Signals {
         }
         let n = INTERRUPTS.load(Ordering::SeqCst);
         if n > *interrupts_seen {
-            apply(control, if n >= 2 { Key::EmergencyStop } else { Key::Abort });
+            apply(
+                control,
+                if n >= 2 {
+                    Key::EmergencyStop
+                } else {
+                    Key::Abort
+                },
+            );
             *interrupts_seen = n;
         }
     }
@@ -421,7 +581,11 @@ impl RawStdin {
 
     /// Waits up to `timeout` for a key; returns the bytes read.
     fn read(&self, timeout: Duration, buf: &mut [u8]) -> usize {
-        let mut fds = libc::pollfd { fd: 0, events: libc::POLLIN, revents: 0 };
+        let mut fds = libc::pollfd {
+            fd: 0,
+            events: libc::POLLIN,
+            revents: 0,
+        };
         // SAFETY: one valid pollfd; `buf` is valid for its length.
         unsafe {
             if libc::poll(&mut fds, 1, timeout.as_millis() as libc::c_int) <= 0 {
@@ -514,8 +678,13 @@ fn state_text(s: State) -> &'static str {
 }
 
 fn progress_bar(total: u64) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::stdout());
-    if let Ok(style) = indicatif::ProgressStyle::with_template("[{elapsed_precise}] {wide_bar} {percent:>3}% {msg}") {
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total),
+        indicatif::ProgressDrawTarget::stdout(),
+    );
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "[{elapsed_precise}] {wide_bar} {percent:>3}% {msg}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar
@@ -528,7 +697,12 @@ mod tests {
     #[test]
     fn keys_map_to_the_documented_actions() {
         let c = Control::new();
-        for (b, k) in [(b' ', Key::ToggleHold), (b'!', Key::Hold), (b'~', Key::Resume), (b'+', Key::OverrideUp)] {
+        for (b, k) in [
+            (b' ', Key::ToggleHold),
+            (b'!', Key::Hold),
+            (b'~', Key::Resume),
+            (b'+', Key::OverrideUp),
+        ] {
             assert_eq!(key(b), Some(k));
         }
         assert_eq!(key(b'x'), None);
@@ -553,30 +727,18 @@ mod tests {
         unsafe { libc::raise(libc::SIGUSR2) };
         unsafe { libc::raise(libc::SIGUSR2) };
         s.poll(&c, &mut seen);
-        assert_eq!(c.commands().feed_override_pct, 100, "two signals before a poll count once");
+        assert_eq!(
+            c.commands().feed_override_pct,
+            100,
+            "two signals before a poll count once"
+        );
         unsafe { libc::raise(libc::SIGINT) };
         unsafe { libc::raise(libc::SIGINT) };
         s.poll(&c, &mut seen);
-        assert_eq!(c.alarm(), Some(kerf_rt::AlarmCause::EmergencyStop), "a second interrupt is an emergency stop");
-    }
-
-    #[test]
-    fn items_carry_a_line_event_before_each_new_line() {
-        let mk = |i: u64, line: u32| kerf_interp::Sample::<3> {
-            index: i,
-            t_s: i as f64 * 0.001,
-            position: kerf_geom::Point::<3>::new(i as f64, 0.0, 0.0),
-            line,
-        };
-        let items: Vec<Item> = items_of([mk(0, 0), mk(1, 4), mk(2, 4), mk(3, 5)].into_iter()).map(Result::unwrap).collect();
-        let kinds: Vec<String> = items
-            .iter()
-            .map(|i| match i {
-                Item::Sample(s) => format!("s{}", s.pos_mm[0]),
-                Item::Event(Event::Line(n)) => format!("l{n}"),
-                other => format!("{other:?}"),
-            })
-            .collect();
-        assert_eq!(kinds, ["s0", "l4", "s1", "s2", "l5", "s3"]);
+        assert_eq!(
+            c.alarm(),
+            Some(kerf_rt::AlarmCause::EmergencyStop),
+            "a second interrupt is an emergency stop"
+        );
     }
 }

@@ -67,6 +67,10 @@ pub enum Profile {
 pub enum BackendKind {
     /// Print the samples (CSV or JSON lines) as fast as they are computed.
     DryRun,
+    /// The simulated machine, in real time (keys and signals: see machine.rs).
+    Sim,
+    /// Step and direction signals in real time; `--output FILE.vcd` traces them.
+    Stepdir,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -554,48 +558,12 @@ fn sample_d<const D: usize>(
     })
 }
 
-/// Writes samples as CSV or JSON lines.
-struct Writer<W: Write> {
-    out: W,
-    format: Format,
-    keys: Vec<String>,
-    number: ryu::Buffer,
-}
-
-impl<W: Write> Writer<W> {
-    fn header(&mut self) -> io::Result<()> {
-        if self.format == Format::Csv {
-            writeln!(self.out, "t,{}", self.keys.join(","))?;
-        }
-        Ok(())
-    }
-}
-
-impl<W: Write> SampleSink for Writer<W> {
-    fn sample(&mut self, t_s: f64, _line: u32, position: &[f64]) -> io::Result<()> {
-        match self.format {
-            Format::Csv => {
-                self.out.write_all(self.number.format(t_s).as_bytes())?;
-                for v in position {
-                    self.out.write_all(b",")?;
-                    self.out.write_all(self.number.format(*v).as_bytes())?;
-                }
-                self.out.write_all(b"\n")
-            }
-            Format::Jsonl => {
-                self.out.write_all(b"{\"t\":")?;
-                self.out.write_all(self.number.format(t_s).as_bytes())?;
-                for (key, v) in self.keys.iter().zip(position) {
-                    write!(self.out, ",\"{key}\":")?;
-                    self.out.write_all(self.number.format(*v).as_bytes())?;
-                }
-                self.out.write_all(b"}\n")
-            }
-        }
-    }
-}
-
 pub fn run(args: &Args) -> ExitCode {
+    match args.backend {
+        BackendKind::DryRun => {}
+        BackendKind::Sim => return crate::machine::run(args, crate::machine::Choice::Sim),
+        BackendKind::Stepdir => return crate::machine::run(args, crate::machine::Choice::StepDir),
+    }
     match run_inner(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => f.report("run"),
@@ -604,53 +572,28 @@ pub fn run(args: &Args) -> ExitCode {
 
 fn run_inner(args: &Args) -> Result<(), Failure> {
     let setup = Setup::new(&args.sample)?;
-    let BackendKind::DryRun = args.backend;
-    let out: Box<dyn Write> = match &args.output {
-        None => Box::new(io::stdout().lock()),
+    let out: Box<dyn Write + Send> = match &args.output {
+        None => Box::new(io::stdout()),
         Some(path) => Box::new(
             File::create(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?,
         ),
     };
-    let mut writer = Writer {
-        out: BufWriter::with_capacity(1 << 16, out),
-        format: args.format,
-        keys: setup.axes.clone(),
-        number: ryu::Buffer::new(),
+    let format = match args.format {
+        Format::Csv => kerf_rt::dryrun::Format::Csv,
+        Format::Jsonl => kerf_rt::dryrun::Format::Jsonl,
     };
-    // Validation comes first; the header only once the program is known good.
-    let mut pending = HeaderOnFirst {
-        writer: &mut writer,
-        header_written: false,
-    };
-    let summary = sample_program(&setup, &mut pending, None)?;
-    if !pending.header_written {
-        pending
-            .writer
-            .header()
-            .map_err(|e| io_failure("writing the samples", e))?;
-    }
-    writer
-        .out
-        .flush()
+    // The printing is kerf-rt's dry-run backend; it starts (the header) at the
+    // first sample, once validation has passed.
+    let mut sink = crate::machine::DrySink::new(
+        Box::new(BufWriter::with_capacity(1 << 16, out)),
+        format,
+        &setup,
+    );
+    let summary = sample_program(&setup, &mut sink, None)?;
+    sink.finish()
         .map_err(|e| io_failure("writing the samples", e))?;
     eprintln!("{}", describe(&setup, &summary));
     Ok(())
-}
-
-/// Writes the header before the first sample (after validation passed).
-struct HeaderOnFirst<'a, W: Write> {
-    writer: &'a mut Writer<W>,
-    header_written: bool,
-}
-
-impl<W: Write> SampleSink for HeaderOnFirst<'_, W> {
-    fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()> {
-        if !self.header_written {
-            self.header_written = true;
-            self.writer.header()?;
-        }
-        self.writer.sample(t_s, line, position)
-    }
 }
 
 /// One line for standard error: what ran and what the interpolator counted.
