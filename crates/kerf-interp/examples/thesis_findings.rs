@@ -7,6 +7,7 @@
 //!    point C(u') + C'(u') eps, not of the curve point C(u' + eps).
 //!
 //! `cargo run --release -p kerf-interp --example thesis_findings`
+//! (tests/thesis_findings.rs checks the same figures).
 
 use kerf_config::Interpolator as Kind;
 use kerf_geom::{Cursor, Geometry, Nurbs, Path, Point};
@@ -17,7 +18,7 @@ use kerf_interp::{
 
 type P3 = Point<3>;
 
-fn thesis(weights: [f64; 7]) -> Nurbs<3> {
+pub fn thesis(weights: [f64; 7]) -> Nurbs<3> {
     let pts = [
         (0., 0.),
         (-150., -150.),
@@ -37,10 +38,10 @@ fn thesis(weights: [f64; 7]) -> Nurbs<3> {
     .unwrap()
 }
 
-const WEIGHTS: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
+pub const WEIGHTS: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
 
 /// Speeds of every interval but the last, and the sample count.
-fn speeds<T: Interpolator>(
+pub fn speeds<T: Interpolator>(
     curve: &Nurbs<3>,
     interp: T,
     period_s: f64,
@@ -71,13 +72,13 @@ fn speeds<T: Interpolator>(
     (v, pts.len(), s.interpolator().stats())
 }
 
-fn max_dev(v: &[f64], feed: f64) -> f64 {
+pub fn max_dev(v: &[f64], feed: f64) -> f64 {
     v.iter().map(|x| (x - feed).abs()).fold(0.0, f64::max)
 }
 
 /// Thesis eq. (13) as printed: (DY X' + DX Y')² under the root.
 #[derive(Default)]
-struct Eq13Literal {
+pub struct Eq13Literal {
     stats: Stats,
 }
 
@@ -122,7 +123,7 @@ impl Interpolator for Eq13Literal {
 
 /// Speed-controlled steps, measuring the linearised point C(u') + C'(u') eps
 /// against the previous one (what the thesis' +-5e-12 measures).
-fn linearised_speed_dev(curve: &Nurbs<3>, period_s: f64, feed: f64) -> f64 {
+pub fn linearised_speed_dev(curve: &Nurbs<3>, period_s: f64, feed: f64) -> f64 {
     let l = feed * period_s;
     let mut cursor = Cursor::new();
     let (mut u, mut p) = (0.0, curve.start());
@@ -142,6 +143,27 @@ fn linearised_speed_dev(curve: &Nurbs<3>, period_s: f64, feed: f64) -> f64 {
         dev = dev.max(((linear - p).norm() / period_s - feed).abs());
         u = u1 + eps;
         p = curve.derivs::<1>(u, &mut cursor)[0];
+    }
+}
+
+/// Second-order steps at 2 ms, 200 mm/s: max |v - F| over all steps and over
+/// the steps that do not straddle a knot (C'' jumps at the knots of this
+/// degree-2 curve, and a Taylor step across one uses the wrong span's C'').
+pub fn second_order_off_knots(curve: &Nurbs<3>) -> (f64, f64) {
+    let (period_s, feed) = (0.002, 200.0);
+    let mut interp = kerf_interp::SecondOrder::default();
+    let mut at = State::at_start(curve);
+    let (mut all, mut off) = (0.0f64, 0.0f64);
+    loop {
+        let (u0, p0) = (at.u, at.point);
+        if interp.advance(curve, &mut at, feed * period_s) == Advance::End {
+            return (all, off);
+        }
+        let dev = ((at.point - p0).norm() / period_s - feed).abs();
+        all = all.max(dev);
+        if ![0.25, 0.5, 0.75].iter().any(|&k| u0 < k && k <= at.u) {
+            off = off.max(dev);
+        }
     }
 }
 
@@ -204,6 +226,10 @@ fn main() {
             stats.negative_discriminants, stats.steps
         );
     }
+    let (all, off) = second_order_off_knots(&curve);
+    println!(
+        "\nSecond-order, 2 ms, 200 mm/s: max |v - F| = {all:.4} mm/s over all steps, {off:.4} mm/s off the knot-straddling steps"
+    );
     println!("\nSpeed-controlled, 2 ms, 200 mm/s:");
     println!(
         "  speed of the linearised points C(u') + C'(u') eps: max |v - F| = {:.3e} mm/s",
