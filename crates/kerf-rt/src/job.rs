@@ -448,7 +448,7 @@ where
     })
 }
 
-/// Sets `producer_done` however the producer ends (a panicking source included).
+/// Sets a flag however a thread ends (a panicking source or backend included).
 struct Done<'a>(&'a AtomicBool);
 
 impl Drop for Done<'_> {
@@ -510,13 +510,14 @@ fn rt_loop<B: Backend + ?Sized>(
     control: &Control,
     sh: &JobShared,
 ) -> End {
+    // However the loop ends (a panicking backend included), the producer stops.
+    let _done = Done(&sh.loop_done);
     let warnings = os::make_realtime(cfg.fifo_priority, cfg.lock_memory);
     os::prefault_stack();
     let mut ex = Executor::new(backend, control, setup);
     // Start the clock once the lead is queued, so the first periods do not underrun.
     while !sh.primed.load(Acquire) && !sh.producer_done.load(Acquire) {
         if control.estop_requested() {
-            sh.loop_done.store(true, Release);
             return ex.end(Outcome::EmergencyStop, None, warnings);
         }
         std::thread::sleep(Duration::from_micros(200));
@@ -589,6 +590,5 @@ fn rt_loop<B: Backend + ?Sized>(
             shared.deadline_misses.fetch_add(1, Relaxed);
         }
     };
-    sh.loop_done.store(true, Release);
     ex.end(outcome, Some(started), warnings)
 }

@@ -186,3 +186,51 @@ fn a_source_error_ends_the_job_in_alarm_after_the_samples_before_it() {
     assert_eq!(rec.samples().len(), 30);
     assert_eq!(control.status().alarm, Some(kerf_rt::AlarmCause::Source));
 }
+
+/// A backend that panics mid-run.
+struct Panics(u32);
+
+impl kerf_rt::Backend for Panics {
+    fn name(&self) -> &'static str {
+        "panics"
+    }
+    fn pacing(&self) -> Pacing {
+        Pacing::WallClock
+    }
+    fn start(&mut self, _: &kerf_rt::Setup) -> Result<(), kerf_rt::BackendError> {
+        Ok(())
+    }
+    fn execute(&mut self, _: &Sample) -> Result<(), kerf_rt::BackendError> {
+        self.0 += 1;
+        assert!(self.0 < 20, "backend bug");
+        Ok(())
+    }
+    fn event(&mut self, _: &kerf_rt::Event) -> Result<(), kerf_rt::BackendError> {
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<String, kerf_rt::BackendError> {
+        Ok(String::new())
+    }
+}
+
+#[test]
+fn a_panicking_backend_does_not_hang_the_job_and_leaves_the_machine_in_alarm() {
+    let period_s = 0.001;
+    let items = testing::smooth_line(&[0.0; 3], &[1.0, 0.0, 0.0], 0.2, period_s, 1);
+    let control = Control::new();
+    let c = control.clone();
+    let job = std::thread::spawn(move || {
+        let setup = testing::setup_xyz(period_s, [0.0; 3]);
+        run_job(
+            &mut VecSource::new(items),
+            &mut Panics(0),
+            &setup,
+            &cfg(period_s),
+            &c,
+        )
+        .map(|_| ())
+    });
+    assert!(job.join().is_err(), "the panic reaches the caller");
+    assert_eq!(control.alarm(), Some(kerf_rt::AlarmCause::Backend));
+    assert!(!control.is_running());
+}
