@@ -834,15 +834,15 @@ impl Board {
         ) {
             self.play(&mut tick);
         }
-        if let (Some(st), Some(ses)) = (&self.stream, self.session) {
+        if let (Some(st), Some(ses)) = (&self.stream, self.session)
+            && tick.commanded.is_none()
+        {
             tick.rate = st.rate;
-            if tick.commanded.is_none() {
-                let mut c = [0.0; MAX_AXES];
-                for slot in 0..ses.n {
-                    c[slot] = self.position[usize::from(ses.ids[slot])];
-                }
-                tick.commanded = Some(c);
+            let mut c = [0.0; MAX_AXES];
+            for slot in 0..ses.n {
+                c[slot] = self.position[usize::from(ses.ids[slot])];
             }
+            tick.commanded = Some(c);
         }
         self.periodic_ack();
         self.flush_replies();
@@ -905,6 +905,7 @@ impl Board {
         } else if st.rate > target_rate {
             st.rate = (st.rate - dr).max(0.0);
         }
+        tick.rate = st.rate;
         let mut step = st.rate;
         let mut aligned = false;
         if st.target == Target::Run && st.rate >= 1.0 && st.frac > 0.0 {

@@ -184,6 +184,8 @@ pub struct SimLink {
     pub executed: Vec<Executed>,
     /// Every tick's commanded position and rate, when `trace` is set.
     pub trace: Option<Vec<([f64; MAX_AXES], f64)>>,
+    /// The host's output is lost (a host that went silent); it still hears the board.
+    pub host_silent: bool,
     next_tick_us: u64,
     out: Vec<u8>,
     buf: Vec<u8>,
@@ -200,6 +202,7 @@ impl SimLink {
             step_us: 50,
             executed: Vec::new(),
             trace: None,
+            host_silent: false,
             next_tick_us: 0,
             out: Vec::new(),
             buf: Vec::new(),
@@ -213,7 +216,9 @@ impl SimLink {
         let now = self.now_us;
         self.host.flush_if_hungry();
         self.host.poll(now, &mut self.out);
-        self.fwd.push(&self.out, now);
+        if !self.host_silent {
+            self.fwd.push(&self.out, now);
+        }
         self.out.clear();
         self.fwd.pop_ready(now, &mut self.buf);
         if !self.buf.is_empty() {
@@ -282,10 +287,37 @@ impl SimLink {
         self.wait_phase(Phase::Streaming)
     }
 
+    /// Pushes samples from `samples[*next..upto]` as far as the lead allows.
+    pub fn feed(
+        &mut self,
+        samples: &[Sample],
+        axes: usize,
+        next: &mut usize,
+        upto: usize,
+    ) -> Result<(), LinkError> {
+        let units = self.host.options().units;
+        let mut room = self.host.room();
+        while room > 0 && *next < upto.min(samples.len()) {
+            let mut raw = [0i64; MAX_AXES];
+            for a in 0..axes {
+                let x = samples[*next].pos_mm[a];
+                raw[a] = units.to_link(x).ok_or(LinkError::Position {
+                    index: *next as u32,
+                    axis: a.to_string(),
+                    value_mm: x,
+                    units: units.to_string(),
+                })?;
+            }
+            self.host.push_sample(&raw)?;
+            *next += 1;
+            room -= 1;
+        }
+        Ok(())
+    }
+
     /// Pushes `samples` as the lead allows, ends the stream and runs until the
     /// board finished it (or the link failed, or `max_s` passed).
     pub fn stream(&mut self, samples: &[Sample], axes: usize, max_s: f64) -> Result<(), LinkError> {
-        let units = self.host.options().units;
         let end = self.now_us + (max_s * 1e6) as u64;
         let mut next = 0usize;
         let mut ended = false;
@@ -300,23 +332,7 @@ impl SimLink {
                 }
                 _ => {}
             }
-            let mut room = self.host.room();
-            while room > 0 && next < samples.len() {
-                let mut raw = [0i64; MAX_AXES];
-                for a in 0..axes {
-                    raw[a] = units
-                        .to_link(samples[next].pos_mm[a])
-                        .ok_or(LinkError::Position {
-                            index: next as u32,
-                            axis: a.to_string(),
-                            value_mm: samples[next].pos_mm[a],
-                            units: units.to_string(),
-                        })?;
-                }
-                self.host.push_sample(&raw)?;
-                next += 1;
-                room -= 1;
-            }
+            self.feed(samples, axes, &mut next, samples.len())?;
             if next == samples.len() && !ended {
                 self.host.end()?;
                 ended = true;

@@ -1066,3 +1066,283 @@ impl BoardMsg {
         Ok(msg)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn axes<T: Copy + Default + std::fmt::Debug>(
+        s: impl Strategy<Value = T>,
+    ) -> impl Strategy<Value = Axes<T>> {
+        prop::collection::vec(s, 0..=MAX_AXES).prop_map(|v| Axes::from_slice(&v))
+    }
+
+    fn event() -> impl Strategy<Value = BoardEvent> {
+        prop_oneof![
+            any::<f64>()
+                .prop_filter("NaN != NaN", |x| !x.is_nan())
+                .prop_map(|rpm| BoardEvent::Spindle { rpm }),
+            (any::<bool>(), any::<bool>())
+                .prop_map(|(mist, flood)| BoardEvent::Coolant { mist, flood }),
+            any::<u32>().prop_map(|tool| BoardEvent::ToolChange { tool }),
+            (-1e9f64..1e9).prop_map(|t0_s| BoardEvent::TimeOrigin { t0_s }),
+        ]
+    }
+
+    fn units() -> impl Strategy<Value = Units> {
+        prop_oneof![
+            any::<u8>().prop_map(|bits| Units::Quantised { bits }),
+            Just(Units::Exact)
+        ]
+    }
+
+    /// Host messages other than DATA (whose residuals borrow), and DATA's fields.
+    fn host_msg() -> impl Strategy<Value = (HostMsg<'static>, Vec<u8>)> {
+        let fixed =
+            prop_oneof![
+                (any::<u32>(), any::<u8>(), any::<u8>()).prop_map(|(nonce, a, b)| HostMsg::Hello {
+                    nonce,
+                    version_min: a,
+                    version_max: b
+                }),
+                (
+                    any::<u32>(),
+                    any::<u8>(),
+                    1e-6f64..1.0,
+                    units(),
+                    any::<u8>(),
+                    any::<u16>(),
+                    prop::collection::vec((any::<u8>(), 0.1f64..1e5), 0..=MAX_AXES)
+                )
+                    .prop_map(
+                        |(nonce, version, period_s, units, order, watchdog_ms, ax)| {
+                            let ids: Vec<u8> = ax.iter().map(|a| a.0).collect();
+                            let steps: Vec<f64> = ax.iter().map(|a| a.1).collect();
+                            HostMsg::Config(ConfigMsg {
+                                nonce,
+                                version,
+                                period_s,
+                                units,
+                                order,
+                                watchdog_ms,
+                                axis_ids: Axes::from_slice(&ids),
+                                steps_per_mm: Axes::from_slice(&steps),
+                            })
+                        }
+                    ),
+                (any::<u32>(), any::<u8>(), any::<u16>(), axes(any::<i64>())).prop_map(
+                    |(nonce, epoch, prefill, start)| HostMsg::Start {
+                        nonce,
+                        epoch,
+                        prefill,
+                        start
+                    }
+                ),
+                (any::<u8>(), any::<u8>(), any::<u32>(), event()).prop_map(
+                    |(epoch, seq, before_index, event)| HostMsg::Event {
+                        epoch,
+                        seq,
+                        before_index,
+                        event
+                    }
+                ),
+                (any::<u8>(), any::<u8>(), any::<u32>())
+                    .prop_map(|(epoch, seq, total)| HostMsg::End { epoch, seq, total }),
+                any::<u8>().prop_map(|epoch| HostMsg::Hold { epoch }),
+                any::<u8>().prop_map(|epoch| HostMsg::Resume { epoch }),
+                any::<u8>().prop_map(|epoch| HostMsg::Abort { epoch }),
+                Just(HostMsg::StatusRequest),
+            ];
+        prop_oneof![
+            fixed.prop_map(|m| (m, Vec::new())),
+            prop::collection::vec(any::<u8>(), 0..200).prop_map(|r| (HostMsg::StatusRequest, r))
+        ]
+    }
+
+    fn board_msg() -> impl Strategy<Value = BoardMsg> {
+        let state = any::<u8>().prop_map(BoardState::from_code);
+        let fault = any::<u8>().prop_map(Fault::from_code);
+        let f64s = || axes(any::<f64>().prop_filter("NaN != NaN", |x| !x.is_nan()));
+        prop_oneof![
+            (
+                any::<u32>(),
+                any::<u8>(),
+                any::<u8>(),
+                any::<u16>(),
+                any::<u32>(),
+                any::<u32>(),
+                any::<u8>(),
+                any::<u8>(),
+                "[a-z0-9 -]{0,32}"
+            )
+                .prop_map(
+                    |(
+                        nonce,
+                        version,
+                        max_axes,
+                        buffer_samples,
+                        lo,
+                        hi,
+                        reorder_frames,
+                        units_mask,
+                        name,
+                    )| {
+                        BoardMsg::Caps(Caps {
+                            nonce,
+                            version,
+                            max_axes,
+                            buffer_samples,
+                            period_min_ns: lo,
+                            period_max_ns: hi,
+                            reorder_frames,
+                            units_mask,
+                            max_quantum_bits: 30,
+                            max_order: 4,
+                            name,
+                        })
+                    }
+                ),
+            (any::<u32>(), any::<u8>()).prop_map(|(nonce, r)| BoardMsg::ConfigAck {
+                nonce,
+                result: Refusal::from_code(r)
+            }),
+            (
+                any::<u32>(),
+                any::<u8>(),
+                any::<u8>(),
+                any::<bool>(),
+                f64s()
+            )
+                .prop_map(|(nonce, epoch, r, had_position, position)| {
+                    BoardMsg::StartAck {
+                        nonce,
+                        epoch,
+                        result: Refusal::from_code(r),
+                        had_position,
+                        position,
+                    }
+                }),
+            (
+                any::<bool>(),
+                any::<u8>(),
+                any::<u8>(),
+                any::<u32>(),
+                any::<u16>(),
+                any::<u32>(),
+                state.clone(),
+                fault.clone()
+            )
+                .prop_map(
+                    |(nak, epoch, next_seq, sack, free, executed, state, fault)| {
+                        BoardMsg::Ack(AckMsg {
+                            nak,
+                            epoch,
+                            next_seq,
+                            sack,
+                            free,
+                            executed,
+                            state,
+                            fault,
+                        })
+                    }
+                ),
+            (
+                any::<u8>(),
+                state,
+                fault,
+                any::<u8>(),
+                any::<u32>(),
+                any::<u16>(),
+                any::<u16>(),
+                any::<u32>(),
+                any::<u16>(),
+                f64s()
+            )
+                .prop_map(
+                    |(
+                        epoch,
+                        state,
+                        fault,
+                        fault_axis,
+                        executed,
+                        buffered,
+                        free,
+                        bad_frames,
+                        soft_holds,
+                        position,
+                    )| {
+                        BoardMsg::Status(StatusMsg {
+                            epoch,
+                            state,
+                            fault,
+                            fault_axis,
+                            executed,
+                            buffered,
+                            free,
+                            bad_frames,
+                            soft_holds,
+                            position,
+                        })
+                    }
+                ),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn host_messages_round_trip((msg, residuals) in host_msg(), epoch in any::<u8>(), seq in any::<u8>(), first in any::<u32>(), key in any::<bool>(), count in 1u8..=255) {
+            let msg = if residuals.is_empty() {
+                msg
+            } else {
+                HostMsg::Data { epoch, seq, first_index: first, keyframe: key, count, residuals: &residuals }
+            };
+            let mut body = Vec::new();
+            msg.encode(&mut body);
+            prop_assert_eq!(HostMsg::decode(&body).unwrap(), msg);
+            // A byte more or less is refused, never misread (DATA's residuals take the rest).
+            if !matches!(msg, HostMsg::Data { .. }) {
+                let mut longer = body.clone();
+                longer.push(0);
+                prop_assert!(HostMsg::decode(&longer).is_err());
+                prop_assert!(HostMsg::decode(&body[..body.len() - 1]).is_err());
+            }
+        }
+
+        #[test]
+        fn board_messages_round_trip(msg in board_msg()) {
+            let mut body = Vec::new();
+            msg.encode(&mut body);
+            prop_assert_eq!(BoardMsg::decode(&body).unwrap(), msg);
+            let mut longer = body.clone();
+            longer.push(0);
+            prop_assert!(BoardMsg::decode(&longer).is_err());
+            prop_assert!(BoardMsg::decode(&body[..body.len() - 1]).is_err());
+        }
+
+        #[test]
+        fn any_body_decodes_or_is_refused(body in prop::collection::vec(any::<u8>(), 0..300)) {
+            let _ = HostMsg::decode(&body);
+            let _ = BoardMsg::decode(&body);
+        }
+    }
+
+    #[test]
+    fn zigzag_maps_small_magnitudes_to_small_numbers() {
+        assert_eq!([0, -1, 1, -2, 2].map(zigzag), [0, 1, 2, 3, 4]);
+        for v in [i64::MIN, i64::MAX, 0, -77, 12345] {
+            assert_eq!(unzigzag(zigzag(v)), v);
+        }
+    }
+
+    #[test]
+    fn a_varint_of_more_than_64_bits_is_refused() {
+        let mut r = Reader::new(&[0xff; 10], "test");
+        assert!(r.varint().is_err());
+        let mut r = Reader::new(
+            &[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01],
+            "test",
+        );
+        assert_eq!(r.varint().unwrap(), u64::MAX);
+    }
+}
