@@ -13,7 +13,7 @@
 use std::collections::BTreeMap;
 
 use kerf_geom::nurbs::MAX_DEGREE;
-use kerf_geom::{Nurbs, NurbsError, Point};
+use kerf_geom::{Nurbs, NurbsError, Path as _, Point};
 
 use crate::block::Block;
 use crate::canonical::{
@@ -144,6 +144,8 @@ struct NurbsBuild {
     point_sites: Vec<(u32, u32)>,
     knot_sites: Vec<(u32, u32)>,
     knot_only_blocks: usize,
+    /// G93: the F of the first block (1/minutes).
+    feed_inverse_time: Option<f64>,
     feed_mm_s: f64,
     from: Position,
     path: PathControl,
@@ -195,7 +197,7 @@ const M_COOLANT: usize = 3;
 const M_GROUP_NAMES: [&str; M_GROUPS] = ["stopping", "tool change", "spindle", "coolant"];
 
 fn g_name(code: u16) -> String {
-    if code % 10 == 0 {
+    if code.is_multiple_of(10) {
         format!("G{}", code / 10)
     } else {
         format!("G{}.{}", code / 10, code % 10)
@@ -251,8 +253,8 @@ fn m_group(code: u16) -> Result<usize, ErrorKind> {
     match code {
         0 | 1 | 2 | 30 => Ok(M_STOP),
         6 => Ok(M_TOOL),
-        3 | 4 | 5 => Ok(M_SPINDLE),
-        7 | 8 | 9 => Ok(M_COOLANT),
+        3..=5 => Ok(M_SPINDLE),
+        7..=9 => Ok(M_COOLANT),
         48..=53 | 60 | 61 | 62..=68 | 70..=73 | 100..=199 => Err(ErrorKind::Unsupported {
             what: format!("M{code}"),
         }),
@@ -1005,7 +1007,7 @@ impl Interpreter {
         }
         match s.feed {
             None => Err(Error::new(line, col, ErrorKind::NoFeedRate { motion })),
-            Some(f) if f == 0.0 => {
+            Some(0.0) => {
                 let col = codes.get('F').map_or(col, |(_, c)| c);
                 Err(Error::new(line, col, ErrorKind::ZeroFeedRate { motion }))
             }
@@ -1212,22 +1214,26 @@ impl Interpreter {
             NurbsDialect::FanucG062
         };
         self.check_nurbs_axes(s, codes, dialect, line)?;
-        if s.inverse_time {
-            // Needs the curve's arc length, which kerf-geom does not give yet.
-            return Err(at(
-                col,
-                ErrorKind::Unsupported {
-                    what: "inverse time feed (G93) on a NURBS curve".into(),
-                },
-            ));
-        }
-        match s.feed {
-            None => return Err(at(col, ErrorKind::NoFeedRate { motion: "a NURBS" })),
-            Some(f) if f == 0.0 => {
-                return Err(at(col, ErrorKind::ZeroFeedRate { motion: "a NURBS" }));
+        // In G93 the block's F gives the curve's time; its length is known once
+        // the curve is complete.
+        let feed_inverse_time = if s.inverse_time {
+            let (f, fcol) = codes
+                .get('F')
+                .ok_or_else(|| at(col, ErrorKind::InverseTimeNoF))?;
+            if f == 0.0 {
+                return Err(at(fcol, ErrorKind::ZeroFeedRate { motion: "a NURBS" }));
             }
-            Some(_) => {}
-        }
+            s.feed = None;
+            Some(f)
+        } else {
+            match s.feed {
+                None => return Err(at(col, ErrorKind::NoFeedRate { motion: "a NURBS" })),
+                Some(0.0) => {
+                    return Err(at(col, ErrorKind::ZeroFeedRate { motion: "a NURBS" }));
+                }
+                Some(_) => None,
+            }
+        };
         let feed_mm_s = s.feed.map_or(0.0, |f| f * unit / 60.0);
         let current = Point::<3>::new(s.position.0[0], s.position.0[1], s.position.0[2]);
         let mut b = NurbsBuild {
@@ -1241,6 +1247,7 @@ impl Interpreter {
             point_sites: Vec::new(),
             knot_sites: Vec::new(),
             knot_only_blocks: 0,
+            feed_inverse_time,
             feed_mm_s,
             from: s.position,
             path: s.path,
@@ -1382,19 +1389,19 @@ impl Interpreter {
             }
         }
         for (group, g) in codes.g.iter().enumerate() {
-            if let Some((code, col)) = *g {
-                if group != G_MOTION {
-                    return Err(at(
-                        col,
-                        ErrorKind::NurbsWordNotAllowed {
-                            what: g_name(code),
-                            allowed,
-                        },
-                    ));
-                }
+            if let Some((code, col)) = *g
+                && group != G_MOTION
+            {
+                return Err(at(
+                    col,
+                    ErrorKind::NurbsWordNotAllowed {
+                        what: g_name(code),
+                        allowed,
+                    },
+                ));
             }
         }
-        for m in codes.m.iter().flatten() {
+        if let Some(m) = codes.m.iter().flatten().next() {
             return Err(at(
                 m.1,
                 ErrorKind::NurbsWordNotAllowed {
@@ -1716,7 +1723,10 @@ impl Interpreter {
             to.0[1] = last[1];
             to.0[2] = last[2];
         }
-        let feed_mm_s = b.feed_mm_s;
+        let feed_mm_s = match b.feed_inverse_time {
+            Some(f) => curve.length() * f / 60.0,
+            None => b.feed_mm_s,
+        };
         out.push(Move {
             line: b.start_line,
             kind: MoveKind::Nurbs {

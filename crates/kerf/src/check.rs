@@ -62,8 +62,6 @@ struct Diagnostic {
 struct BoundingBox {
     min_mm: [f64; 3],
     max_mm: [f64; 3],
-    /// How the NURBS parts of the box were found.
-    nurbs_extent: &'static str,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -301,10 +299,10 @@ fn check_file(path: &Path) -> FileReport {
             ));
         }
     }
-    if report.io_error.is_none() {
-        if let Err(e) = interp.finish() {
-            push_error(&mut report, &e, None);
-        }
+    if report.io_error.is_none()
+        && let Err(e) = interp.finish()
+    {
+        push_error(&mut report, &e, None);
     }
     fill_sources(path, &mut report);
     report.bounding_box = extent.finish();
@@ -390,11 +388,11 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
         }
     }
     for d in report.errors.iter_mut().chain(report.warnings.iter_mut()) {
-        if d.source.is_none() {
-            if let Ok(k) = found.binary_search_by_key(&d.line, |(l, _)| *l) {
-                let s = found[k].1.clone();
-                set_source(d, Some(s));
-            }
+        if d.source.is_none()
+            && let Ok(k) = found.binary_search_by_key(&d.line, |(l, _)| *l)
+        {
+            let s = found[k].1.clone();
+            set_source(d, Some(s));
         }
     }
 }
@@ -419,12 +417,9 @@ fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
             c.nurbs += 1;
             report.nurbs_curves += 1;
             report.nurbs_control_points += geometry.curve.points().len() as u64;
-            // The control polygon's box holds the curve (convex hull property);
-            // kerf-geom has no tight curve box yet.
-            for p in geometry.curve.points() {
-                extent.include([p[0], p[1], p[2]]);
-            }
-            extent.nurbs = true;
+            let b = geometry.curve.bounding_box();
+            extent.include([b.min[0], b.min[1], b.min[2]]);
+            extent.include([b.max[0], b.max[1], b.max[2]]);
         }
         MoveKind::Dwell { .. } => c.dwell += 1,
         MoveKind::Spindle(_) => c.spindle += 1,
@@ -441,8 +436,6 @@ struct Extent {
     min: [f64; 3],
     max: [f64; 3],
     any: bool,
-    /// A NURBS contributed its control polygon (an outer bound).
-    nurbs: bool,
 }
 
 impl Extent {
@@ -453,9 +446,9 @@ impl Extent {
             self.any = true;
             return;
         }
-        for i in 0..3 {
-            self.min[i] = self.min[i].min(p[i]);
-            self.max[i] = self.max[i].max(p[i]);
+        for (i, v) in p.into_iter().enumerate() {
+            self.min[i] = self.min[i].min(v);
+            self.max[i] = self.max[i].max(v);
         }
     }
 
@@ -502,11 +495,6 @@ impl Extent {
         self.any.then_some(BoundingBox {
             min_mm: self.min,
             max_mm: self.max,
-            nurbs_extent: if self.nurbs {
-                "control polygon (outer bound)"
-            } else {
-                "none"
-            },
         })
     }
 }
@@ -593,9 +581,6 @@ fn summary(r: &FileReport) -> String {
                 fmt_mm(b.min_mm[2]),
                 fmt_mm(b.max_mm[2])
             );
-            if r.nurbs_curves > 0 {
-                s.push_str(" (NURBS by control polygon)");
-            }
         }
         None => s.push_str(", no motion"),
     }

@@ -1,0 +1,160 @@
+//! Throughput (MB/s) of kerf's parser, kerf's parser + interpreter, and the
+//! `gcode` crate 0.7 (`gcode::core::parse`, its zero-allocation visitor path)
+//! on the same generated ~10 MB CAM-style program, in the same run.
+//!
+//! `cargo bench -p kerf-gcode --bench parse`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use gcode::core::{
+    BlockVisitor, CommandVisitor, ControlFlow, HasDiagnostics, Noop, Number, ProgramVisitor, Span,
+    Value,
+};
+use kerf_gcode::{Block, Interpreter, lines, parse_line_into};
+
+/// G1 X Y Z F lines with a comment every few lines, like CAM output.
+pub fn cam_program(bytes: usize) -> String {
+    let mut s = String::with_capacity(bytes + 100);
+    s.push_str("%\n(generated CAM-style program)\nG21 G90 G94 G17\nG0 X0 Y0 Z5\n");
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let mut n = 0u64;
+    while s.len() < bytes {
+        let x = (next() % 200_000) as f64 / 1000.0;
+        let y = (next() % 200_000) as f64 / 1000.0 - 100.0;
+        let z = -((next() % 5_000) as f64) / 1000.0;
+        let f = 600 + next() % 1200;
+        if n.is_multiple_of(4) {
+            s.push_str(&format!(
+                "G1 X{x:.3} Y{y:.3} Z{z:.3} F{f} (pass {})\n",
+                n / 4
+            ));
+        } else {
+            s.push_str(&format!("G1 X{x:.3} Y{y:.3} Z{z:.3} F{f}\n"));
+        }
+        n += 1;
+    }
+    s.push_str("M30\n%\n");
+    s
+}
+
+fn kerf_parse(text: &str) -> usize {
+    let mut block = Block::default();
+    let mut words = 0;
+    for (n, line) in lines(text.as_bytes()) {
+        parse_line_into(n, line, &mut block).expect("generated program parses");
+        words += block.words.len();
+    }
+    words
+}
+
+fn kerf_parse_interpret(text: &str) -> usize {
+    let mut block = Block::default();
+    let mut interp = Interpreter::default();
+    let mut moves = Vec::with_capacity(8);
+    let mut count = 0;
+    for (n, line) in lines(text.as_bytes()) {
+        parse_line_into(n, line, &mut block).expect("generated program parses");
+        moves.clear();
+        interp
+            .block(&block, &mut moves)
+            .expect("generated program interprets");
+        count += moves.len();
+    }
+    count
+}
+
+/// Counts words and sums values, so the peer does comparable work.
+#[derive(Default)]
+struct Count {
+    words: usize,
+    sum: f64,
+    diag: Noop,
+}
+
+impl HasDiagnostics for Count {
+    fn diagnostics(&mut self) -> &mut dyn gcode::core::Diagnostics {
+        &mut self.diag
+    }
+}
+
+impl ProgramVisitor for Count {
+    fn start_block(&mut self) -> ControlFlow<impl BlockVisitor + '_> {
+        ControlFlow::Continue(CountBlock(self))
+    }
+}
+
+struct CountBlock<'a>(&'a mut Count);
+
+impl HasDiagnostics for CountBlock<'_> {
+    fn diagnostics(&mut self) -> &mut dyn gcode::core::Diagnostics {
+        &mut self.0.diag
+    }
+}
+
+impl BlockVisitor for CountBlock<'_> {
+    fn start_general_code(&mut self, _: Number) -> ControlFlow<impl CommandVisitor + '_> {
+        self.0.words += 1;
+        ControlFlow::Continue(CountCommand(&mut *self.0))
+    }
+    fn start_miscellaneous_code(&mut self, _: Number) -> ControlFlow<impl CommandVisitor + '_> {
+        self.0.words += 1;
+        ControlFlow::Continue(CountCommand(&mut *self.0))
+    }
+    fn word_address(&mut self, _: char, value: Value<'_>, _: Span) {
+        self.0.words += 1;
+        if let Value::Literal(v) = value {
+            self.0.sum += f64::from(v);
+        }
+    }
+}
+
+struct CountCommand<'a>(&'a mut Count);
+
+impl HasDiagnostics for CountCommand<'_> {
+    fn diagnostics(&mut self) -> &mut dyn gcode::core::Diagnostics {
+        &mut self.0.diag
+    }
+}
+
+impl CommandVisitor for CountCommand<'_> {
+    fn argument(&mut self, _: char, value: Value<'_>, _: Span) {
+        self.0.words += 1;
+        if let Value::Literal(v) = value {
+            self.0.sum += f64::from(v);
+        }
+    }
+}
+
+fn gcode_parse(text: &str) -> usize {
+    let mut c = Count::default();
+    gcode::core::parse(text, &mut c);
+    black_box(c.sum);
+    c.words
+}
+
+fn bench(c: &mut Criterion) {
+    let text = cam_program(10 * 1024 * 1024);
+    // Same work: every word of every line read (the peer counts G1 as a word too).
+    assert_eq!(kerf_parse(&text), gcode_parse(&text));
+    let mut g = c.benchmark_group("parse_10MB");
+    g.throughput(Throughput::Bytes(text.len() as u64));
+    g.sample_size(20);
+    g.bench_function("kerf_parse", |b| b.iter(|| kerf_parse(black_box(&text))));
+    g.bench_function("kerf_parse_interpret", |b| {
+        b.iter(|| kerf_parse_interpret(black_box(&text)))
+    });
+    g.bench_function("gcode_0_7_core_parse", |b| {
+        b.iter(|| gcode_parse(black_box(&text)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
