@@ -16,7 +16,10 @@ fuzz_target!(|data: &[u8]| {
         }
         let printed = block.to_string();
         match parse_line(n, &printed) {
-            Ok(back) => assert!(block.same_content(&back), "{printed:?} reparsed differently"),
+            Ok(back) => assert!(
+                block.same_content(&back),
+                "{printed:?} reparsed differently"
+            ),
             Err(e) => panic!("printed block {printed:?} does not parse: {e}"),
         }
         moves.clear();
