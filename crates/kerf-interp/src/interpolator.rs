@@ -281,20 +281,31 @@ impl Interpolator for SpeedControlled {
 /// Solves |C(u_{i+1}) - C(u_i)| = L for the first u_{i+1} past u_i, to
 /// machine precision.
 ///
-/// f(u) = |C(u) - C(u_i)|² - L², f' = 2 (C(u) - C(u_i))·C'(u). Newton from
-/// the first-order step, inside a bracket [lo, hi] with f(lo) < 0 <= f(hi)
-/// (lo starts at u_i; hi is unknown until an iterate overshoots, then
-/// bisection takes over whenever Newton leaves the bracket or stalls). Once a
-/// Newton correction is below 1e-7 of the step in u the next iterate is
-/// correct to far below one ulp (the convergence is quadratic), so it is taken
-/// with one last evaluation, the one the next step needs anyway. If the path's
-/// end is closer than L (f(u_end) <= 0) the step ends on the end point.
+/// f(u) = |C(u) - C(u_i)|² - L², f' = 2 (C(u) - C(u_i))·C'(u). Newton inside
+/// a bracket [lo, hi] with f(lo) < 0 <= f(hi) (lo starts at u_i; hi is unknown
+/// until an iterate overshoots; bisection takes over whenever Newton leaves the
+/// bracket or stalls, and the bracket doubles while hi is unknown, so a cusp
+/// with C' = 0 is crossed too). The start is the first-order step, corrected
+/// by the ratio the previous step found between its solution and its own
+/// first-order step (scaled by the step length): where the curve changes
+/// slowly from step to step this is within about 1e-6 of the root. Newton
+/// converges quadratically: after a correction delta the error is about
+/// delta² / (2 h) (h the step in u), so once that is below 1/200 of an ulp of
+/// u the corrected value is taken, with one last evaluation (which the next
+/// step needs anyway). Two Newton evaluations per step on the thesis curve.
+/// If the path's end is within L (f(u_end) <= 0) the step ends on the end
+/// point.
 #[derive(Debug, Clone, Default)]
 pub struct Exact {
     stats: Stats,
+    /// Where the last step ended, and how its step in u compared with the
+    /// first-order step (ratio - 1, per mm of step length): when the next
+    /// step starts there, the first-order step corrected by the same ratio is
+    /// a far better start for Newton. Any other start resets it.
+    last: Option<(f64, f64)>,
 }
 
-/// Iteration limit of [`Exact`]; quadratic convergence needs 3 or 4.
+/// Iteration limit of [`Exact`]; quadratic convergence needs 2 to 4.
 const MAX_ITERATIONS: u32 = 100;
 
 impl Interpolator for Exact {
@@ -319,9 +330,19 @@ impl Interpolator for Exact {
         let mut lo = u0;
         let mut hi = f64::NAN;
         let mut end_checked = false;
-        let predictor = step_mm / at.d1.norm();
-        let mut h = if usable(predictor) {
-            predictor
+        let first_order = step_mm / at.d1.norm();
+        let corrected = match self.last {
+            Some((u_end, excess_per_mm)) if u_end == u0 => {
+                first_order * (1.0 + excess_per_mm * step_mm)
+            }
+            _ => first_order,
+        };
+        // A cusp (C' = 0) makes the Taylor steps useless: start small and let
+        // the bracket grow.
+        let mut h = if usable(corrected) {
+            corrected
+        } else if usable(first_order) {
+            first_order
         } else {
             (end - u0) * 1e-6
         };
@@ -344,6 +365,7 @@ impl Interpolator for Exact {
                 u = 0.5 * (lo + hi);
             }
             self.stats.newton_iterations += 1;
+            h = u - u0;
             let (f, fp) = f_of(u, &mut cursor);
             if f < 0.0 {
                 lo = u;
@@ -352,7 +374,10 @@ impl Interpolator for Exact {
             }
             let next = u - f / fp;
             let within = next >= lo && (hi.is_nan() || next <= hi);
-            if f == 0.0 || (within && (next - u).abs() <= 1e-7 * h) {
+            // After this correction the error is about delta^2 / (2 h):
+            // accept it once that is a small fraction of an ulp of u.
+            let delta = next - u;
+            if f == 0.0 || (within && delta * delta <= 0.005 * f64::EPSILON * u.abs() * h) {
                 u = if f == 0.0 { u } else { next };
                 converged = true;
                 break;
@@ -363,7 +388,7 @@ impl Interpolator for Exact {
                 self.stats.safeguarded_iterations += 1;
                 if hi.is_nan() {
                     // Newton points backwards or nowhere: widen the step.
-                    u = u0 + 2.0 * (lo - u0).max(h);
+                    u = u0 + 2.0 * (lo - u0).max(h).max((end - u0) * 1e-12);
                 } else {
                     u = 0.5 * (lo + hi);
                     if u <= lo || u >= hi {
@@ -374,7 +399,6 @@ impl Interpolator for Exact {
                     }
                 }
             }
-            h = (u - u0).max(f64::MIN_POSITIVE);
         }
         if !converged {
             self.stats.unconverged += 1;
@@ -383,9 +407,17 @@ impl Interpolator for Exact {
         at.cursor = cursor;
         if u.is_nan() || u <= u0 {
             // Nothing usable (a path that does not move): finish it.
+            self.last = None;
             at.move_to_end(path);
             return Advance::End;
         }
+        let excess = (u - u0) / first_order - 1.0;
+        // Only a sane ratio is worth keeping (not across a cusp).
+        self.last = if usable(first_order) && excess.abs() < 0.5 {
+            Some((u, excess / step_mm))
+        } else {
+            None
+        };
         at.step_to::<2, P>(path, u)
     }
     fn stats(&self) -> Stats {

@@ -295,3 +295,46 @@ fn zero_length_moves_take_no_sample() {
     assert_eq!(samples.len(), 6);
     assert!(samples[1..].iter().all(|s| s.line == 2));
 }
+
+/// A curve whose first two control points coincide has C'(0) = 0: the Taylor
+/// steps are infinite there. Every interpolator still walks the whole curve,
+/// and the exact one keeps every chord at the asked length.
+#[test]
+fn a_cusp_at_the_start_is_crossed() {
+    let c = Nurbs::new(
+        2,
+        vec![
+            P3::zeros(),
+            P3::zeros(),
+            P3::new(0.0, 7.0, 1.0),
+            P3::new(-5.0, 2.0, 2.0),
+        ],
+        vec![1.0, 2.0, 0.5, 1.0],
+        vec![0., 0., 0., 0.5, 1., 1., 1.],
+    )
+    .unwrap();
+    let step = 1.3158;
+    for kind in Kind::ALL {
+        let mut interp = AnyInterpolator::new(kind);
+        let mut at = State::at_start(&c);
+        let mut chords = Vec::new();
+        loop {
+            let p0 = at.point;
+            let r = interp.advance(&c, &mut at, step);
+            chords.push((at.point - p0).norm());
+            if r == Advance::End {
+                break;
+            }
+        }
+        assert_eq!(at.point, c.end(), "{kind:?}");
+        assert!(
+            interp.stats().fallbacks <= 1,
+            "{kind:?}: {:?}",
+            interp.stats()
+        );
+        if kind == Kind::Exact {
+            let full = &chords[..chords.len() - 1];
+            assert!(full.iter().all(|l| (l - step).abs() < 1e-12), "{chords:?}");
+        }
+    }
+}
