@@ -266,6 +266,11 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     };
     let control = Control::new();
 
+    if io::stdin().is_terminal() {
+        eprintln!(
+            "kerf run: keys: space hold/resume, + / - override by 10 %, 0 override 100 %, q abort, e emergency stop"
+        );
+    }
     let ui = Ui::start(&control, pulled, check.samples);
     let result = run_job(&mut source, &mut *backend, &rt_setup, &loop_cfg, &control);
     ui.stop();
