@@ -139,6 +139,12 @@ where
             cfg.period_s, cfg.lead_s
         )));
     }
+    if (setup.period_s - cfg.period_s).abs() > 1e-12 * cfg.period_s {
+        return Err(BackendError::Other(format!(
+            "the job's period {} s is not the loop's {} s",
+            setup.period_s, cfg.period_s
+        )));
+    }
     control.begin_job(&Snapshot {
         pos_mm: setup.start_mm,
         ..Snapshot::default()
