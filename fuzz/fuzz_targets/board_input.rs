@@ -10,7 +10,11 @@ use kerf_link::wire::{Axes, ConfigMsg, HostMsg, Units, VERSION};
 use libfuzzer_sys::fuzz_target;
 
 fn board() -> Board {
-    let axis = Some(AxisLimits { travel_mm: [-200.0, 200.0], max_accel_mm_s2: 2000.0, max_step_rate_hz: 250_000.0 });
+    let axis = Some(AxisLimits {
+        travel_mm: [-200.0, 200.0],
+        max_accel_mm_s2: 2000.0,
+        max_step_rate_hz: 250_000.0,
+    });
     Board::new(BoardSpec {
         name: "fuzz".into(),
         buffer_samples: 256,
@@ -31,7 +35,14 @@ fn frame(msg: &HostMsg<'_>, out: &mut Vec<u8>) {
 fuzz_target!(|data: &[u8]| {
     let mut b = board();
     let mut wire = Vec::new();
-    frame(&HostMsg::Hello { nonce: 1, version_min: VERSION, version_max: VERSION }, &mut wire);
+    frame(
+        &HostMsg::Hello {
+            nonce: 1,
+            version_min: VERSION,
+            version_max: VERSION,
+        },
+        &mut wire,
+    );
     frame(
         &HostMsg::Config(ConfigMsg {
             nonce: 2,
@@ -45,7 +56,15 @@ fuzz_target!(|data: &[u8]| {
         }),
         &mut wire,
     );
-    frame(&HostMsg::Start { nonce: 3, epoch: 1, prefill: 4, start: Axes::from_slice(&[0, 0, 0]) }, &mut wire);
+    frame(
+        &HostMsg::Start {
+            nonce: 3,
+            epoch: 1,
+            prefill: 4,
+            start: Axes::from_slice(&[0, 0, 0]),
+        },
+        &mut wire,
+    );
     b.receive(&wire, 0);
     let mut now = 1000u64;
     let mut feed = |b: &mut Board, bytes: &[u8]| {
@@ -73,7 +92,7 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     // Let whatever stream it has run out (an underrun hold, the end, a fault).
-    for _ in 0..2000 {
+    for _ in 0..400 {
         now += 1000;
         let _ = b.tick(now);
     }

@@ -29,7 +29,13 @@ fuzz_target!(|data: &[u8]| {
     // The same bytes as the residuals of a DATA frame, in every order.
     for order in 0..=4 {
         let mut p = Predictor::new(order, 3);
-        let _ = decode_samples(&mut p, data, data.first().copied().unwrap_or(1).max(1), true, |_| {});
+        let _ = decode_samples(
+            &mut p,
+            data,
+            data.first().copied().unwrap_or(1).max(1),
+            true,
+            |_| {},
+        );
     }
     // And as what a host hears from a board, mid-handshake.
     let mut host = HostLink::new(LinkOptions::default(), "fuzz", 1);

@@ -1115,7 +1115,10 @@ impl Board {
             let recent = self
                 .last_nak_us
                 .is_some_and(|t| self.now_us.saturating_sub(t) < 1000);
-            if !recent {
+            if recent {
+                // NAKs are rate limited; the selective ack still goes out.
+                self.ack_due = true;
+            } else {
                 let m = self.ack(true);
                 self.acked_executed = m.executed;
                 self.send(&BoardMsg::Ack(m));

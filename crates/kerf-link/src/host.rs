@@ -833,7 +833,7 @@ impl HostLink {
             }
         }
         let s = self.srtt_us.unwrap_or(r);
-        self.rto_us = (s + (4.0 * self.rttvar_us).max(1000.0)).clamp(2000.0, 1e6);
+        self.rto_us = (s + (4.0 * self.rttvar_us).max(1000.0)).clamp(5000.0, 1e6);
         self.stats.srtt_s = s * 1e-6;
     }
 

@@ -652,7 +652,7 @@ impl HostMsg<'_> {
                 let period_s = r.f64()?;
                 let units = match (r.u8()?, r.u8()?) {
                     (0, bits) => Units::Quantised { bits },
-                    (1, _) => Units::Exact,
+                    (1, 0) => Units::Exact,
                     _ => {
                         return Err(LinkError::Malformed {
                             what: "CONFIG frame: units code",
@@ -895,7 +895,11 @@ impl BoardMsg {
                 out.u8(c.units_mask);
                 out.u8(c.max_quantum_bits);
                 out.u8(c.max_order);
-                let name = &c.name.as_bytes()[..c.name.len().min(MAX_NAME)];
+                let mut cut = c.name.len().min(MAX_NAME);
+                while !c.name.is_char_boundary(cut) {
+                    cut -= 1;
+                }
+                let name = &c.name.as_bytes()[..cut];
                 out.u8(name.len() as u8);
                 out.extend_from_slice(name);
             }
@@ -973,7 +977,11 @@ impl BoardMsg {
                         what: "CAPS frame: name longer than 32 bytes",
                     });
                 }
-                let name = String::from_utf8_lossy(r.take(len)?).into_owned();
+                let name = std::str::from_utf8(r.take(len)?)
+                    .map_err(|_| LinkError::Malformed {
+                        what: "CAPS frame: name is not UTF-8",
+                    })?
+                    .to_string();
                 BoardMsg::Caps(Caps {
                     nonce,
                     version,
