@@ -312,7 +312,9 @@ impl<const D: usize> Nurbs<D> {
     #[inline(always)]
     fn basis_derivs<const K: usize, const N: usize>(&self, span: usize, u: f64) -> [[f64; K]; N] {
         let p = K - 1;
-        let knots = &self.knots;
+        // knots[span + 1 - p ..= span + p], as a slice of known length
+        // (knots[span + i] is kn[p - 1 + i]): the indices below need no checks.
+        let kn = &self.knots[span + 1 - p..span + p + 1];
         let per_span = p * (p + 1) / 2;
         // A slice of known length: the constant indices below need no checks.
         let table = &self.inv_knot_diff[(span - p) * per_span..(span - p + 1) * per_span];
@@ -323,8 +325,8 @@ impl<const D: usize> Nurbs<D> {
         let mut right = [0.0; K];
         ndu[0][0] = 1.0;
         for j in 1..=p {
-            left[j] = u - knots[span + 1 - j];
-            right[j] = knots[span + j] - u;
+            left[j] = u - kn[p - j];
+            right[j] = kn[p - 1 + j] - u;
             let mut saved = 0.0;
             for r in 0..j {
                 let temp = ndu[r][j - 1] * inv(j, r);
@@ -339,6 +341,21 @@ impl<const D: usize> Nurbs<D> {
         }
         let nd = (N - 1).min(p);
         if nd == 0 {
+            return ders;
+        }
+        if nd == 1 {
+            // The book's loop for k = 1 alone (the interpolators' hot path):
+            // a_{1,0} = inv(p, r - 1), a_{1,1} = -inv(p, r).
+            for r in 0..=p {
+                let mut d = 0.0;
+                if r >= 1 {
+                    d = inv(p, r - 1) * ndu[r - 1][p - 1];
+                }
+                if r < p {
+                    d -= inv(p, r) * ndu[r][p - 1];
+                }
+                ders[1][r] = d * p as f64;
+            }
             return ders;
         }
         // The book's a[s1] / a[s2] rows, as two arrays swapped by value (a
@@ -391,11 +408,13 @@ impl<const D: usize> Nurbs<D> {
     ) -> [Point<D>; N] {
         let ders = self.basis_derivs::<K, N>(span, u);
         let base = span + 1 - K;
+        let weighted = &self.weighted[base..base + K];
+        let weights = &self.weights[base..base + K];
         let mut aw = [Point::<D>::zeros(); N];
         let mut w = [0.0; N];
         for j in 0..K {
-            let pw = &self.weighted[base + j];
-            let wj = self.weights[base + j];
+            let pw = &weighted[j];
+            let wj = weights[j];
             for k in 0..N {
                 aw[k] += pw * ders[k][j];
                 w[k] += wj * ders[k][j];

@@ -62,8 +62,12 @@ fn refine<F: FnMut(f64) -> f64>(
     let right = gauss16(f, m, b);
     let sum = left + right;
     let err = (sum - whole).abs();
+    // The two estimates cannot agree better than their rounding: a few ulps of
+    // the sum. Without this floor the halved tolerance falls below rounding
+    // noise and the recursion runs to the depth limit (2^depth evaluations).
+    let noise = 8.0 * f64::EPSILON * (left.abs() + right.abs());
     // A NaN stops the refinement instead of recursing to the depth limit.
-    if depth == 0 || err <= tol || err.is_nan() || m == a || m == b {
+    if depth == 0 || err <= tol.max(noise) || err.is_nan() || m == a || m == b {
         return sum;
     }
     refine(f, a, m, left, 0.5 * tol, depth - 1) + refine(f, m, b, right, 0.5 * tol, depth - 1)
@@ -93,6 +97,23 @@ mod tests {
         let exact = (0.7f64 / 1e-2).atan() / 1e-2 + (0.3f64 / 1e-2).atan() / 1e-2;
         let v = integrate(f, 0.0, 1.0);
         assert!(((v - exact) / exact).abs() < 1e-13, "{v} vs {exact}");
+    }
+
+    #[test]
+    fn rounding_noise_does_not_recurse_to_the_depth_limit() {
+        // An integrand whose halves' estimates only agree to rounding: counts
+        // the evaluations; 2^30 of them would never finish.
+        let mut calls = 0u64;
+        let v = integrate(
+            |x: f64| {
+                calls += 1;
+                1e6 * (1.0 + 1e-3 * (50.0 * x).sin())
+            },
+            0.0,
+            1.0,
+        );
+        assert!(v.is_finite());
+        assert!(calls < 100_000, "{calls} evaluations");
     }
 
     #[test]
