@@ -134,12 +134,18 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for (name, c, step) in &curves {
         let n = walk(c, Exact::default(), *step) as usize;
-        let fo = min_ns(n, reps / 4, || drop(walk(c, FirstOrder::default(), *step)));
-        let so = min_ns(n, reps / 4, || drop(walk(c, SecondOrder::default(), *step)));
-        let sc = min_ns(n, reps / 4, || {
-            drop(walk(c, SpeedControlled::default(), *step))
+        let fo = min_ns(n, reps / 4, || {
+            black_box(walk(c, FirstOrder::default(), *step));
         });
-        let ex = min_ns(n, reps / 4, || drop(walk(c, Exact::default(), *step)));
+        let so = min_ns(n, reps / 4, || {
+            black_box(walk(c, SecondOrder::default(), *step));
+        });
+        let sc = min_ns(n, reps / 4, || {
+            black_box(walk(c, SpeedControlled::default(), *step));
+        });
+        let ex = min_ns(n, reps / 4, || {
+            black_box(walk(c, Exact::default(), *step));
+        });
         println!("| {name} | {n} | {fo:.1} ns | {so:.1} ns | {sc:.1} ns | {ex:.1} ns |");
     }
 }
