@@ -174,6 +174,8 @@ pub struct BoardBackend {
     index: u32,
     t0_s: f64,
     started_at: Option<Instant>,
+    /// The error that ended the current stream, for calls after it.
+    failure: Option<String>,
 }
 
 impl BoardBackend {
@@ -211,6 +213,7 @@ impl BoardBackend {
             index: 0,
             t0_s: 0.0,
             started_at: None,
+            failure: None,
         };
         b.reopen()?;
         Ok(b)
@@ -347,6 +350,7 @@ impl BoardBackend {
         self.index = 0;
         self.t0_s = 0.0;
         self.started_at = Some(Instant::now());
+        self.failure = None;
         Ok(())
     }
 
@@ -383,16 +387,21 @@ impl BoardBackend {
 
     fn send(&mut self, item: Item) -> Result<(), LinkError> {
         let Some(io) = &self.io else {
-            return Err(LinkError::Usage(
-                "the board backend was not started (or its stream ended)".into(),
-            ));
+            return Err(match &self.failure {
+                Some(f) => LinkError::Stopped(f.clone()),
+                None => LinkError::Usage(
+                    "the board backend was not started (or its stream ended)".into(),
+                ),
+            });
         };
         if io.tx.send(item).is_ok() {
             return Ok(());
         }
-        Err(self
+        let e = self
             .collect(false)
-            .unwrap_or_else(|| LinkError::Usage("the link thread ended".into())))
+            .unwrap_or_else(|| LinkError::Usage("the link thread ended".into()));
+        self.failure = Some(e.to_string());
+        Err(e)
     }
 
     fn push_sample(&mut self, s: &Sample) -> Result<(), LinkError> {
@@ -429,10 +438,14 @@ impl BoardBackend {
 
     fn end(&mut self) -> Result<String, LinkError> {
         if self.io.is_none() {
-            return Err(LinkError::Usage("finish without a stream".into()));
+            return Err(match self.failure.take() {
+                Some(f) => LinkError::Stopped(f),
+                None => LinkError::Usage("finish without a stream".into()),
+            });
         }
         self.send(Item::End)?;
         if let Some(e) = self.collect(false) {
+            self.failure = Some(e.to_string());
             return Err(e);
         }
         let link = self

@@ -76,6 +76,9 @@ pub enum LinkError {
     /// The operator aborted the job.
     #[error("job aborted; last executed sample {last}")]
     Aborted { last: String },
+    /// The stream already stopped with this error; start a new one.
+    #[error("{0}")]
+    Stopped(String),
     /// The backend was used out of order (execute before start, ...).
     #[error("{0}")]
     Usage(String),

@@ -511,3 +511,53 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_board_that_falls_silent_is_given_up_after_the_timeout_with_its_last_sample() {
+    let samples = circle(R_MM, 200.0, RAMP_MM_S2, 2.0, PERIOD_S);
+    let mut s = connected(&samples, LinkOptions::default());
+    let mut next = 0;
+    run(
+        &mut s,
+        &samples,
+        &mut next,
+        samples.len(),
+        false,
+        2.0,
+        |s| s.executed.len() >= 300,
+    );
+    // The cable is pulled: nothing from the board reaches the host any more.
+    s.back = kerf_link::inject::Injector::new(
+        Faults {
+            drop: 1.0,
+            ..Faults::default()
+        },
+        1,
+    );
+    let t0 = s.now_us;
+    run(
+        &mut s,
+        &samples,
+        &mut next,
+        samples.len(),
+        false,
+        3.0,
+        |s| s.host.phase() == Phase::Failed,
+    );
+    let after_s = (s.now_us - t0) as f64 * 1e-6;
+    assert!((0.95..1.1).contains(&after_s), "given up after timeout_s: {after_s} s");
+    let err = s.host.take_failure().unwrap().to_string();
+    assert!(err.starts_with("board on sim lost: no frame from it for 1.0 s; the job is on hold, last executed sample "), "{err}");
+    let (idx, pos) = s.host.last_executed().unwrap();
+    assert!(
+        (300..330).contains(&idx),
+        "the host heard up to here: {idx}"
+    );
+    assert_eq!(
+        pos[0].to_bits(),
+        units()
+            .quantise(samples[idx as usize].pos_mm[0])
+            .unwrap()
+            .to_bits()
+    );
+}

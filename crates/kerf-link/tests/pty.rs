@@ -336,7 +336,14 @@ fn a_board_that_vanishes_leaves_the_job_on_hold_and_the_link_reopens() {
             break;
         }
     }
-    let err = failure.unwrap_or_else(|| backend.finish().unwrap_err().to_string());
+    let err = match failure {
+        Some(e) => {
+            // The loop still calls finish: it gets the same error.
+            assert_eq!(backend.finish().unwrap_err().to_string(), e);
+            e
+        }
+        None => backend.finish().unwrap_err().to_string(),
+    };
     assert!(t.elapsed() < Duration::from_secs(10));
     assert!(err.contains(&format!("board on {link_s} lost")), "{err}");
     assert!(
