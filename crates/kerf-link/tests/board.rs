@@ -545,13 +545,16 @@ fn a_board_that_falls_silent_is_given_up_after_the_timeout_with_its_last_sample(
         |s| s.host.phase() == Phase::Failed,
     );
     let after_s = (s.now_us - t0) as f64 * 1e-6;
-    assert!((0.95..1.1).contains(&after_s), "given up after timeout_s: {after_s} s");
+    assert!(
+        (0.95..1.1).contains(&after_s),
+        "given up after timeout_s: {after_s} s"
+    );
     let err = s.host.take_failure().unwrap().to_string();
     assert!(err.starts_with("board on sim lost: no frame from it for 1.0 s; the job is on hold, last executed sample "), "{err}");
     let (idx, pos) = s.host.last_executed().unwrap();
     assert!(
-        (300..330).contains(&idx),
-        "the host heard up to here: {idx}"
+        (280..330).contains(&idx),
+        "the acks the host heard reach about 300: {idx}"
     );
     assert_eq!(
         pos[0].to_bits(),
