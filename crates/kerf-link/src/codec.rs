@@ -222,6 +222,39 @@ mod tests {
         out
     }
 
+    /// The DATA test vector of docs/kerf-link.md, section 16.
+    #[test]
+    fn the_documented_data_frame_decodes_to_its_samples() {
+        use crate::frame::FrameDecoder;
+        use crate::wire::HostMsg;
+        let wire = [
+            0x03, 0x10, 0x01, 0x01, 0x01, 0x01, 0x01, 0x06, 0x01, 0x02, 0x80, 0x80, 0x04, 0x01,
+            0x03, 0x02, 0x01, 0x05, 0x8b, 0x02, 0x61, 0xcd, 0x00,
+        ];
+        let mut body = Vec::new();
+        FrameDecoder::new().push(&wire, |f| body = f.unwrap().to_vec());
+        let HostMsg::Data {
+            epoch: 1,
+            seq: 0,
+            first_index: 0,
+            keyframe: true,
+            count: 2,
+            residuals,
+        } = HostMsg::decode(&body).unwrap()
+        else {
+            panic!("not the DATA frame")
+        };
+        let mut p = Predictor::new(3, 3);
+        let mut got = Vec::new();
+        decode_samples(&mut p, residuals, 2, true, |s| got.push(s)).unwrap();
+        assert_eq!(got, vec![[32768, 0, 0, 0, 0, 0], [32769, -1, 0, 0, 0, 0]]);
+        let u = Units::Quantised { bits: 16 };
+        assert_eq!(
+            (u.from_link(32769), u.from_link(-1)),
+            (0.5000152587890625, -0.0000152587890625)
+        );
+    }
+
     #[test]
     fn quantised_units_are_exact_multiples_of_the_quantum() {
         let u = Units::Quantised { bits: 16 };

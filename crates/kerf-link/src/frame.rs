@@ -175,6 +175,22 @@ mod tests {
         (good, bad)
     }
 
+    /// The test vectors of docs/kerf-link.md, section 16.
+    #[test]
+    fn frames_match_the_documented_vectors() {
+        assert_eq!(crc32c(b"123456789"), 0xE306_9283);
+        let check = |body: &[u8], wire: &[u8]| {
+            let mut out = Vec::new();
+            encode_frame(body, &mut out).unwrap();
+            assert_eq!(out, wire);
+        };
+        check(&[0x23], &[0x06, 0x23, 0x7b, 0x2e, 0x90, 0x61, 0x00]);
+        check(
+            &[0x20, 0x07],
+            &[0x07, 0x20, 0x07, 0x3b, 0xf0, 0x20, 0x5a, 0x00],
+        );
+    }
+
     #[test]
     fn frame_has_no_zero_byte_before_its_delimiter() {
         let mut out = Vec::new();
