@@ -875,7 +875,9 @@ fn fit_planar(curve: &Nurbs<3>, plane: Plane, tol: f64, decimals: u8) -> FittedC
         match *p {
             Prim::Line { to, .. } => {
                 let to = lift(to);
-                blocks.push(Block::Line { to });
+                if to != at {
+                    blocks.push(Block::Line { to });
+                }
                 at = to;
             }
             Prim::Arc {
@@ -886,6 +888,10 @@ fn fit_planar(curve: &Nurbs<3>, plane: Plane, tol: f64, decimals: u8) -> FittedC
                 ..
             } => {
                 let to3 = lift(to);
+                if to3 == at {
+                    // A piece shorter than the printed resolution.
+                    continue;
+                }
                 if radius > max_radius(tol) || sweep.abs() < 1e-4 {
                     blocks.push(Block::Line { to: to3 });
                 } else {
@@ -1000,9 +1006,14 @@ fn fit_chords(curve: &Nurbs<3>, tol: f64, decimals: u8) -> FittedCurve {
             let p = curve.point(ub, &mut cursor);
             [p[0], p[1], p[2]]
         });
-        blocks.push(Block::Line {
-            to: round3(to, decimals),
-        });
+        let to = round3(to, decimals);
+        let at = match blocks.last() {
+            Some(Block::Line { to } | Block::Arc { to, .. }) => *to,
+            None => round3([start[0], start[1], start[2]], decimals),
+        };
+        if to != at {
+            blocks.push(Block::Line { to });
+        }
         if ub <= ua {
             break;
         }

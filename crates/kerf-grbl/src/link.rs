@@ -233,6 +233,43 @@ impl<P: Read + Write> Link<P> {
         })
     }
 
+    /// Sends one line (a `$` command) and waits for its answer; returns the
+    /// lines the board pushed before it and whether it was `ok`.
+    pub fn command(
+        &mut self,
+        line: &str,
+        timeout: Duration,
+    ) -> Result<(Vec<String>, Result<(), u8>)> {
+        self.write(format!("{line}\n").as_bytes())?;
+        let deadline = Instant::now() + timeout;
+        let mut pushed = Vec::new();
+        while Instant::now() < deadline {
+            self.pump()?;
+            while let Some(raw) = self.inbox.front().cloned() {
+                let msg = self.next_message();
+                match msg {
+                    Some(BoardMessage::Ok) => return Ok((pushed, Ok(()))),
+                    Some(BoardMessage::Error(n)) => return Ok((pushed, Err(n))),
+                    _ => pushed.push(raw),
+                }
+            }
+        }
+        Err(Error::Silent {
+            seconds: timeout.as_secs_f64(),
+        })
+    }
+
+    /// Waits for the banner after a reset (soft reset, `$C` off).
+    pub fn wait_for_banner(&mut self) -> Result<()> {
+        if self.wait_banner(self.options.banner_timeout)? {
+            Ok(())
+        } else {
+            Err(Error::NoBanner {
+                seconds: self.options.banner_timeout.as_secs_f64(),
+            })
+        }
+    }
+
     /// Sends one realtime command.
     pub fn realtime(&mut self, command: Realtime) -> Result<()> {
         self.write(&[command.byte()])
@@ -253,6 +290,8 @@ impl<P: Read + Write> Link<P> {
                 state: status.state.name(),
             });
         }
+        // In check mode ($C) the board reports Check, not Idle, when done.
+        let done_state = status.state;
         let mut streamer: Streamer<Tag> = Streamer::new(self.options.rx_buffer_bytes)
             .allow_oversize_lines(self.options.allow_oversize_lines);
         for (i, l) in lines.iter().enumerate() {
@@ -337,7 +376,7 @@ impl<P: Read + Write> Link<P> {
                         return Err(Error::BoardReset { last_answered_line });
                     }
                     BoardMessage::Status(r) => {
-                        if streamer.is_done() && r.state == MachineState::Idle {
+                        if streamer.is_done() && r.state == done_state {
                             // Idle twice in a row, a poll apart: the job is over.
                             if waiting_idle_since.is_some() {
                                 return Ok(Summary {

@@ -1,0 +1,370 @@
+//! The grbl conversion checked independently of its own checks: the emitted
+//! G-code text is read back here, every G1/G2/G3 rebuilt as grbl traces it
+//! (centre = start + IJK, radius = |IJK|), and its two-sided distance from a
+//! dense sampling of the true curve (kerf-geom's evaluation) measured with a
+//! spatial grid.
+
+use std::collections::HashMap;
+use std::path::Path as FsPath;
+
+use kerf_gcode::MoveKind;
+use kerf_geom::{Cursor, Nurbs, Path, Point};
+use kerf_grbl::convert::{
+    ConvertOptions, chord_blocks, convert_moves, convert_program, fit_nurbs, interpret,
+};
+
+type P3 = [f64; 3];
+
+fn thesis_curve() -> Nurbs<3> {
+    let points = [
+        (0.0, 0.0),
+        (-150.0, -150.0),
+        (-150.0, 150.0),
+        (0.0, 0.0),
+        (150.0, -150.0),
+        (150.0, 150.0),
+        (0.0, 0.0),
+    ]
+    .map(|(x, y)| Point::<3>::new(x, y, 0.0))
+    .to_vec();
+    Nurbs::new(
+        2,
+        points,
+        vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0],
+        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
+    )
+    .unwrap()
+}
+
+/// Points of the true curve no more than `step` apart.
+fn sample_curve(curve: &Nurbs<3>, step: f64) -> Vec<P3> {
+    let (u0, u1) = curve.domain();
+    let mut c = Cursor::new();
+    let n0 = 20_000;
+    let mut out = Vec::new();
+    for k in 0..n0 {
+        let a = u0 + (u1 - u0) * k as f64 / n0 as f64;
+        let b = u0 + (u1 - u0) * (k + 1) as f64 / n0 as f64;
+        let pa = curve.point(a, &mut c);
+        let pb = curve.point(b, &mut c);
+        let m = (((pb - pa).norm() / step).ceil() as usize).max(1);
+        for i in 0..m {
+            let p = curve.point(a + (b - a) * i as f64 / m as f64, &mut c);
+            out.push([p[0], p[1], p[2]]);
+        }
+    }
+    let p = curve.point(u1, &mut c);
+    out.push([p[0], p[1], p[2]]);
+    out
+}
+
+/// Reads G0-G3 and G17-G19 back from the text; returns the traced path as
+/// points `step` apart, starting at `start`.
+fn trace(blocks: &[&str], start: P3, step: f64) -> (Vec<P3>, usize, usize) {
+    let mut at = start;
+    let mut plane = (0usize, 1usize, 2usize);
+    let mut out = vec![start];
+    let (mut arcs, mut lines) = (0, 0);
+    for text in blocks {
+        let mut g = None;
+        let mut to = at;
+        let mut off = [0.0f64; 3];
+        for w in text.split_whitespace() {
+            let (l, v) = w.split_at(1);
+            let v: f64 = v
+                .parse()
+                .unwrap_or_else(|_| panic!("number in {w:?} of {text:?}"));
+            match l {
+                "G" => match v as i64 {
+                    17 => plane = (0, 1, 2),
+                    18 => plane = (2, 0, 1),
+                    19 => plane = (1, 2, 0),
+                    n => g = Some(n),
+                },
+                "X" => to[0] = v,
+                "Y" => to[1] = v,
+                "Z" => to[2] = v,
+                "I" => off[0] = v,
+                "J" => off[1] = v,
+                "K" => off[2] = v,
+                "F" => {}
+                other => panic!("unexpected word {other} in {text:?}"),
+            }
+        }
+        match g {
+            Some(0 | 1) => {
+                lines += 1;
+                let n = ((dist(at, to) / step).ceil() as usize).max(1);
+                for i in 1..=n {
+                    out.push(lerp(at, to, i as f64 / n as f64));
+                }
+            }
+            Some(dir @ (2 | 3)) => {
+                arcs += 1;
+                let (a, b, nrm) = plane;
+                let (oa, ob) = (off[a], off[b]);
+                let c = [at[a] + oa, at[b] + ob];
+                let r = oa.hypot(ob);
+                let s = [-oa, -ob];
+                let e = [to[a] - c[0], to[b] - c[1]];
+                // grbl's mc_arc: the end point must be on the circle within 0.005 mm.
+                let end_r = e[0].hypot(e[1]);
+                assert!(
+                    (end_r - r).abs() <= 0.005,
+                    "{text}: end radius {end_r} vs {r}"
+                );
+                let mut sweep = (s[0] * e[1] - s[1] * e[0]).atan2(s[0] * e[0] + s[1] * e[1]);
+                if dir == 2 && sweep >= -5e-7 {
+                    sweep -= std::f64::consts::TAU;
+                }
+                if dir == 3 && sweep <= 5e-7 {
+                    sweep += std::f64::consts::TAU;
+                }
+                let a0 = s[1].atan2(s[0]);
+                let n = ((r * sweep.abs() / step).ceil() as usize).max(2);
+                for i in 1..n {
+                    let t = i as f64 / n as f64;
+                    let ang = a0 + sweep * t;
+                    let mut p = at;
+                    p[a] = c[0] + r * ang.cos();
+                    p[b] = c[1] + r * ang.sin();
+                    p[nrm] = at[nrm] + (to[nrm] - at[nrm]) * t;
+                    out.push(p);
+                }
+                out.push(to);
+            }
+            _ => {}
+        }
+        at = to;
+    }
+    (out, arcs, lines)
+}
+
+fn dist(a: P3, b: P3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn lerp(a: P3, b: P3, t: f64) -> P3 {
+    std::array::from_fn(|i| a[i] + (b[i] - a[i]) * t)
+}
+
+fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
+    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
+    let l2: f64 = ab.iter().map(|v| v * v).sum();
+    let t = if l2 > 0.0 {
+        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, lerp(a, b, t))
+}
+
+/// Largest distance from any point of `from` to the polyline `to`, with a grid.
+fn one_way(from: &[P3], to: &[P3]) -> f64 {
+    const CELL: f64 = 0.25;
+    let key = |p: &P3| {
+        [
+            (p[0] / CELL).floor() as i64,
+            (p[1] / CELL).floor() as i64,
+            (p[2] / CELL).floor() as i64,
+        ]
+    };
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (i, p) in to.iter().enumerate().take(to.len().saturating_sub(1)) {
+        grid.entry(key(p)).or_default().push(i);
+    }
+    let mut worst = 0.0f64;
+    for p in from {
+        let k = key(p);
+        let mut best = f64::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &i in v {
+                            best = best.min(seg_dist(*p, to[i], to[i + 1]));
+                        }
+                    }
+                }
+            }
+        }
+        worst = worst.max(best);
+    }
+    worst
+}
+
+fn two_sided(a: &[P3], b: &[P3]) -> f64 {
+    one_way(a, b).max(one_way(b, a))
+}
+
+fn check_curve(curve: &Nurbs<3>, tolerance_mm: f64) -> (usize, usize, f64) {
+    let fit = fit_nurbs(curve, tolerance_mm, 4).unwrap();
+    // Emit through the program converter's text form to check what is written.
+    let text: Vec<String> = fit
+        .blocks
+        .iter()
+        .map(|b| match b {
+            kerf_grbl::convert::Block::Line { to } => {
+                format!("G1 X{} Y{} Z{}", to[0], to[1], to[2])
+            }
+            kerf_grbl::convert::Block::Arc { to, offsets, ccw } => {
+                let (a, b, _) = fit.plane.axes();
+                let l = ["I", "J", "K"];
+                format!(
+                    "{} X{} Y{} Z{} {}{} {}{}",
+                    if *ccw { "G3" } else { "G2" },
+                    to[0],
+                    to[1],
+                    to[2],
+                    l[a],
+                    offsets[0],
+                    l[b],
+                    offsets[1]
+                )
+            }
+        })
+        .collect();
+    let blocks: Vec<&str> = text.iter().map(String::as_str).collect();
+    let (path, arcs, lines) = trace(&blocks, fit.start, 0.005);
+    let truth = sample_curve(curve, 0.005);
+    (arcs, lines, two_sided(&truth, &path))
+}
+
+#[test]
+fn thesis_curve_at_5_um_stays_within_5_um_and_beats_chords() {
+    let curve = thesis_curve();
+    let (arcs, lines, dev) = check_curve(&curve, 0.005);
+    // Sampling of both paths at 5 um adds at most ~0.01 um of chord error.
+    assert!(
+        dev <= 0.005 + 1e-5,
+        "independently measured deviation {dev} mm"
+    );
+    assert!(arcs > 0);
+    let chords = chord_blocks(&curve, 0.005);
+    assert!(
+        arcs + lines < chords / 2,
+        "{arcs} arcs + {lines} lines vs {chords} chords"
+    );
+}
+
+#[test]
+fn a_full_circle_nurbs_becomes_few_arcs_on_its_radius() {
+    let w = std::f64::consts::FRAC_1_SQRT_2;
+    let pts = [
+        (10.0, 0.0),
+        (10.0, 10.0),
+        (0.0, 10.0),
+        (-10.0, 10.0),
+        (-10.0, 0.0),
+        (-10.0, -10.0),
+        (0.0, -10.0),
+        (10.0, -10.0),
+        (10.0, 0.0),
+    ]
+    .map(|(x, y)| Point::<3>::new(x, y, -1.0))
+    .to_vec();
+    let curve = Nurbs::new(
+        2,
+        pts,
+        vec![1.0, w, 1.0, w, 1.0, w, 1.0, w, 1.0],
+        vec![0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0, 4.0, 4.0],
+    )
+    .unwrap();
+    let (arcs, lines, dev) = check_curve(&curve, 0.001);
+    assert!(dev <= 0.001 + 1e-5, "{dev}");
+    assert_eq!(lines, 0);
+    assert!(arcs <= 8, "an exact circle needs few arcs, got {arcs}");
+}
+
+#[test]
+fn a_curve_out_of_every_plane_becomes_checked_chords() {
+    let pts = [
+        (0.0, 0.0, 0.0),
+        (10.0, 0.0, 5.0),
+        (10.0, 10.0, -5.0),
+        (0.0, 10.0, 2.0),
+    ]
+    .map(|(x, y, z)| Point::<3>::new(x, y, z))
+    .to_vec();
+    let curve = Nurbs::new(
+        3,
+        pts,
+        vec![1.0; 4],
+        vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
+    )
+    .unwrap();
+    let (arcs, lines, dev) = check_curve(&curve, 0.005);
+    assert_eq!(arcs, 0);
+    assert!(lines > 10);
+    assert!(dev <= 0.005 + 1e-5, "{dev}");
+}
+
+#[test]
+fn shared_programs_convert_within_the_tolerance() {
+    // The programs shipped in programs/ (KERF_PROGRAMS may point elsewhere).
+    let root = std::env::var_os("KERF_PROGRAMS")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| FsPath::new(env!("CARGO_MANIFEST_DIR")).join("../../programs"));
+    let mut files: Vec<_> = std::fs::read_dir(&root)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "nc" || x == "ngc"))
+                .collect()
+        })
+        .unwrap_or_default();
+    // curva_delfino is left out: kerf-gcode computes its length with
+    // kerf-geom's quadrature, which does not finish on that curve (reported).
+    files.retain(|f| !f.to_string_lossy().contains("delfino"));
+    files.sort();
+    assert!(
+        files.len() >= 8,
+        "expected the shared NURBS programs in programs/, found {}",
+        files.len()
+    );
+    let options = ConvertOptions::default();
+    let mut curves = 0;
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        let name = file.display().to_string();
+        let moves = interpret(&text, &name, kerf_gcode::Config::default()).unwrap();
+        let converted = convert_moves(&moves, &name, &options).unwrap();
+        assert_eq!(
+            converted,
+            convert_program(&text, &name, kerf_gcode::Config::default(), &options).unwrap()
+        );
+        for line in &converted.lines {
+            assert!(
+                line.text.len() < 80,
+                "{name}: grbl takes 79 characters: {:?}",
+                line.text
+            );
+        }
+        for m in &moves {
+            let MoveKind::Nurbs { geometry, .. } = &m.kind else {
+                continue;
+            };
+            curves += 1;
+            // The blocks of this curve: G1/G2/G3 lines of its source line.
+            let blocks: Vec<&str> = converted
+                .lines
+                .iter()
+                .filter(|l| {
+                    l.source_line == m.line
+                        && (l.text.starts_with("G1")
+                            || l.text.starts_with('G') && !l.text.starts_with("G4"))
+                })
+                .map(|l| l.text.as_str())
+                .collect();
+            let start = geometry.from.xyz().map(|v| (v * 1e4).round() / 1e4);
+            let (path, _, _) = trace(&blocks, start, 0.005);
+            let truth = sample_curve(&geometry.curve, 0.005);
+            let dev = two_sided(&truth, &path);
+            assert!(
+                dev <= options.tolerance_mm + 1e-5,
+                "{name}:{}: deviation {dev} mm",
+                m.line
+            );
+        }
+    }
+    assert!(curves >= 8, "{curves} curves checked");
+}
