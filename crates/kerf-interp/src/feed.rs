@@ -25,6 +25,13 @@ pub struct StepReport {
     /// for, except for the last, partial step of a segment and for the
     /// approximation error of the Taylor interpolators).
     pub chord_mm: f64,
+    /// Arc length of the path travelled, mm, estimated from the chord and the
+    /// tangents at both ends ([`crate::sampler::arc_from_chord`]: a few flops;
+    /// on the thesis curve at 0.4 mm per step within 4.9e-8 mm of the true arc,
+    /// and within 1.2e-6 mm over the whole 1264 mm).
+    /// For the exact arc length call `motion.path.arc_length(u_from, u_to)`
+    /// (adaptive quadrature: some 50 evaluations).
+    pub arc_mm: f64,
     /// The step ended on the segment's end point.
     pub reached_end: bool,
 }

@@ -25,7 +25,7 @@ pub use interpolator::{
     Advance, AnyInterpolator, Exact, FirstOrder, Interpolator, SecondOrder, SpeedControlled, State,
     Stats,
 };
-pub use sampler::{Sample, Sampler};
+pub use sampler::{Sample, Sampler, arc_from_chord};
 pub use segment::{Motion, MoveConverter, Segment, SegmentKind};
 
 /// Why moves could not be turned into segments.

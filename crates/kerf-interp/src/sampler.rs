@@ -103,15 +103,17 @@ where
         if step_mm.is_nan() || step_mm <= 0.0 {
             return Some(self.emit());
         }
-        let (u_from, before) = (cur.state.u, cur.state.point);
+        let (u_from, before, tangent_from) = (cur.state.u, cur.state.point, cur.state.d1);
         let advance = self
             .interp
             .advance(&cur.motion.path, &mut cur.state, step_mm);
         let reached_end = advance == Advance::End;
+        let chord_mm = (cur.state.point - before).norm();
         let report = StepReport {
             u_from,
             u_to: cur.state.u,
-            chord_mm: (cur.state.point - before).norm(),
+            chord_mm,
+            arc_mm: arc_from_chord(chord_mm, &tangent_from, &cur.state.d1),
             reached_end,
         };
         self.feed.advanced(&cur.motion, &report);
@@ -168,5 +170,25 @@ where
                 }
             }
         }
+    }
+}
+
+/// The arc length of a step from its chord and the tangents at its ends: the
+/// length of the circular arc with that chord whose end tangents turn by the
+/// same angle phi, chord * (phi/2) / sin(phi/2). Exact on lines and circles;
+/// elsewhere its error is of the order of chord * phi² * (the relative change
+/// of curvature over the step). The chord where a tangent is undefined.
+pub fn arc_from_chord<const D: usize>(chord_mm: f64, t0: &Point<D>, t1: &Point<D>) -> f64 {
+    let (a, b) = (t0 / t0.norm(), t1 / t1.norm());
+    // Half the angle between the unit tangents, accurate at every angle.
+    let half = (a - b).norm().atan2((a + b).norm());
+    if !half.is_finite() {
+        return chord_mm;
+    }
+    if half < 1e-4 {
+        // (x / sin x) = 1 + x²/6 + 7x⁴/360 + ...
+        chord_mm * (1.0 + half * half / 6.0)
+    } else {
+        chord_mm * half / half.sin()
     }
 }

@@ -338,3 +338,75 @@ fn a_cusp_at_the_start_is_crossed() {
         }
     }
 }
+
+/// Records every step report.
+struct Recorder {
+    step_mm: f64,
+    reports: Vec<StepReport>,
+}
+
+impl FeedSource<3> for Recorder {
+    fn begin(&mut self, _line: u32, _motion: &Motion<3>) {}
+    fn step_mm(&mut self, _motion: &Motion<3>, _at: &State<3>) -> f64 {
+        self.step_mm
+    }
+    fn advanced(&mut self, _motion: &Motion<3>, report: &StepReport) {
+        self.reports.push(*report);
+    }
+}
+
+/// The cheap arc length of a step (chord and end tangents) against the
+/// adaptive quadrature, on the thesis curve at 0.4 mm per step; and their
+/// sums against the curve's length.
+#[test]
+fn step_arc_estimate_tracks_the_true_arc_length() {
+    let pts = [
+        (0., 0.),
+        (-150., -150.),
+        (-150., 150.),
+        (0., 0.),
+        (150., -150.),
+        (150., 150.),
+        (0., 0.),
+    ];
+    let points = pts.iter().map(|&(x, y)| P3::new(x, y, 0.0)).collect();
+    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
+    let curve = Nurbs::new(2, points, vec![1., 25., 25., 1., 25., 25., 1.], knots).unwrap();
+    let path: Geometry<3> = curve.into();
+    let segment = Segment {
+        line: 1,
+        kind: SegmentKind::Motion(Motion {
+            path: path.clone(),
+            feed_mm_s: 200.0,
+            rapid: false,
+        }),
+    };
+    let feed = Recorder {
+        step_mm: 0.4,
+        reports: Vec::new(),
+    };
+    let mut s = Sampler::new(
+        P3::zeros(),
+        std::iter::once(segment),
+        AnyInterpolator::new(Kind::Exact),
+        feed,
+        0.002,
+    );
+    s.by_ref().for_each(drop);
+    let reports = &s.feed_source().reports;
+    let (mut worst, mut sum) = (0.0f64, 0.0);
+    for r in reports {
+        let exact = path.arc_length(r.u_from, r.u_to);
+        worst = worst.max((r.arc_mm - exact).abs());
+        sum += r.arc_mm;
+        assert!(r.arc_mm >= r.chord_mm);
+    }
+    // 4.9e-8 mm at worst (where the curvature changes fastest), 1.2e-6 mm
+    // over the 1264 mm.
+    assert!(worst < 1e-7, "worst step error {worst:e} mm");
+    assert!(
+        (sum - path.length()).abs() < 1e-5,
+        "{sum} vs {}",
+        path.length()
+    );
+}
