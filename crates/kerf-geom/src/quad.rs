@@ -40,13 +40,33 @@ pub fn gauss16<F: FnMut(f64) -> f64>(f: &mut F, a: f64, b: f64) -> f64 {
 
 /// The integral of `f` over [a, b] (negative if b < a), adaptive to
 /// [`REL_TOL`] of the whole.
+///
+/// The tolerance halves with every level of refinement but never drops below
+/// 1e-15 of the whole integral: below that the two estimates of an interval
+/// differ by rounding alone (a peaked integrand, such as the speed of a NURBS
+/// with large weights, rounds at its peak's magnitude, not at the interval's),
+/// and chasing rounding would recurse to [`MAX_DEPTH`] on every interval. At
+/// most [`MAX_EVALUATIONS`] evaluations are spent.
 pub fn integrate<F: FnMut(f64) -> f64>(mut f: F, a: f64, b: f64) -> f64 {
     if a == b || !a.is_finite() || !b.is_finite() {
         return if a == b { 0.0 } else { f64::NAN };
     }
     let whole = gauss16(&mut f, a, b);
-    let tol = REL_TOL * whole.abs().max(f64::MIN_POSITIVE);
-    refine(&mut f, a, b, whole, tol, MAX_DEPTH)
+    let scale = whole.abs().max(f64::MIN_POSITIVE);
+    let mut budget = Budget {
+        tol_floor: 1e-15 * scale,
+        left: MAX_EVALUATIONS,
+    };
+    refine(&mut f, a, b, whole, REL_TOL * scale, MAX_DEPTH, &mut budget)
+}
+
+/// Most evaluations [`integrate`] spends (a few thousand suffice for any span
+/// kerf meets; the cap only bounds pathological input).
+pub const MAX_EVALUATIONS: u64 = 1 << 20;
+
+struct Budget {
+    tol_floor: f64,
+    left: u64,
 }
 
 fn refine<F: FnMut(f64) -> f64>(
@@ -56,21 +76,26 @@ fn refine<F: FnMut(f64) -> f64>(
     whole: f64,
     tol: f64,
     depth: u32,
+    budget: &mut Budget,
 ) -> f64 {
     let m = 0.5 * (a + b);
     let left = gauss16(f, a, m);
     let right = gauss16(f, m, b);
+    budget.left = budget.left.saturating_sub(32);
     let sum = left + right;
     let err = (sum - whole).abs();
-    // The two estimates cannot agree better than their rounding: a few ulps of
-    // the sum. Without this floor the halved tolerance falls below rounding
-    // noise and the recursion runs to the depth limit (2^depth evaluations).
-    let noise = 8.0 * f64::EPSILON * (left.abs() + right.abs());
     // A NaN stops the refinement instead of recursing to the depth limit.
-    if depth == 0 || err <= tol.max(noise) || err.is_nan() || m == a || m == b {
+    if depth == 0
+        || budget.left == 0
+        || err <= tol.max(budget.tol_floor)
+        || err.is_nan()
+        || m == a
+        || m == b
+    {
         return sum;
     }
-    refine(f, a, m, left, 0.5 * tol, depth - 1) + refine(f, m, b, right, 0.5 * tol, depth - 1)
+    refine(f, a, m, left, 0.5 * tol, depth - 1, budget)
+        + refine(f, m, b, right, 0.5 * tol, depth - 1, budget)
 }
 
 #[cfg(test)]
