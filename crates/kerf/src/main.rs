@@ -6,9 +6,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod check;
+mod convert;
 mod machine;
 mod plot;
 mod run;
+mod send;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -32,6 +34,12 @@ enum Command {
     /// Draw a part program's samples: the tool path coloured by speed
     /// deviation, with the NURBS control polygons, and speed against time.
     Plot(plot::Args),
+    /// Write a part program as G-code another controller takes (`--to grbl`:
+    /// NURBS as biarcs within a checked tolerance).
+    Convert(convert::Args),
+    /// Stream a part program with grbl's character counting to kerfd
+    /// (`--to HOST:PORT`) or to a grbl board (`--port DEVICE`).
+    Send(send::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,5 +48,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Plot(args) => plot::run(&args),
+        Command::Convert(args) => convert::run(&args),
+        Command::Send(args) => send::run(&args),
     }
 }
