@@ -305,13 +305,19 @@ fn shared_programs_convert_within_the_tolerance() {
     let root = std::env::var_os("KERF_PROGRAMS")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| FsPath::new(env!("CARGO_MANIFEST_DIR")).join("../../programs"));
-    let mut files: Vec<_> = std::fs::read_dir(&root)
-        .map(|d| {
-            d.filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "nc" || x == "ngc"))
-                .collect()
-        })
-        .unwrap_or_default();
+    // Programs in the folder and its subfolders (programs/linuxcnc-gpl-2.0/).
+    let mut files = Vec::new();
+    let mut dirs = vec![root.clone()];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "nc" || x == "ngc") {
+                files.push(p);
+            }
+        }
+    }
     // curva_delfino is left out: kerf-gcode computes its length with
     // kerf-geom's quadrature, which does not finish on that curve (reported).
     files.retain(|f| !f.to_string_lossy().contains("delfino"));
