@@ -105,6 +105,16 @@ impl<const D: usize> Nurbs<D> {
         weights: Vec<f64>,
         knots: Vec<f64>,
     ) -> Result<Self, NurbsError> {
+        Self::build(degree, points, weights, knots, None)
+    }
+
+    fn build(
+        degree: usize,
+        points: Vec<Point<D>>,
+        weights: Vec<f64>,
+        knots: Vec<f64>,
+        known_length: Option<f64>,
+    ) -> Result<Self, NurbsError> {
         if degree == 0 || degree > MAX_DEGREE {
             return Err(NurbsError::Degree {
                 degree,
@@ -232,8 +242,30 @@ impl<const D: usize> Nurbs<D> {
             inv_knot_diff,
             span_length: Vec::new(),
         };
-        curve.span_length = curve.span_lengths();
+        curve.span_length = match known_length {
+            Some(length) => vec![0.0, length],
+            None => curve.span_lengths(),
+        };
         Ok(curve)
+    }
+
+    /// A polynomial Bézier curve (weights 1, one span, `u` in [0, 1]) whose arc
+    /// length the caller has measured already: the planner's corner blends, built
+    /// by the hundred thousand, measure theirs while placing their nodes (to
+    /// rounding, with Gauss-Legendre on short sub-intervals). Validated as
+    /// [`Nurbs::new`]; `length_mm` must be finite and positive.
+    pub fn bezier_with_length(points: Vec<Point<D>>, length_mm: f64) -> Result<Self, NurbsError> {
+        if !(length_mm.is_finite() && length_mm > 0.0) {
+            return Err(NurbsError::NonFinite {
+                what: "length",
+                index: 0,
+            });
+        }
+        let degree = points.len().saturating_sub(1);
+        let n = points.len();
+        let mut knots = vec![0.0; n];
+        knots.extend(std::iter::repeat_n(1.0, n));
+        Self::build(degree, points, vec![1.0; n], knots, Some(length_mm))
     }
 
     pub fn degree(&self) -> usize {
@@ -599,5 +631,35 @@ impl<const D: usize> Path<D> for Nurbs<D> {
 
     fn bounding_box(&self) -> Aabb<D> {
         Nurbs::bounding_box(self)
+    }
+}
+
+#[cfg(test)]
+mod bezier_tests {
+    use super::*;
+    use crate::Path;
+
+    #[test]
+    fn bezier_with_its_length_evaluates_as_the_general_constructor() {
+        type P3 = Point<3>;
+        let pts = vec![
+            P3::new(0.0, 0.0, 0.0),
+            P3::new(1.0, 0.0, 0.0),
+            P3::new(2.0, 0.0, 0.0),
+            P3::new(2.5, 0.5, 0.1),
+            P3::new(3.0, 1.0, 0.1),
+            P3::new(3.0, 2.0, 0.2),
+        ];
+        let mut knots = vec![0.0; 6];
+        knots.extend([1.0; 6]);
+        let general = Nurbs::new(5, pts.clone(), vec![1.0; 6], knots).unwrap();
+        let fast = Nurbs::bezier_with_length(pts, general.length()).unwrap();
+        assert_eq!(fast.length(), general.length());
+        let mut c = Cursor::default();
+        for u in [0.0, 0.3, 0.77, 1.0] {
+            assert_eq!(fast.derivs::<4>(u, &mut c), general.derivs::<4>(u, &mut c));
+            assert_eq!(fast.arc_length(0.0, u), general.arc_length(0.0, u));
+        }
+        assert!(Nurbs::bezier_with_length(vec![P3::zeros(); 3], f64::NAN).is_err());
     }
 }
