@@ -104,8 +104,9 @@ pub struct Stats {
     /// Exact: steps that hit the iteration limit (the best bracketed value
     /// was taken). Never seen in practice; counted so it would show.
     pub unconverged: u64,
-    /// Taylor steps that were not a positive finite number (C' = 0 at u_i) and
-    /// were solved by the exact method instead.
+    /// Steps solved by the exact method instead: Taylor steps that were not a
+    /// positive finite number (C' = 0 at u_i), and speed-controlled steps whose
+    /// compensation would have gone back past u_i (u' beyond a corner).
     pub fallbacks: u64,
 }
 
@@ -267,6 +268,14 @@ impl Interpolator for SpeedControlled {
         let (u, negative) = Self::compensated(path, at, step_mm, at.u + du);
         if negative {
             self.stats.negative_discriminants += 1;
+        }
+        if u.is_nan() || u <= at.u {
+            // The linearisation at u' does not hold: u' crossed a corner (a
+            // C0 knot, as every knot of a degree-1 curve is) and the tangent
+            // there points elsewhere, so the root lies behind u_i. Solve the
+            // chord exactly for this step instead.
+            self.stats.fallbacks += 1;
+            return self.fallback.advance(path, at, step_mm);
         }
         at.step_to::<2, P>(path, u)
     }
