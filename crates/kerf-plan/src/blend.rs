@@ -95,7 +95,25 @@ pub fn join<const D: usize>(
     Join::Stop
 }
 
-/// The blend's control points (see the module comment) as a degree-5 curve.
+/// The blend's control points (see the module comment).
+fn control_points<const D: usize>(
+    pa: &Point<D>,
+    ta: &Point<D>,
+    pb: &Point<D>,
+    tb: &Point<D>,
+    trim: f64,
+) -> [Point<D>; 6] {
+    [
+        *pa,
+        pa + ta * (0.5 * trim),
+        pa + ta * trim,
+        pb - tb * trim,
+        pb - tb * (0.5 * trim),
+        *pb,
+    ]
+}
+
+/// The blend as a degree-5 curve, with its length.
 fn quintic<const D: usize>(
     pa: &Point<D>,
     ta: &Point<D>,
@@ -103,17 +121,9 @@ fn quintic<const D: usize>(
     tb: &Point<D>,
     trim: f64,
 ) -> Option<Nurbs<D>> {
-    let pts = vec![
-        *pa,
-        pa + ta * (0.5 * trim),
-        pa + ta * trim,
-        pb - tb * trim,
-        pb - tb * (0.5 * trim),
-        *pb,
-    ];
-    let mut knots = vec![0.0; 6];
-    knots.extend([1.0; 6]);
-    Nurbs::new(5, pts, vec![1.0; 6], knots).ok()
+    let pts = control_points(pa, ta, pb, tb, trim);
+    let length = crate::bezier::length(&pts);
+    Nurbs::bezier_with_length(pts.to_vec(), length).ok()
 }
 
 /// Largest distance from the blend to the part of the path it replaces
@@ -189,17 +199,12 @@ fn unit_line_deviation(angle: f64) -> f64 {
     let u1 = P2::new(1.0, 0.0);
     let u2 = P2::new(angle.cos(), angle.sin());
     let corner = P2::zeros();
-    let pa = corner - u1;
-    let pb = corner + u2;
-    let Some(blend) = quintic(&pa, &u1, &pb, &u2, 1.0) else {
-        return 1.0;
-    };
+    let pts = control_points(&(corner - u1), &u1, &(corner + u2), &u2, 1.0);
     let far_a = corner - u1 * 10.0;
     let far_b = corner + u2 * 10.0;
-    let mut c = Cursor::default();
     let mut worst = 0.0f64;
     for i in 0..=512 {
-        let p = blend.point(i as f64 / 512.0, &mut c);
+        let [p, ..] = crate::bezier::derivs(&pts, i as f64 / 512.0);
         let d = point_segment(&p, &far_a, &corner).min(point_segment(&p, &corner, &far_b));
         worst = worst.max(d);
     }

@@ -9,12 +9,14 @@
 //! - [`limits`]: the machine's limits and how each is shared between its uses.
 //! - [`window`]: the look-ahead window of nodes and its envelope (backward pass).
 //! - [`piece`]: pieces of path (a geometry over a parameter range) and their nodes.
+//! - [`bezier`]: direct evaluation of the quintic blends, for their nodes.
 //! - [`blend`]: corner blends (quintic Bézier within the corner tolerance).
 //! - [`planner`]: moves in, one tangential state per period out; hold, override, abort.
 //! - [`quintic`]: the exact final approach into a stop.
 //! - [`speed`]: the speed limit at a point from the hard limits.
 //! - [`generator`]: the per-period tangential motion generator.
 
+pub mod bezier;
 pub mod blend;
 pub mod generator;
 pub mod limits;

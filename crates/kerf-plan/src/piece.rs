@@ -83,6 +83,9 @@ impl<const D: usize> Piece<D> {
         if d >= self.length_mm {
             return self.u1;
         }
+        if let Geometry::Line(_) = self.geometry {
+            return self.u0 + (self.u1 - self.u0) * (d / self.length_mm);
+        }
         let mut cursor = Cursor::default();
         let (mut lo, mut hi) = (self.u0, self.u1);
         let mut u = self.u0 + (self.u1 - self.u0) * d / self.length_mm;
@@ -126,19 +129,66 @@ impl<const D: usize> Piece<D> {
     /// The nodes describing the piece along arc length, with their hard speed
     /// limits, including curvature extrema located between samples.
     pub fn nodes(&self, limits: &Limits<D>, out: &mut Vec<Node<D>>) {
+        if let Geometry::Line(l) = &self.geometry {
+            let t = l.delta().normalize();
+            let g = Geometric {
+                point: self.start,
+                speed: self.length_mm,
+                tangent: t,
+                curvature: Point::zeros(),
+                curvature_rate: Point::zeros(),
+            };
+            out.push(self.node(self.s0_mm, &g, limits));
+            out.push(self.node(self.s1_mm(), &g, limits));
+            return;
+        }
+        if self.kind == PieceKind::Blend
+            && let Geometry::Nurbs(n) = &self.geometry
+            && let Ok(p) = <&[Point<D>; 6]>::try_from(n.points())
+        {
+            let (geo, s, n) = crate::bezier::nodes(p);
+            let total = s[n - 1];
+            let scale = if total > 0.0 {
+                self.length_mm / total
+            } else {
+                1.0
+            };
+            for (g, s) in geo[..n].iter().zip(s) {
+                out.push(self.node(self.s0_mm + s * scale, g, limits));
+            }
+            if let Some(last) = out.last_mut() {
+                last.s_mm = self.s1_mm();
+            }
+            return;
+        }
         let mut cursor = Cursor::default();
         let mut params = Vec::new();
         self.sample_params(&mut params, &mut cursor);
         let mut s = self.s0_mm;
         let mut prev_u = self.u0;
         let first = out.len();
+        // Arc length between neighbouring nodes by one 16-point Gauss-Legendre
+        // rule: the nodes are close enough (3 degrees of turn) that it is exact to
+        // rounding; the total is then scaled onto the exact length.
+        let speed = |u: f64, c: &mut Cursor| self.geometry.derivs::<2>(u, c)[1].norm();
         for (i, &u) in params.iter().enumerate() {
             if i > 0 {
-                s += self.geometry.arc_length(prev_u, u);
+                s += if matches!(self.geometry, Geometry::Line(_)) {
+                    self.geometry.arc_length(prev_u, u)
+                } else {
+                    kerf_geom::quad::gauss16(&mut |x| speed(x, &mut cursor), prev_u, u)
+                };
             }
             prev_u = u;
             let g = self.geometric(u, &mut cursor);
             out.push(self.node(s, &g, limits));
+        }
+        let measured = s - self.s0_mm;
+        if measured > 0.0 && out.len() > first + 1 {
+            let scale = self.length_mm / measured;
+            for n in &mut out[first..] {
+                n.s_mm = self.s0_mm + (n.s_mm - self.s0_mm) * scale;
+            }
         }
         // Exact placement of the last node (the sum of the pieces' lengths may
         // differ from the whole length by rounding).
@@ -199,7 +249,11 @@ impl<const D: usize> Piece<D> {
         for w in breaks.windows(2) {
             let (a, b) = (w[0], w[1]);
             // Subdivide uniformly enough for turn and length, then refine.
-            let len = self.geometry.arc_length(a, b);
+            let len = kerf_geom::quad::gauss16(
+                &mut |x| self.geometry.derivs::<2>(x, &mut Cursor::default())[1].norm(),
+                a,
+                b,
+            );
             let ga = self.geometric(a, cursor);
             let gb = self.geometric(b, cursor);
             let kmax = ga

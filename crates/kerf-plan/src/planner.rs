@@ -178,6 +178,35 @@ impl<const D: usize> Planner<D> {
         self.pieces.len().saturating_sub(self.piece_at)
     }
 
+    /// Brings the look-ahead envelope up to date (done before every period; a
+    /// caller that pushes many moves between periods may call it to spread the
+    /// work).
+    pub fn refresh(&mut self) {
+        self.window.refresh(&self.limits);
+    }
+
+    /// Drops everything but the newest `keep` pieces, as if the machine had
+    /// executed them (benchmarks of planning alone). The generator is moved to
+    /// rest at the start of what is kept.
+    pub fn forget_behind(&mut self, keep: usize) {
+        let drop = self.pieces.len().saturating_sub(keep);
+        if drop == 0 {
+            return;
+        }
+        for _ in 0..drop {
+            self.pieces.pop_front();
+        }
+        self.first_piece += drop as u64;
+        self.piece_at = 0;
+        let s = self.pieces.front().map_or(self.s_end, |p| p.s0_mm);
+        let mut k = self.window.first_index();
+        while self.window.get(k + 1).is_some_and(|n| n.s_mm <= s) {
+            k += 1;
+        }
+        self.window.drop_before(k);
+        self.generator = Generator::at_rest(s);
+    }
+
     /// Whether a motion is waiting for its successor before it is committed.
     pub fn has_pending(&self) -> bool {
         self.pending.is_some()
@@ -272,6 +301,7 @@ impl<const D: usize> Planner<D> {
                     }
                     // The previous motion was flushed: join it exactly.
                     next.start_stop = true;
+                    self.window.refresh(&self.limits);
                     self.window.stop_at_last(&self.limits);
                 }
             }
@@ -321,9 +351,7 @@ impl<const D: usize> Planner<D> {
         self.s_end = piece.s1_mm();
         self.pieces.push_back(piece);
         self.moves_committed += 1;
-        let nodes = std::mem::take(&mut self.nodes);
-        self.window.extend(nodes.iter().cloned(), &self.limits);
-        self.nodes = nodes;
+        self.window.extend_lazy(self.nodes.drain(..));
         self.generator.revise(&self.window);
     }
 
@@ -354,7 +382,7 @@ impl<const D: usize> Planner<D> {
         {
             return None;
         }
-        // An action ahead is a stop: never move past it.
+        self.window.refresh(&self.limits);
         self.generator.step(&self.window, &self.limits);
         let out = self.sample_here();
         self.window.drop_before(self.generator.node_index());

@@ -41,13 +41,10 @@ pub fn speed_limit<const D: usize>(
                 &mut limit,
             );
         }
-        if kp[i].abs() > 0.0 {
-            take(
-                (sh.jerk_curvature * limits.jerk_mm_s3[i] / kp[i].abs()).cbrt(),
-                Limit::Jerk,
-                &mut v,
-                &mut limit,
-            );
+        // Only take the cube root where it can win.
+        let x = sh.jerk_curvature * limits.jerk_mm_s3[i] / kp[i].abs();
+        if kp[i].abs() > 0.0 && (!v.is_finite() || x < v * v * v) {
+            take(x.cbrt(), Limit::Jerk, &mut v, &mut limit);
         }
     }
     let kappa = k.norm();

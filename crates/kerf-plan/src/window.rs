@@ -171,6 +171,12 @@ pub struct Window<const D: usize> {
     feed_scale: f64,
     /// Bumped on every change of nodes or envelope, so readers can keep caches.
     version: u64,
+    /// Nodes were added by [`Window::extend_lazy`] after the node with this
+    /// global index (the old last one): the envelope is stale until
+    /// [`Window::refresh`].
+    stale_after: Option<u64>,
+    /// Nodes the backward pass has visited, in all (for benchmarks).
+    visited: u64,
 }
 
 impl<const D: usize> Default for Window<D> {
@@ -180,6 +186,8 @@ impl<const D: usize> Default for Window<D> {
             first: 0,
             feed_scale: 1.0,
             version: 0,
+            stale_after: None,
+            visited: 0,
         }
     }
 }
@@ -234,15 +242,46 @@ impl<const D: usize> Window<D> {
 
     /// Appends nodes (arc length non-decreasing) and updates the envelope.
     pub fn extend(&mut self, nodes: impl IntoIterator<Item = Node<D>>, limits: &Limits<D>) {
-        let old_last = self.nodes.len().checked_sub(1);
+        self.extend_lazy(nodes);
+        self.refresh(limits);
+    }
+
+    /// Appends nodes (arc length non-decreasing) without updating the
+    /// envelope: many moves arrive between two periods, one backward pass serves
+    /// them all. Call [`Window::refresh`] before reading the envelope.
+    pub fn extend_lazy(&mut self, nodes: impl IntoIterator<Item = Node<D>>) {
+        let old_last = self.last_index();
+        let before = self.nodes.len();
         for n in nodes {
             debug_assert!(self.nodes.back().is_none_or(|b| n.s_mm >= b.s_mm));
             self.nodes.push_back(n);
         }
-        if self.nodes.is_empty() {
+        if self.nodes.len() == before {
             return;
         }
-        self.backward_pass(old_last, limits);
+        self.version += 1;
+        let mark = old_last.unwrap_or(self.first);
+        self.stale_after = Some(self.stale_after.map_or(mark, |s| s.min(mark)));
+    }
+
+    /// Brings the envelope up to date after [`Window::extend_lazy`].
+    pub fn refresh(&mut self, limits: &Limits<D>) {
+        if let Some(after) = self.stale_after.take()
+            && !self.nodes.is_empty()
+        {
+            let unchanged = after.checked_sub(self.first).map(|i| i as usize);
+            self.backward_pass(unchanged, limits);
+        }
+    }
+
+    /// Nodes the backward pass has visited so far.
+    pub fn visited(&self) -> u64 {
+        self.visited
+    }
+
+    /// Whether the envelope needs [`Window::refresh`].
+    pub fn is_stale(&self) -> bool {
+        self.stale_after.is_some()
     }
 
     /// Makes the last node a stop (a corner found after it was committed).
@@ -276,13 +315,16 @@ impl<const D: usize> Window<D> {
     /// changed, so the pass stops where the envelope no longer rises.
     fn backward_pass(&mut self, unchanged_until: Option<usize>, limits: &Limits<D>) {
         self.version += 1;
+        self.stale_after = None;
         let n = self.nodes.len();
         let share = limits.shares.accel_envelope;
         let last = n - 1;
         self.nodes[last].envelope_mm_s = 0.0;
         let end = &self.nodes[last];
-        self.nodes[last].braking_mm_s2 = interval_braking(end, end, 0.0, limits, share);
+        let (lo, _) = accel_bounds(end, 0.0, limits, share);
+        self.nodes[last].braking_mm_s2 = if lo.is_finite() { (-lo).max(0.0) } else { 0.0 };
         for k in (0..last).rev() {
+            self.visited += 1;
             let x_next = self.nodes[k + 1].envelope_mm_s.powi(2);
             let node = &self.nodes[k];
             let next = &self.nodes[k + 1];
@@ -291,9 +333,8 @@ impl<const D: usize> Window<D> {
                 .v_limit_mm_s
                 .min(node.feed_mm_s * self.feed_scale)
                 .max(0.0);
-            let x = max_feasible_x(node, next, v_cap * v_cap, x_next, ds, limits, share);
+            let (x, braking) = max_feasible_x(node, next, v_cap * v_cap, x_next, ds, limits, share);
             let env = x.sqrt();
-            let braking = interval_braking(node, next, env, limits, share);
             let old = self.nodes[k].envelope_mm_s;
             self.nodes[k].envelope_mm_s = env;
             self.nodes[k].braking_mm_s2 = braking;
@@ -419,23 +460,77 @@ impl<const D: usize> Window<D> {
     }
 }
 
-/// Braking (positive, mm/s²) available over the interval from `a` to `b` at
-/// speed `v`: the per-axis bounds of both ends, the stricter.
-fn interval_braking<const D: usize>(
+/// The largest x with every per-axis lower acceleration bound at both nodes,
+/// -A_i/|T_i| - (K_i/T_i) x, at most (x_next - x) / (2 ds): linear in x.
+fn linear_braking_limit<const D: usize>(
     a: &Node<D>,
     b: &Node<D>,
-    v: f64,
+    x_next: f64,
+    ds: f64,
     limits: &Limits<D>,
     share: f64,
 ) -> f64 {
-    let (lo_a, hi_a) = accel_bounds(a, v, limits, share);
-    let (lo_b, hi_b) = accel_bounds(b, v, limits, share);
-    let lo = lo_a.max(lo_b);
-    if lo.is_finite() && lo <= hi_a.min(hi_b) {
-        (-lo).max(0.0)
-    } else {
-        0.0
+    let inv = 1.0 / (2.0 * ds);
+    let mut x_max = f64::INFINITY;
+    for n in [a, b] {
+        for i in 0..D {
+            let t = n.tangent[i];
+            if t.abs() < 1e-12 {
+                continue;
+            }
+            let l = -share * limits.accel_mm_s2[i] / t.abs();
+            let m = -n.curvature[i] / t;
+            let den = m + inv;
+            let rhs = x_next * inv - l;
+            if den > 0.0 {
+                x_max = x_max.min(rhs / den);
+            } else if rhs < 0.0 {
+                return 0.0;
+            }
+        }
     }
+    x_max.max(0.0)
+}
+
+/// `x_max` lowered, if needed, to the largest x with
+/// (x_next - x) / (2 ds) >= -b / sqrt(x) for the smallest coupling-jerk bound b
+/// of both nodes (unchanged where neither is curved or the bound holds there).
+fn coupling_braking_limit<const D: usize>(
+    a: &Node<D>,
+    c: &Node<D>,
+    x_max: f64,
+    x_next: f64,
+    ds: f64,
+    limits: &Limits<D>,
+) -> f64 {
+    let mut b = f64::INFINITY;
+    for n in [a, c] {
+        for i in 0..D {
+            let k = n.curvature[i].abs();
+            if k > 0.0 {
+                b = b.min(limits.shares.jerk_coupling * limits.jerk_mm_s3[i] / (3.0 * k));
+            }
+        }
+    }
+    // g(x) = x_next + 2 ds b / sqrt(x) - x: decreasing, convex, g(x_next) > 0.
+    let g = |x: f64| x_next + 2.0 * ds * b / x.sqrt() - x;
+    if !b.is_finite() || x_max <= 0.0 || g(x_max) >= 0.0 {
+        return x_max;
+    }
+    // Newton from the left converges monotonically for a convex decreasing g;
+    // the root is at least x_next and at least (2 ds b)^(2/3).
+    let mut x = x_next.max((2.0 * ds * b).powf(2.0 / 3.0));
+    for _ in 0..60 {
+        let gx = g(x);
+        let dg = -ds * b / (x * x.sqrt()) - 1.0;
+        let step = gx / dg;
+        x -= step;
+        if step.abs() <= 1e-14 * x {
+            break;
+        }
+    }
+    // Slightly inside, so the full check accepts it.
+    (x * (1.0 - 1e-12)).min(x_max)
 }
 
 /// The largest x = v² in [0, x_cap] at `node` from which some tangential
@@ -449,31 +544,66 @@ fn max_feasible_x<const D: usize>(
     ds: f64,
     limits: &Limits<D>,
     share: f64,
-) -> f64 {
-    let feasible = |x: f64| {
+) -> (f64, f64) {
+    // Feasibility at x, and the braking available there (the per-axis lower
+    // bound of both ends, the stricter).
+    let check = |x: f64| -> (bool, f64) {
         let v = x.sqrt();
         let (lo_a, hi_a) = accel_bounds(node, v, limits, share);
         let (lo_b, hi_b) = accel_bounds(next, v, limits, share);
         let (lo, hi) = (lo_a.max(lo_b), hi_a.min(hi_b));
+        let braking = if lo.is_finite() && lo <= hi {
+            (-lo).max(0.0)
+        } else {
+            0.0
+        };
         if lo > hi {
-            return false;
+            return (false, braking);
         }
         if ds <= 0.0 {
-            return x <= x_next;
+            return (x <= x_next, braking);
         }
-        lo <= (x_next - x) / (2.0 * ds)
+        (lo <= (x_next - x) / (2.0 * ds), braking)
     };
-    if feasible(x_cap) {
-        return x_cap;
+    let (ok, braking) = check(x_cap);
+    if ok {
+        return (x_cap, braking);
     }
-    let (mut a, mut b) = (0.0, x_cap);
-    if !feasible(0.0) {
-        return 0.0;
+    // The per-axis acceleration bounds are linear in x: their limit is found in
+    // closed form; the coupling-jerk bound |a| <= b / v (b = share J_i / 3|K_i|)
+    // by Newton on (x_next - x) / (2 ds) + b / sqrt(x) = 0, which is convex and
+    // decreasing in x. A search is left for what the two miss.
+    let mut x_lin = if ds > 0.0 {
+        linear_braking_limit(node, next, x_next, ds, limits, share).min(x_cap)
+    } else {
+        x_cap.min(x_next)
+    };
+    if ds > 0.0 {
+        x_lin = coupling_braking_limit(node, next, x_lin, x_next, ds, limits);
     }
+    // Both ends are checked at this node's speed: the next node's own speed
+    // limit caps it too.
+    x_lin = x_lin.min(next.v_limit_mm_s.powi(2));
+    // The closed forms sit exactly on the boundary: step inside by rounding.
+    x_lin *= 1.0 - 1e-12;
+    if x_lin > 0.0 {
+        let (ok, braking) = check(x_lin);
+        if ok {
+            return (x_lin, braking);
+        }
+    }
+    let (ok0, braking0) = check(0.0);
+    if !ok0 {
+        return (0.0, braking0);
+    }
+    let (mut a, mut b) = (0.0, x_lin.max(0.0));
+    let mut braking_a = braking0;
     for _ in 0..60 {
         let m = 0.5 * (a + b);
-        if feasible(m) {
+        let (ok, br) = check(m);
+        if ok {
             a = m;
+            braking_a = br;
         } else {
             b = m;
         }
@@ -481,7 +611,7 @@ fn max_feasible_x<const D: usize>(
             break;
         }
     }
-    a
+    (a, braking_a)
 }
 
 #[cfg(test)]
