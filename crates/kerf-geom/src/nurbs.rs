@@ -89,6 +89,16 @@ pub struct Nurbs<const D: usize> {
     /// costs as much as the rest of an evaluation. `degree (degree + 1) / 2`
     /// entries per span.
     inv_knot_diff: Vec<f64>,
+    /// Per knot span `k` (from `degree`), the Taylor coefficients of the
+    /// homogeneous curve (w C, w) about the span's midpoint m in
+    /// t = (u - m) / (h / 2), h the span's length: `degree + 1` entries per
+    /// span, coefficient j = A^(j)(m) (h/2)^j / j!, computed with A2.3 when the
+    /// curve is built. Evaluation is then Horner's rule (see
+    /// [`Nurbs::derivs_by_basis`] for the A2.3 evaluation itself).
+    taylor_points: Vec<Point<D>>,
+    taylor_weights: Vec<f64>,
+    /// Per knot span: (m, 2 / h); (0, 0) for an empty span.
+    span_frame: Vec<(f64, f64)>,
     /// Arc length from the domain start to `knots[degree + j]`, for
     /// `j` in `0..=points.len() - degree`; the last entry is the total length.
     span_length: Vec<f64>,
@@ -240,8 +250,12 @@ impl<const D: usize> Nurbs<D> {
             knots,
             weighted,
             inv_knot_diff,
+            taylor_points: Vec::new(),
+            taylor_weights: Vec::new(),
+            span_frame: Vec::new(),
             span_length: Vec::new(),
         };
+        curve.taylor();
         curve.span_length = match known_length {
             Some(length) => vec![0.0, length],
             None => curve.span_lengths(),
@@ -431,6 +445,122 @@ impl<const D: usize> Nurbs<D> {
         ders
     }
 
+    /// Fills the Taylor coefficients of every span (A2.3 at its midpoint).
+    fn taylor(&mut self) {
+        match self.degree {
+            1 => self.taylor_k::<2>(),
+            2 => self.taylor_k::<3>(),
+            3 => self.taylor_k::<4>(),
+            4 => self.taylor_k::<5>(),
+            5 => self.taylor_k::<6>(),
+            6 => self.taylor_k::<7>(),
+            7 => self.taylor_k::<8>(),
+            _ => unreachable!("Nurbs::new admits degrees 1..=MAX_DEGREE only"),
+        }
+    }
+
+    fn taylor_k<const K: usize>(&mut self) {
+        let p = K - 1;
+        let n = self.points.len();
+        let spans = n - p;
+        let mut points = vec![Point::<D>::zeros(); spans * K];
+        let mut weights = vec![0.0; spans * K];
+        let mut frame = vec![(0.0, 0.0); spans];
+        for span in p..n {
+            let (a, b) = (self.knots[span], self.knots[span + 1]);
+            if b <= a {
+                continue;
+            }
+            let (m, half) = (0.5 * (a + b), 0.5 * (b - a));
+            let ders = self.basis_derivs::<K, K>(span, m);
+            let base = span - p;
+            frame[base] = (m, 1.0 / half);
+            // A^(j)(m) (h/2)^j / j!
+            let mut scale = 1.0;
+            for (j, row) in ders.iter().enumerate() {
+                if j > 0 {
+                    scale *= half / j as f64;
+                }
+                let mut pw = Point::<D>::zeros();
+                let mut w = 0.0;
+                for (i, &nij) in row.iter().enumerate() {
+                    pw += self.weighted[base + i] * nij;
+                    w += self.weights[base + i] * nij;
+                }
+                points[base * K + j] = pw * scale;
+                weights[base * K + j] = w * scale;
+            }
+        }
+        self.taylor_points = points;
+        self.taylor_weights = weights;
+        self.span_frame = frame;
+    }
+
+    /// [C, C', ...] at `u` from the span's Taylor coefficients: Horner's rule
+    /// for the homogeneous curve and its first N - 1 derivatives, then the
+    /// quotient rule of A4.2.
+    #[inline(always)]
+    fn derivs_taylor_k<const K: usize, const N: usize>(
+        &self,
+        span: usize,
+        u: f64,
+    ) -> [Point<D>; N] {
+        let p = K - 1;
+        let base = span - p;
+        let (m, inv_half) = self.span_frame[base];
+        let t = (u - m) * inv_half;
+        let cp = &self.taylor_points[base * K..base * K + K];
+        let cw = &self.taylor_weights[base * K..base * K + K];
+        // d[k] = P^(k)(t) / k! (Horner with derivatives).
+        let mut dp = [Point::<D>::zeros(); N];
+        let mut dw = [0.0; N];
+        dp[0] = cp[p];
+        dw[0] = cw[p];
+        for j in (0..p).rev() {
+            for k in (1..N).rev() {
+                dp[k] = dp[k] * t + dp[k - 1];
+                dw[k] = dw[k] * t + dw[k - 1];
+            }
+            dp[0] = dp[0] * t + cp[j];
+            dw[0] = dw[0] * t + cw[j];
+        }
+        // d^k/du^k = k! (2/h)^k d[k].
+        let mut factor = 1.0;
+        for k in 1..N {
+            factor *= k as f64 * inv_half;
+            dp[k] *= factor;
+            dw[k] *= factor;
+        }
+        let inv = 1.0 / dw[0];
+        let mut ck = [Point::<D>::zeros(); N];
+        for k in 0..N {
+            let mut v = dp[k];
+            for i in 1..=k {
+                v -= ck[k - i] * (BINOMIAL[k][i] * dw[i]);
+            }
+            ck[k] = v * inv;
+        }
+        ck
+    }
+
+    /// `[C, C', ...]` at `u` by A2.3 and A4.2 directly (what the Taylor
+    /// coefficients are built from): the reference the fast path is tested
+    /// against. `N` in 1..=4.
+    pub fn derivs_by_basis<const N: usize>(&self, u: f64, cursor: &mut Cursor) -> [Point<D>; N] {
+        let () = DerivCount::<N>::OK;
+        let span = self.find_span(u, cursor);
+        match self.degree {
+            1 => self.derivs_in_span_k::<2, N>(span, u),
+            2 => self.derivs_in_span_k::<3, N>(span, u),
+            3 => self.derivs_in_span_k::<4, N>(span, u),
+            4 => self.derivs_in_span_k::<5, N>(span, u),
+            5 => self.derivs_in_span_k::<6, N>(span, u),
+            6 => self.derivs_in_span_k::<7, N>(span, u),
+            7 => self.derivs_in_span_k::<8, N>(span, u),
+            _ => unreachable!("Nurbs::new admits degrees 1..=MAX_DEGREE only"),
+        }
+    }
+
     /// Rational derivatives in a known span (Piegl & Tiller A4.2).
     #[inline(always)]
     fn derivs_in_span_k<const K: usize, const N: usize>(
@@ -469,13 +599,13 @@ impl<const D: usize> Nurbs<D> {
     #[inline]
     fn derivs_in_span<const N: usize>(&self, span: usize, u: f64) -> [Point<D>; N] {
         match self.degree {
-            1 => self.derivs_in_span_k::<2, N>(span, u),
-            2 => self.derivs_in_span_k::<3, N>(span, u),
-            3 => self.derivs_in_span_k::<4, N>(span, u),
-            4 => self.derivs_in_span_k::<5, N>(span, u),
-            5 => self.derivs_in_span_k::<6, N>(span, u),
-            6 => self.derivs_in_span_k::<7, N>(span, u),
-            7 => self.derivs_in_span_k::<8, N>(span, u),
+            1 => self.derivs_taylor_k::<2, N>(span, u),
+            2 => self.derivs_taylor_k::<3, N>(span, u),
+            3 => self.derivs_taylor_k::<4, N>(span, u),
+            4 => self.derivs_taylor_k::<5, N>(span, u),
+            5 => self.derivs_taylor_k::<6, N>(span, u),
+            6 => self.derivs_taylor_k::<7, N>(span, u),
+            7 => self.derivs_taylor_k::<8, N>(span, u),
             _ => unreachable!("Nurbs::new admits degrees 1..=MAX_DEGREE only"),
         }
     }

@@ -21,6 +21,14 @@ fn check<const D: usize>(curve: &Nurbs<D>, us: &[f64], tol: f64) {
             scale[k] = scale[k].max(theirs[k].norm());
         }
     }
+    // A derivative that vanishes (the third of a polynomial curve of degree
+    // 2) is rounding noise in both evaluations (1e-15 of the derivative below
+    // it): measure it against 1% of the next lower derivative's size per unit
+    // of parameter when that is larger than its own.
+    let width = curve.domain().1 - curve.domain().0;
+    for k in 1..4 {
+        scale[k] = scale[k].max(1e-2 * scale[k - 1] / width);
+    }
     for k in 0..4 {
         if scale[k] > 0.0 {
             assert!(
@@ -291,6 +299,29 @@ proptest! {
         us.extend(curve.knots().iter().copied());
         us.sort_by(f64::total_cmp);
         check(&curve, &us, 1e-12);
+    }
+
+    /// The evaluation kerf uses (Horner on per-span Taylor coefficients built
+    /// with A2.3) against A2.3 + A4.2 evaluated directly.
+    #[test]
+    fn taylor_evaluation_matches_the_basis_functions(curve in arb_curve(), offsets in prop::collection::vec(0.0f64..1.0, 30)) {
+        let (lo, hi) = curve.domain();
+        let mut scale = [0.0f64; 4];
+        let mut err = [0.0f64; 4];
+        let mut c = Cursor::new();
+        for t in &offsets {
+            let u = lo + (hi - lo) * t;
+            let fast = curve.derivs::<4>(u, &mut c);
+            let basis = curve.derivs_by_basis::<4>(u, &mut c);
+            for k in 0..4 {
+                scale[k] = scale[k].max(basis[k].norm());
+                err[k] = err[k].max((fast[k] - basis[k]).norm());
+            }
+        }
+        for k in 0..4 {
+            let floor = if k > 0 { 1e-2 * scale[k - 1] / (hi - lo) } else { 0.0 };
+            prop_assert!(err[k] <= 1e-12 * scale[k].max(floor), "derivative {}: {} vs {}", k, err[k], scale[k]);
+        }
     }
 
     #[test]

@@ -12,11 +12,14 @@
 //!   moves into them over the machine's configured axes.
 //! - [`feed`]: the [`FeedSource`] interface that gives each step's length, and
 //!   the constant profile [`ConstantFeed`].
+//! - [`planned`]: the planned profile: moves through the planner
+//!   (`kerf-plan`), sampled by an interpolator with the arc length closed-loop.
 //! - [`sampler`]: the [`Sampler`] iterator: samples at t = k·Ts, each
 //!   segment ending exactly on its end point, joints sampled once.
 
 pub mod feed;
 pub mod interpolator;
+pub mod planned;
 pub mod sampler;
 pub mod segment;
 
@@ -25,6 +28,7 @@ pub use interpolator::{
     Advance, AnyInterpolator, Exact, FirstOrder, Interpolator, SecondOrder, SpeedControlled, State,
     Stats,
 };
+pub use planned::{PlannedItem, PlannedSampler};
 pub use sampler::{Sample, Sampler, arc_from_chord};
 pub use segment::{Motion, MoveConverter, Segment, SegmentKind};
 
@@ -44,6 +48,8 @@ pub enum InterpError {
         line: u32,
         source: kerf_geom::NurbsError,
     },
+    #[error("line {line}: {message}")]
+    Plan { line: u32, message: String },
     #[error(
         "the machine must have 3 to 6 axes, X Y Z first, with positive velocity limits ({found} axes given)"
     )]

@@ -20,6 +20,9 @@ pub struct Motion<const D: usize> {
 }
 
 /// One piece of the program for the sampler.
+// A dwell is rare and small, a motion common: boxing the motion would cost an
+// allocation per segment to save a few hundred bytes per dwell.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum SegmentKind<const D: usize> {
     Motion(Motion<D>),

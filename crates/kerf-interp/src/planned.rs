@@ -1,0 +1,237 @@
+//! The planned profile: canonical moves through the planner (`kerf-plan`),
+//! sampled by an interpolator.
+//!
+//! Every period the planner gives the arc length the tool must be at; the
+//! sampler steps the interpolator along the current piece by the arc length
+//! still to go (the chord it asks for), then measures the arc length actually
+//! travelled (16-point Gauss-Legendre over the step), so whatever the step
+//! rule's error, the next step closes the loop and nothing drifts. A step that
+//! passes the end of a piece continues on the next one; a piece's end is
+//! reached exactly where the planner stops on it. The first sample is the
+//! start position at t = 0.
+
+use kerf_config::Config;
+use kerf_gcode::canonical::{Move, MoveKind, PathControl, Spindle};
+use kerf_geom::{Cursor, Path, Point};
+use kerf_plan::{Action, Limits, Output, PlanMove, Planner};
+
+use crate::{InterpError, Interpolator, MoveConverter, Sample, SegmentKind, State};
+
+/// What the planned sampler gives each period (or between periods).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlannedItem<const D: usize> {
+    Sample(Sample<D>),
+    /// A non-motion action reached, with the machine at rest; takes no time.
+    Action { line: u32, action: Action },
+}
+
+/// Moves in, samples out, through the planner. See the module comment.
+pub struct PlannedSampler<const D: usize, T> {
+    planner: Planner<D>,
+    converter: MoveConverter<D>,
+    corner_tolerance_mm: f64,
+    interp: T,
+    period_s: f64,
+    next_index: u64,
+    /// Global index of the piece `state` is on.
+    piece: u64,
+    state: Option<State<D>>,
+    /// Arc length of the program at `state.u`, as travelled.
+    s_actual: f64,
+    position: Point<D>,
+    line: u32,
+    started: bool,
+    cursor: Cursor,
+}
+
+impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
+    /// A sampler at rest at `start`, planning with the machine `config`.
+    pub fn new(config: &Config, start: Point<D>, interp: T) -> Result<Self, InterpError> {
+        let limits = Limits::<D>::from_config(config).map_err(|_| InterpError::Axes { found: config.axes.len() })?;
+        Ok(Self {
+            planner: Planner::new(limits),
+            converter: MoveConverter::from_config(config)?,
+            corner_tolerance_mm: config.corner_tolerance_mm,
+            interp,
+            period_s: config.period_s,
+            next_index: 0,
+            piece: 0,
+            state: None,
+            s_actual: 0.0,
+            position: start,
+            line: 0,
+            started: false,
+            cursor: Cursor::default(),
+        })
+    }
+
+    /// With another sample period than the configuration's (`kerf run --period`).
+    pub fn with_period(mut self, period_s: f64) -> Self {
+        self.period_s = period_s;
+        let mut limits = self.planner.limits().clone();
+        limits.period_s = period_s;
+        self.planner = Planner::new(limits);
+        self
+    }
+
+    pub fn planner(&self) -> &Planner<D> {
+        &self.planner
+    }
+    pub fn planner_mut(&mut self) -> &mut Planner<D> {
+        &mut self.planner
+    }
+    pub fn interpolator(&self) -> &T {
+        &self.interp
+    }
+    /// The position of the last sample.
+    pub fn position(&self) -> Point<D> {
+        self.position
+    }
+
+    /// Feeds one canonical move.
+    pub fn push(&mut self, mv: Move) -> Result<(), InterpError> {
+        let line = mv.line;
+        let tolerance = match &mv.kind {
+            MoveKind::Rapid(_) => Some(self.corner_tolerance_mm),
+            MoveKind::Line { path, .. } | MoveKind::Arc { path, .. } | MoveKind::Nurbs { path, .. } => match path {
+                PathControl::ExactStop => None,
+                PathControl::Blend { tolerance_mm } => Some(tolerance_mm.unwrap_or(self.corner_tolerance_mm)),
+            },
+            MoveKind::Spindle(s) => {
+                let rpm = match *s {
+                    Spindle::Off => 0.0,
+                    Spindle::Clockwise { rpm } => rpm,
+                    Spindle::CounterClockwise { rpm } => -rpm,
+                };
+                self.planner.push_action(line, Action::Spindle { rpm });
+                return Ok(());
+            }
+            MoveKind::Coolant { mist, flood } => {
+                self.planner.push_action(line, Action::Coolant { mist: *mist, flood: *flood });
+                return Ok(());
+            }
+            MoveKind::ToolChange { tool } => {
+                self.planner.push_action(line, Action::ToolChange { tool: *tool });
+                return Ok(());
+            }
+            MoveKind::Pause { optional } => {
+                self.planner.push_action(line, Action::Pause { optional: *optional });
+                return Ok(());
+            }
+            MoveKind::End => {
+                self.planner.push_action(line, Action::End);
+                return Ok(());
+            }
+            MoveKind::Dwell { .. } => None,
+        };
+        match self.converter.convert_owned(mv)? {
+            None => Ok(()),
+            Some(seg) => match seg.kind {
+                SegmentKind::Dwell { seconds } => {
+                    self.planner.push_action(line, Action::Dwell { seconds });
+                    Ok(())
+                }
+                SegmentKind::Motion(m) => {
+                    let feed_mm_s = if m.rapid { f64::INFINITY } else { m.feed_mm_s };
+                    self.planner
+                        .push(PlanMove { line, geometry: m.path, feed_mm_s, blend_tolerance_mm: tolerance })
+                        .map_err(|e| InterpError::Plan { line, message: e.to_string() })
+                }
+            },
+        }
+    }
+
+    /// Commits the last move (end of program, or a pause in the stream).
+    pub fn flush(&mut self) {
+        self.planner.flush();
+    }
+
+    /// The next item; `None` when at rest with nothing ahead (the program is
+    /// done, a hold or pause is in effect, or the stream waits for moves).
+    pub fn next(&mut self) -> Option<PlannedItem<D>> {
+        if !self.started {
+            self.started = true;
+            return Some(PlannedItem::Sample(self.emit()));
+        }
+        match self.planner.next()? {
+            Output::Action { line, action } => {
+                self.line = line;
+                Some(PlannedItem::Action { line, action })
+            }
+            Output::Sample(ps) => {
+                self.line = ps.line;
+                self.follow(ps.piece, ps.motion.s_mm);
+                Some(PlannedItem::Sample(self.emit()))
+            }
+        }
+    }
+
+    /// A sample at the current position now (the machine held at rest).
+    pub fn rest_sample(&mut self) -> Sample<D> {
+        self.emit()
+    }
+
+    fn emit(&mut self) -> Sample<D> {
+        let index = self.next_index;
+        self.next_index += 1;
+        Sample { index, t_s: index as f64 * self.period_s, position: self.position, line: self.line }
+    }
+
+    /// Moves the tool to arc length `s` of the program, on piece `piece`.
+    fn follow(&mut self, piece: u64, s: f64) {
+        // Leave pieces behind (to their exact end) until on `piece`.
+        loop {
+            let on = self.state.is_some() && self.piece == piece;
+            if on {
+                break;
+            }
+            if let Some(state) = self.state.as_mut()
+                && let Some(p) = self.planner.piece(self.piece)
+                && self.piece < piece
+            {
+                state.u = p.u1;
+                self.position = p.end;
+                self.s_actual = p.s1_mm();
+                self.piece += 1;
+                self.state = None;
+                continue;
+            }
+            let Some(p) = self.planner.piece(piece) else { return };
+            // First piece, or the next one.
+            if self.state.is_none() && self.piece <= piece {
+                if self.piece < piece && self.planner.piece(self.piece).is_some() {
+                    self.piece += 1;
+                    continue;
+                }
+                self.piece = piece;
+                self.state = Some(State::at_start(p));
+                self.s_actual = p.s0_mm;
+                self.position = p.start;
+                break;
+            }
+            return;
+        }
+        let Some(p) = self.planner.piece(piece) else { return };
+        let Some(state) = self.state.as_mut() else { return };
+        if s >= p.s1_mm() {
+            self.s_actual = p.s1_mm();
+            state.u = p.u1;
+            state.point = p.end;
+            self.position = p.end;
+            return;
+        }
+        let ds = s - self.s_actual;
+        if ds <= 0.0 {
+            return;
+        }
+        let u_from = state.u;
+        self.interp.advance(p, state, ds);
+        let u_to = state.u;
+        self.s_actual += kerf_geom::quad::gauss16(
+            &mut |u| p.geometry.derivs::<2>(u, &mut self.cursor)[1].norm(),
+            u_from,
+            u_to,
+        );
+        self.position = state.point;
+    }
+}
