@@ -15,9 +15,13 @@
 //! its span search there instead of bisecting the whole knot vector.
 //!
 //! Modules:
-//! - [`nurbs`]: rational B-splines of degree 1 to 7 (Piegl & Tiller A2.1 span
-//!   search, A2.3 basis derivatives, A4.2 rational derivatives), the validated
-//!   constructor and its errors, arc length, bounding box.
+//! - [`nurbs`]: rational B-splines of degree 1 to 7, the validated
+//!   constructor and its errors, arc length, bounding box. Piegl & Tiller A2.1
+//!   finds the span (from the cursor's hint); A2.3 gives the basis function
+//!   derivatives, from which the constructor builds each span's Taylor
+//!   coefficients of the homogeneous curve; an evaluation is Horner's rule on
+//!   those and A4.2's quotient rule (`Nurbs::derivs_by_basis` evaluates A2.3 +
+//!   A4.2 directly, the reference the fast path is tested against).
 //! - [`line`]: straight segments over all axes.
 //! - [`arc`]: circular and helical arcs (plane axes turn, every other axis
 //!   moves linearly), with a radius that may change linearly from start to end.
