@@ -22,7 +22,7 @@
 //!   coefficients of the homogeneous curve; an evaluation is Horner's rule on
 //!   those and A4.2's quotient rule (`Nurbs::derivs_by_basis` evaluates A2.3 +
 //!   A4.2 directly, the reference the fast path is tested against).
-//! - [`line`]: straight segments over all axes.
+//! - [`line`](mod@line): straight segments over all axes.
 //! - [`arc`]: circular and helical arcs (plane axes turn, every other axis
 //!   moves linearly), with a radius that may change linearly from start to end.
 //! - [`geometry`]: the [`Geometry`] enum.

@@ -310,7 +310,7 @@ const BINOMIAL: [[f64; 4]; 4] = [
 
 /// Sub-intervals per knot span and coordinate searched for sign changes of the
 /// derivative in [`Nurbs::bounding_box`], per unit of degree.
-const BOX_SAMPLES_PER_DEGREE: usize = 8;
+pub const BOX_SAMPLES_PER_DEGREE: usize = 8;
 
 impl<const D: usize> Nurbs<D> {
     /// The knot span `k` (`knots[k] <= u < knots[k + 1]`, `degree <= k < n`)
