@@ -449,6 +449,17 @@ impl Interpreter {
         self.nurbs.is_some()
     }
 
+    /// Tells the interpreter the machine is now at `position` (after a jog,
+    /// homing or a stop that did not reach the programmed end), keeping every
+    /// other modal setting. An open NURBS definition is dropped: its start is
+    /// no longer where the tool is.
+    pub fn set_position(&mut self, position: Position) {
+        self.state.position = position;
+        if self.nurbs.take().is_some() {
+            self.state.motion = Motion::None;
+        }
+    }
+
     /// Warnings of the blocks accepted since the last call.
     pub fn take_warnings(&mut self) -> std::vec::Drain<'_, Warning> {
         self.warnings.drain(..)
