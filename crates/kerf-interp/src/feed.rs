@@ -11,13 +11,13 @@
 //! `reached_end == true`. Dwells and zero-length moves do not reach the feed
 //! source.
 
-use kerf_geom::Path;
+use kerf_geom::{Path, Point};
 
 use crate::{Motion, State};
 
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepReport {
+pub struct StepReport<const D: usize> {
     /// Parameters before and after the step.
     pub u_from: f64,
     pub u_to: f64,
@@ -25,15 +25,24 @@ pub struct StepReport {
     /// for, except for the last, partial step of a segment and for the
     /// approximation error of the Taylor interpolators).
     pub chord_mm: f64,
-    /// Arc length of the path travelled, mm, estimated from the chord and the
-    /// tangents at both ends ([`crate::sampler::arc_from_chord`]: a few flops;
-    /// on the thesis curve at 0.4 mm per step within 4.9e-8 mm of the true arc,
-    /// and within 1.2e-6 mm over the whole 1264 mm).
-    /// For the exact arc length call `motion.path.arc_length(u_from, u_to)`
-    /// (adaptive quadrature: some 50 evaluations).
-    pub arc_mm: f64,
+    /// C'(u) at both ends of the step (for [`StepReport::arc_mm`]).
+    pub d1_from: Point<D>,
+    pub d1_to: Point<D>,
     /// The step ended on the segment's end point.
     pub reached_end: bool,
+}
+
+impl<const D: usize> StepReport<D> {
+    /// Arc length of the path travelled, mm, estimated from the chord and the
+    /// tangents at both ends ([`crate::sampler::arc_from_chord`]: a few flops
+    /// and an atan2, computed only when asked; on the thesis curve at 0.4 mm
+    /// per step within 4.9e-8 mm of the true arc, and within 1.2e-6 mm over
+    /// the whole 1264 mm). For the exact arc length call
+    /// `motion.path.arc_length(u_from, u_to)` (adaptive quadrature: some 50
+    /// evaluations).
+    pub fn arc_mm(&self) -> f64 {
+        crate::sampler::arc_from_chord(self.chord_mm, &self.d1_from, &self.d1_to)
+    }
 }
 
 /// Gives the step length L = V·Ts of every sample; may change it every step.
@@ -44,7 +53,7 @@ pub trait FeedSource<const D: usize> {
     /// that is not positive holds the position for one period.
     fn step_mm(&mut self, motion: &Motion<D>, at: &State<D>) -> f64;
     /// What the step asked for by the last `step_mm` did.
-    fn advanced(&mut self, motion: &Motion<D>, report: &StepReport);
+    fn advanced(&mut self, motion: &Motion<D>, report: &StepReport<D>);
 }
 
 /// The thesis' setting: every segment at its own feed from its first sample
@@ -81,7 +90,7 @@ impl<const D: usize> FeedSource<D> for ConstantFeed {
     fn step_mm(&mut self, _motion: &Motion<D>, _at: &State<D>) -> f64 {
         self.step_mm
     }
-    fn advanced(&mut self, _motion: &Motion<D>, report: &StepReport) {
+    fn advanced(&mut self, _motion: &Motion<D>, report: &StepReport<D>) {
         self.travelled_mm += report.chord_mm;
     }
 }

@@ -113,7 +113,8 @@ where
             u_from,
             u_to: cur.state.u,
             chord_mm,
-            arc_mm: arc_from_chord(chord_mm, &tangent_from, &cur.state.d1),
+            d1_from: tangent_from,
+            d1_to: cur.state.d1,
             reached_end,
         };
         self.feed.advanced(&cur.motion, &report);

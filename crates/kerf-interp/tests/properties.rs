@@ -43,7 +43,7 @@ fn kinds() -> impl Strategy<Value = Kind> {
 struct Varying {
     steps: Vec<f64>,
     i: usize,
-    reports: Vec<StepReport>,
+    reports: Vec<StepReport<3>>,
 }
 
 impl FeedSource<3> for Varying {
@@ -52,7 +52,7 @@ impl FeedSource<3> for Varying {
         self.i += 1;
         self.steps[self.i % self.steps.len()]
     }
-    fn advanced(&mut self, _motion: &Motion<3>, report: &StepReport) {
+    fn advanced(&mut self, _motion: &Motion<3>, report: &StepReport<3>) {
         self.reports.push(*report);
     }
 }
@@ -342,7 +342,7 @@ fn a_cusp_at_the_start_is_crossed() {
 /// Records every step report.
 struct Recorder {
     step_mm: f64,
-    reports: Vec<StepReport>,
+    reports: Vec<StepReport<3>>,
 }
 
 impl FeedSource<3> for Recorder {
@@ -350,7 +350,7 @@ impl FeedSource<3> for Recorder {
     fn step_mm(&mut self, _motion: &Motion<3>, _at: &State<3>) -> f64 {
         self.step_mm
     }
-    fn advanced(&mut self, _motion: &Motion<3>, report: &StepReport) {
+    fn advanced(&mut self, _motion: &Motion<3>, report: &StepReport<3>) {
         self.reports.push(*report);
     }
 }
@@ -397,9 +397,9 @@ fn step_arc_estimate_tracks_the_true_arc_length() {
     let (mut worst, mut sum) = (0.0f64, 0.0);
     for r in reports {
         let exact = path.arc_length(r.u_from, r.u_to);
-        worst = worst.max((r.arc_mm - exact).abs());
-        sum += r.arc_mm;
-        assert!(r.arc_mm >= r.chord_mm);
+        worst = worst.max((r.arc_mm() - exact).abs());
+        sum += r.arc_mm();
+        assert!(r.arc_mm() >= r.chord_mm);
     }
     // 4.9e-8 mm at worst (where the curvature changes fastest), 1.2e-6 mm
     // over the 1264 mm.
