@@ -22,7 +22,10 @@ use crate::{InterpError, Interpolator, MoveConverter, Sample, SegmentKind, State
 pub enum PlannedItem<const D: usize> {
     Sample(Sample<D>),
     /// A non-motion action reached, with the machine at rest; takes no time.
-    Action { line: u32, action: Action },
+    Action {
+        line: u32,
+        action: Action,
+    },
 }
 
 /// Moves in, samples out, through the planner. See the module comment.
@@ -47,7 +50,9 @@ pub struct PlannedSampler<const D: usize, T> {
 impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
     /// A sampler at rest at `start`, planning with the machine `config`.
     pub fn new(config: &Config, start: Point<D>, interp: T) -> Result<Self, InterpError> {
-        let limits = Limits::<D>::from_config(config).map_err(|_| InterpError::Axes { found: config.axes.len() })?;
+        let limits = Limits::<D>::from_config(config).map_err(|_| InterpError::Axes {
+            found: config.axes.len(),
+        })?;
         Ok(Self {
             planner: Planner::new(limits),
             converter: MoveConverter::from_config(config)?,
@@ -93,9 +98,13 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
         let line = mv.line;
         let tolerance = match &mv.kind {
             MoveKind::Rapid(_) => Some(self.corner_tolerance_mm),
-            MoveKind::Line { path, .. } | MoveKind::Arc { path, .. } | MoveKind::Nurbs { path, .. } => match path {
+            MoveKind::Line { path, .. }
+            | MoveKind::Arc { path, .. }
+            | MoveKind::Nurbs { path, .. } => match path {
                 PathControl::ExactStop => None,
-                PathControl::Blend { tolerance_mm } => Some(tolerance_mm.unwrap_or(self.corner_tolerance_mm)),
+                PathControl::Blend { tolerance_mm } => {
+                    Some(tolerance_mm.unwrap_or(self.corner_tolerance_mm))
+                }
             },
             MoveKind::Spindle(s) => {
                 let rpm = match *s {
@@ -107,15 +116,27 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
                 return Ok(());
             }
             MoveKind::Coolant { mist, flood } => {
-                self.planner.push_action(line, Action::Coolant { mist: *mist, flood: *flood });
+                self.planner.push_action(
+                    line,
+                    Action::Coolant {
+                        mist: *mist,
+                        flood: *flood,
+                    },
+                );
                 return Ok(());
             }
             MoveKind::ToolChange { tool } => {
-                self.planner.push_action(line, Action::ToolChange { tool: *tool });
+                self.planner
+                    .push_action(line, Action::ToolChange { tool: *tool });
                 return Ok(());
             }
             MoveKind::Pause { optional } => {
-                self.planner.push_action(line, Action::Pause { optional: *optional });
+                self.planner.push_action(
+                    line,
+                    Action::Pause {
+                        optional: *optional,
+                    },
+                );
                 return Ok(());
             }
             MoveKind::End => {
@@ -134,8 +155,16 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
                 SegmentKind::Motion(m) => {
                     let feed_mm_s = if m.rapid { f64::INFINITY } else { m.feed_mm_s };
                     self.planner
-                        .push(PlanMove { line, geometry: m.path, feed_mm_s, blend_tolerance_mm: tolerance })
-                        .map_err(|e| InterpError::Plan { line, message: e.to_string() })
+                        .push(PlanMove {
+                            line,
+                            geometry: m.path,
+                            feed_mm_s,
+                            blend_tolerance_mm: tolerance,
+                        })
+                        .map_err(|e| InterpError::Plan {
+                            line,
+                            message: e.to_string(),
+                        })
                 }
             },
         }
@@ -174,45 +203,32 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
     fn emit(&mut self) -> Sample<D> {
         let index = self.next_index;
         self.next_index += 1;
-        Sample { index, t_s: index as f64 * self.period_s, position: self.position, line: self.line }
+        Sample {
+            index,
+            t_s: index as f64 * self.period_s,
+            position: self.position,
+            line: self.line,
+        }
     }
 
-    /// Moves the tool to arc length `s` of the program, on piece `piece`.
+    /// Moves the tool to arc length `s` of the program, on piece `piece`
+    /// (pieces are numbered consecutively; the ones passed over ended exactly
+    /// where the next begins).
     fn follow(&mut self, piece: u64, s: f64) {
-        // Leave pieces behind (to their exact end) until on `piece`.
-        loop {
-            let on = self.state.is_some() && self.piece == piece;
-            if on {
-                break;
-            }
-            if let Some(state) = self.state.as_mut()
-                && let Some(p) = self.planner.piece(self.piece)
-                && self.piece < piece
-            {
-                state.u = p.u1;
-                self.position = p.end;
-                self.s_actual = p.s1_mm();
-                self.piece += 1;
-                self.state = None;
-                continue;
-            }
-            let Some(p) = self.planner.piece(piece) else { return };
-            // First piece, or the next one.
-            if self.state.is_none() && self.piece <= piece {
-                if self.piece < piece && self.planner.piece(self.piece).is_some() {
-                    self.piece += 1;
-                    continue;
-                }
-                self.piece = piece;
-                self.state = Some(State::at_start(p));
-                self.s_actual = p.s0_mm;
-                self.position = p.start;
-                break;
-            }
-            return;
+        if self.state.is_none() || self.piece != piece {
+            let Some(p) = self.planner.piece(piece) else {
+                return;
+            };
+            self.piece = piece;
+            self.state = Some(State::at_start(p));
+            self.s_actual = p.s0_mm;
         }
-        let Some(p) = self.planner.piece(piece) else { return };
-        let Some(state) = self.state.as_mut() else { return };
+        let Some(p) = self.planner.piece(piece) else {
+            return;
+        };
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
         if s >= p.s1_mm() {
             self.s_actual = p.s1_mm();
             state.u = p.u1;

@@ -46,15 +46,14 @@ pub fn derivs<const D: usize>(p: &[Point<D>; 6], t: f64) -> [Point<D>; 4] {
     out
 }
 
-/// Most nodes per blend.
+/// Nodes per blend.
 pub const NODES: usize = 9;
 
-/// Parameters of a blend's nodes: every 1/8, or every 1/4 for corners of up to
-/// 30 degrees (the curvature of the symmetric blend of two lines peaks at
-/// t = 1/2; the tangent turns at most an eighth, or a quarter, of the corner
-/// between neighbours).
-const FINE: [f64; 9] = [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0];
-const COARSE: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+/// Parameters of a blend's nodes, every 1/8: the curvature of the symmetric
+/// blend of two lines peaks at t = 1/2, the magnitude of its derivative near
+/// t = 0.37 and 0.63 (see [`peaks`]); the tangent turns an eighth of the corner
+/// or less between neighbours.
+const NODE_T: [f64; NODES] = [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0];
 
 /// 8-point Gauss-Legendre on [-1, 1] (positive half).
 const GL8: [(f64, f64); 4] = [
@@ -63,13 +62,6 @@ const GL8: [(f64, f64); 4] = [
     (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
     (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
 ];
-
-/// Bernstein polynomials of degree 4 at the 8 Gauss-Legendre points of every
-/// interval of both node grids, computed once.
-struct Tables {
-    coarse: Vec<[f64; 5]>,
-    fine: Vec<[f64; 5]>,
-}
 
 fn b4(t: f64) -> [f64; 5] {
     let s = 1.0 - t;
@@ -83,80 +75,69 @@ fn b4(t: f64) -> [f64; 5] {
     ]
 }
 
-fn tables() -> &'static Tables {
-    static T: std::sync::OnceLock<Tables> = std::sync::OnceLock::new();
+/// Degree-4 Bernstein polynomials at the 8 Gauss-Legendre points of every
+/// interval between nodes, computed once.
+fn table() -> &'static [[f64; 5]] {
+    static T: std::sync::OnceLock<Vec<[f64; 5]>> = std::sync::OnceLock::new();
     T.get_or_init(|| {
-        let grid = |ts: &[f64]| {
-            let mut out = Vec::new();
-            for w in ts.windows(2) {
-                let (mid, half) = (0.5 * (w[0] + w[1]), 0.5 * (w[1] - w[0]));
-                for &(x, _) in &GL8 {
-                    out.push(b4(mid - half * x));
-                    out.push(b4(mid + half * x));
-                }
+        let mut out = Vec::new();
+        for w in NODE_T.windows(2) {
+            let (mid, half) = (0.5 * (w[0] + w[1]), 0.5 * (w[1] - w[0]));
+            for &(x, _) in &GL8 {
+                out.push(b4(mid - half * x));
+                out.push(b4(mid + half * x));
             }
-            out
-        };
-        Tables {
-            coarse: grid(&COARSE),
-            fine: grid(&FINE),
         }
+        out
     })
 }
 
-/// The blend's nodes: the differential geometry at each node parameter and the
-/// arc length from t = 0 to it (8-point Gauss-Legendre on every interval: the
-/// speed of a quintic is smooth and this agrees with adaptive quadrature to
-/// about 1e-15). Returns how many of the arrays' entries are used; the last
-/// used length is the blend's.
-pub fn nodes<const D: usize>(p: &[Point<D>; 6]) -> ([Geometric<D>; NODES], [f64; NODES], usize) {
-    let d1: [Point<D>; 5] = std::array::from_fn(|k| (p[k + 1] - p[k]) * 5.0);
-    let (t0, t1) = (d1[0].normalize(), d1[4].normalize());
-    let turn = t0.dot(&t1).clamp(-1.0, 1.0).acos();
-    let coarse = turn <= 30f64.to_radians();
-    let (ts, table): (&[f64], &[[f64; 5]]) = if coarse {
-        (&COARSE, &tables().coarse)
-    } else {
-        (&FINE, &tables().fine)
-    };
-    let n = ts.len();
-    let mut geo = [Geometric::from_derivatives(&derivs(p, 0.0)); NODES];
-    let mut s = [0.0; NODES];
-    for i in 1..n {
-        geo[i] = Geometric::from_derivatives(&derivs(p, ts[i]));
-        let half = 0.5 * (ts[i] - ts[i - 1]);
-        let mut sum = 0.0;
-        for (q, &(_, w)) in GL8.iter().enumerate() {
-            let row = 8 * (i - 1) + 2 * q;
-            sum += w * (speed(&d1, &table[row]) + speed(&d1, &table[row + 1]));
-        }
-        s[i] = s[i - 1] + sum * half;
+/// Arc length of the interval between nodes `i - 1` and `i` (8-point
+/// Gauss-Legendre: the speed of a quintic is smooth and this agrees with
+/// adaptive quadrature to about 1e-15).
+fn interval_length<const D: usize>(d1: &[Point<D>; 5], i: usize) -> f64 {
+    let table = table();
+    let half = 0.5 * (NODE_T[i] - NODE_T[i - 1]);
+    let mut sum = 0.0;
+    for (q, &(_, w)) in GL8.iter().enumerate() {
+        let row = 8 * (i - 1) + 2 * q;
+        sum += w * (speed(d1, &table[row]) + speed(d1, &table[row + 1]));
     }
-    (geo, s, n)
+    sum * half
 }
 
-/// The blend's length, measured as [`nodes`] measures it (without the nodes'
-/// geometry).
+/// The blend's nodes: the differential geometry at each node parameter and the
+/// arc length from t = 0 to it, the last being the blend's length.
+pub fn nodes<const D: usize>(p: &[Point<D>; 6]) -> ([Geometric<D>; NODES], [f64; NODES]) {
+    let d1: [Point<D>; 5] = std::array::from_fn(|k| (p[k + 1] - p[k]) * 5.0);
+    let geo = std::array::from_fn(|i| Geometric::from_derivatives(&derivs(p, NODE_T[i])));
+    let mut s = [0.0; NODES];
+    for i in 1..NODES {
+        s[i] = s[i - 1] + interval_length(&d1, i);
+    }
+    (geo, s)
+}
+
+/// The blend's length, measured as [`nodes`] measures it.
 pub fn length<const D: usize>(p: &[Point<D>; 6]) -> f64 {
     let d1: [Point<D>; 5] = std::array::from_fn(|k| (p[k + 1] - p[k]) * 5.0);
-    let (t0, t1) = (d1[0].normalize(), d1[4].normalize());
-    let coarse = t0.dot(&t1).clamp(-1.0, 1.0).acos() <= 30f64.to_radians();
-    let (ts, table): (&[f64], &[[f64; 5]]) = if coarse {
-        (&COARSE, &tables().coarse)
-    } else {
-        (&FINE, &tables().fine)
-    };
-    let mut total = 0.0;
-    for i in 1..ts.len() {
-        let half = 0.5 * (ts[i] - ts[i - 1]);
-        let mut sum = 0.0;
-        for (q, &(_, w)) in GL8.iter().enumerate() {
-            let row = 8 * (i - 1) + 2 * q;
-            sum += w * (speed(&d1, &table[row]) + speed(&d1, &table[row + 1]));
-        }
-        total += sum * half;
+    (1..NODES).map(|i| interval_length(&d1, i)).sum()
+}
+
+/// The largest curvature and the largest magnitude of the curvature's
+/// arc-length derivative along the blend, from 65 evaluations (the speed
+/// limit of a blend uses these, so a peak between its nodes is never missed).
+pub fn peaks<const D: usize>(p: &[Point<D>; 6]) -> (f64, f64) {
+    let mut kappa = 0.0f64;
+    let mut rate = 0.0f64;
+    for i in 0..=64 {
+        let g = Geometric::from_derivatives(&derivs(p, i as f64 / 64.0));
+        kappa = kappa.max(g.curvature.norm());
+        rate = rate.max(g.curvature_rate.norm());
     }
-    total
+    // Between two of 65 evaluations of these smooth profiles a peak rises by
+    // well under 1%.
+    (kappa * 1.01, rate * 1.01)
 }
 
 /// |B'| from the scaled differences 5 (P_{k+1} - P_k) and degree-4 Bernstein values.

@@ -60,7 +60,8 @@ pub fn join<const D: usize>(
     if angle > 0.95 * std::f64::consts::PI {
         return Join::Stop;
     }
-    let per_d = line_deviation_per_trim(angle);
+    let shape = line_shape(angle);
+    let per_d = shape.deviation_per_trim;
     let mut trim = (tol / per_d).min(max_trim_a).min(max_trim_b);
     let lines = matches!(a.geometry, Geometry::Line(_)) && matches!(b.geometry, Geometry::Line(_));
     for _ in 0..12 {
@@ -83,8 +84,23 @@ pub fn join<const D: usize>(
             let mut piece =
                 Piece::whole(Geometry::Nurbs(blend), b.line, a.feed_mm_s.min(b.feed_mm_s));
             piece.kind = PieceKind::Blend;
+            piece.seq = a.seq;
             piece.start = ea.end;
             piece.end = eb.start;
+            piece.peaks = Some(if lines {
+                (
+                    shape.curvature_times_trim / trim,
+                    shape.rate_times_trim2 / (trim * trim),
+                )
+            } else {
+                match <&[Point<D>; 6]>::try_from(match &piece.geometry {
+                    Geometry::Nurbs(n) => n.points(),
+                    _ => &[],
+                }) {
+                    Ok(p) => crate::bezier::peaks(p),
+                    Err(_) => (f64::INFINITY, f64::INFINITY),
+                }
+            });
             return Join::Blend {
                 trim_mm: trim,
                 blend: Box::new(piece),
@@ -175,26 +191,44 @@ fn point_segment<const D: usize>(p: &Point<D>, a: &Point<D>, b: &Point<D>) -> f6
 
 const TABLE_N: usize = 512;
 
-/// Largest distance between the blend of two lines meeting at turning angle
-/// `angle` and the two lines, per mm of trim (from a table, interpolated, with
-/// 1% added for the interpolation).
-pub fn line_deviation_per_trim(angle: f64) -> f64 {
-    static TABLE: OnceLock<Vec<f64>> = OnceLock::new();
+/// The blend of two lines meeting at a turning angle, per mm of trim: its
+/// largest distance to the two lines, its largest curvature (times the trim)
+/// and the largest magnitude of the curvature's derivative (times the trim
+/// squared). The blend is the same shape at every scale, so one table serves
+/// every corner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineShape {
+    pub deviation_per_trim: f64,
+    pub curvature_times_trim: f64,
+    pub rate_times_trim2: f64,
+}
+
+/// [`LineShape`] at `angle` (interpolated in a table of 513 angles, the larger
+/// neighbour taken and 1% added for the interpolation).
+pub fn line_shape(angle: f64) -> LineShape {
+    static TABLE: OnceLock<Vec<LineShape>> = OnceLock::new();
     let table = TABLE.get_or_init(|| {
         (0..=TABLE_N)
-            .map(|i| unit_line_deviation(std::f64::consts::PI * i as f64 / TABLE_N as f64))
+            .map(|i| unit_line_shape(std::f64::consts::PI * i as f64 / TABLE_N as f64))
             .collect()
     });
     let x = (angle / std::f64::consts::PI).clamp(0.0, 1.0) * TABLE_N as f64;
     let i = (x.floor() as usize).min(TABLE_N - 1);
-    let f = x - i as f64;
-    let v = table[i] * (1.0 - f) + table[i + 1] * f;
-    (v.max(table[i]).max(table[i + 1]) * 1.01).max(1e-12)
+    let (a, b) = (table[i], table[i + 1]);
+    LineShape {
+        deviation_per_trim: (a.deviation_per_trim.max(b.deviation_per_trim) * 1.01).max(1e-12),
+        curvature_times_trim: a.curvature_times_trim.max(b.curvature_times_trim) * 1.01,
+        rate_times_trim2: a.rate_times_trim2.max(b.rate_times_trim2) * 1.01,
+    }
 }
 
 /// The deviation of the unit-trim blend between two lines at turning angle
 /// `angle` (exact up to the sampling of the blend, which is dense).
-fn unit_line_deviation(angle: f64) -> f64 {
+pub fn line_deviation_per_trim(angle: f64) -> f64 {
+    line_shape(angle).deviation_per_trim
+}
+
+fn unit_line_shape(angle: f64) -> LineShape {
     type P2 = Point<2>;
     let u1 = P2::new(1.0, 0.0);
     let u2 = P2::new(angle.cos(), angle.sin());
@@ -208,7 +242,12 @@ fn unit_line_deviation(angle: f64) -> f64 {
         let d = point_segment(&p, &far_a, &corner).min(point_segment(&p, &corner, &far_b));
         worst = worst.max(d);
     }
-    worst
+    let (kappa, rate) = crate::bezier::peaks(&pts);
+    LineShape {
+        deviation_per_trim: worst,
+        curvature_times_trim: kappa,
+        rate_times_trim2: rate,
+    }
 }
 
 #[cfg(test)]

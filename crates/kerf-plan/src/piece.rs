@@ -28,12 +28,18 @@ pub struct Piece<const D: usize> {
     pub length_mm: f64,
     /// Source line (for a blend: the line of the move it leads into).
     pub line: u32,
+    /// Sequence number of the move the piece belongs to (for a blend: of the
+    /// move it leads out of), counted from 0 in the order moves were pushed.
+    pub seq: u64,
     pub kind: PieceKind,
     /// Programmed feed, mm/s (infinite for rapids: only the axis limits apply).
     pub feed_mm_s: f64,
     /// The exact start and end points: the programmed ones where untrimmed.
     pub start: Point<D>,
     pub end: Point<D>,
+    /// For a blend: its largest curvature and largest |dK/ds|, which cap the
+    /// speed at all its nodes (a peak between nodes is never missed).
+    pub peaks: Option<(f64, f64)>,
 }
 
 impl<const D: usize> Piece<D> {
@@ -50,10 +56,12 @@ impl<const D: usize> Piece<D> {
             s0_mm: 0.0,
             length_mm,
             line,
+            seq: 0,
             kind: PieceKind::Move,
             feed_mm_s,
             start,
             end,
+            peaks: None,
         }
     }
 
@@ -146,15 +154,25 @@ impl<const D: usize> Piece<D> {
             && let Geometry::Nurbs(n) = &self.geometry
             && let Ok(p) = <&[Point<D>; 6]>::try_from(n.points())
         {
-            let (geo, s, n) = crate::bezier::nodes(p);
-            let total = s[n - 1];
+            let (geo, s) = crate::bezier::nodes(p);
+            let total = s[crate::bezier::NODES - 1];
             let scale = if total > 0.0 {
                 self.length_mm / total
             } else {
                 1.0
             };
-            for (g, s) in geo[..n].iter().zip(s) {
-                out.push(self.node(self.s0_mm + s * scale, g, limits));
+            let cap = self
+                .peaks
+                .map(|(k, r)| crate::speed::peak_speed_limit(k, r, limits));
+            for (g, s) in geo.iter().zip(s) {
+                let mut node = self.node(self.s0_mm + s * scale, g, limits);
+                if let Some((v, limit)) = cap
+                    && v < node.v_limit_mm_s
+                {
+                    node.v_limit_mm_s = v;
+                    node.limit = limit;
+                }
+                out.push(node);
             }
             if let Some(last) = out.last_mut() {
                 last.s_mm = self.s1_mm();
@@ -378,6 +396,33 @@ impl<const D: usize> Piece<D> {
                 out.insert(idx, l);
             }
         }
+    }
+}
+
+/// A piece is a path: its geometry restricted to `u0..u1`, starting and ending
+/// exactly on its start and end points (the programmed ones where untrimmed).
+impl<const D: usize> Path<D> for Piece<D> {
+    fn domain(&self) -> (f64, f64) {
+        (self.u0, self.u1)
+    }
+    #[inline]
+    fn derivs<const N: usize>(&self, u: f64, cursor: &mut Cursor) -> [Point<D>; N] {
+        self.geometry.derivs::<N>(u, cursor)
+    }
+    fn start(&self) -> Point<D> {
+        self.start
+    }
+    fn end(&self) -> Point<D> {
+        self.end
+    }
+    fn arc_length(&self, u0: f64, u1: f64) -> f64 {
+        self.geometry.arc_length(u0, u1)
+    }
+    fn length(&self) -> f64 {
+        self.length_mm
+    }
+    fn bounding_box(&self) -> kerf_geom::Aabb<D> {
+        self.geometry.bounding_box()
     }
 }
 

@@ -124,6 +124,8 @@ pub struct Planner<const D: usize> {
     pending: Option<Pending<D>>,
     /// Arc length where committed motion ends, mm.
     s_end: f64,
+    /// Sequence number the next pushed move gets.
+    next_seq: u64,
     /// Actions waiting for the machine to reach their arc length at rest.
     actions: VecDeque<(f64, u32, Action)>,
     /// Periods of dwell left to hold.
@@ -145,6 +147,7 @@ impl<const D: usize> Planner<D> {
             piece_at: 0,
             pending: None,
             s_end: 0.0,
+            next_seq: 0,
             actions: VecDeque::new(),
             dwell_periods: 0,
             nodes: Vec::new(),
@@ -223,12 +226,16 @@ impl<const D: usize> Planner<D> {
                 feed_mm_s: mv.feed_mm_s,
             });
         }
+        let seq = self.next_seq;
+        self.next_seq += 1;
         if !(mv.geometry.length() > 0.0) {
             return Ok(());
         }
+        let mut piece = Piece::whole(mv.geometry, mv.line, mv.feed_mm_s);
+        piece.seq = seq;
         let mut next = Pending {
-            original_mm: mv.geometry.length(),
-            piece: Piece::whole(mv.geometry, mv.line, mv.feed_mm_s),
+            original_mm: piece.length_mm,
+            piece,
             tolerance_mm: mv.blend_tolerance_mm,
             start_cap: f64::INFINITY,
             start_stop: false,
@@ -310,10 +317,19 @@ impl<const D: usize> Planner<D> {
         Ok(())
     }
 
-    /// Adds an action: the path stops where it stands.
-    pub fn push_action(&mut self, line: u32, action: Action) {
+    /// Adds an action: the path stops where it stands. Returns the action's
+    /// sequence number (moves and actions share one count).
+    pub fn push_action(&mut self, line: u32, action: Action) -> u64 {
         self.flush();
+        let seq = self.next_seq;
+        self.next_seq += 1;
         self.actions.push_back((self.s_end, line, action));
+        seq
+    }
+
+    /// Sequence number the next move or action will get.
+    pub fn next_seq(&self) -> u64 {
+        self.next_seq
     }
 
     /// Commits the pending motion: the machine comes to rest at its end unless
@@ -330,23 +346,28 @@ impl<const D: usize> Planner<D> {
         piece.s0_mm = self.s_end;
         self.nodes.clear();
         piece.nodes(&self.limits, &mut self.nodes);
-        if let Some(first) = self.nodes.first_mut() {
-            if p.start_stop {
-                first.v_limit_mm_s = 0.0;
-                first.limit = Limit::Corner;
-            } else if p.start_cap < first.v_limit_mm_s {
-                first.v_limit_mm_s = p.start_cap;
-                first.limit = Limit::Corner;
-            }
+        // A stop or a speed cap at a piece's end holds at that point only: it
+        // goes on a node of its own at the same arc length, so the speed limits
+        // of the piece's inside stay those of its geometry.
+        let point_limit = |n: &Node<D>, v: f64| {
+            let mut c = n.clone();
+            c.v_limit_mm_s = v;
+            c.limit = Limit::Corner;
+            c
+        };
+        let start_limit = if p.start_stop { 0.0 } else { p.start_cap };
+        if let Some(first) = self.nodes.first()
+            && start_limit < first.v_limit_mm_s
+        {
+            let c = point_limit(first, start_limit);
+            self.nodes.insert(0, c);
         }
-        if let Some(last) = self.nodes.last_mut() {
-            if end_stop {
-                last.v_limit_mm_s = 0.0;
-                last.limit = Limit::Corner;
-            } else if end_cap < last.v_limit_mm_s {
-                last.v_limit_mm_s = end_cap;
-                last.limit = Limit::Corner;
-            }
+        let end_limit = if end_stop { 0.0 } else { end_cap };
+        if let Some(last) = self.nodes.last()
+            && end_limit < last.v_limit_mm_s
+        {
+            let c = point_limit(last, end_limit);
+            self.nodes.push(c);
         }
         self.s_end = piece.s1_mm();
         self.pieces.push_back(piece);

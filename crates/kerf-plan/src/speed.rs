@@ -59,6 +59,32 @@ pub fn speed_limit<const D: usize>(
     (v, limit)
 }
 
+/// Highest speed on a stretch whose largest curvature is `kappa` and largest
+/// |dK/ds| is `rate`, in any direction (the axis with the smallest limit taking
+/// it all): the centripetal, change-of-curvature and chord limits.
+pub fn peak_speed_limit<const D: usize>(kappa: f64, rate: f64, limits: &Limits<D>) -> (f64, Limit) {
+    let sh = limits.shares;
+    let mut v = f64::INFINITY;
+    let mut limit = Limit::Commanded;
+    if kappa > 0.0 {
+        let a = (sh.centripetal * sh.accel_envelope * limits.min_accel() / kappa).sqrt();
+        if a < v {
+            (v, limit) = (a, Limit::Acceleration);
+        }
+        let c = chord_speed(1.0 / kappa, limits.chord_tolerance_mm, limits.period_s);
+        if c < v {
+            (v, limit) = (c, Limit::Chord);
+        }
+    }
+    if rate > 0.0 {
+        let j = (sh.jerk_curvature * limits.min_jerk() / rate).cbrt();
+        if j < v {
+            (v, limit) = (j, Limit::Jerk);
+        }
+    }
+    (v, limit)
+}
+
 /// Highest speed at which one period's chord on a circle of radius `rho`
 /// stays within `tol` of the arc: v <= (2/Ts) sqrt(2 rho tol - tol²).
 pub fn chord_speed(rho: f64, tol: f64, period_s: f64) -> f64 {

@@ -365,8 +365,8 @@ impl<const D: usize> Window<D> {
                 let x_cap = cap(a) * (1.0 - f) + cap(b) * f;
                 let x_brake =
                     b.envelope_mm_s.powi(2) + 2.0 * a.braking_mm_s2 * (b.s_mm - s).max(0.0);
-                let x_node = a.envelope_mm_s.powi(2).max(b.envelope_mm_s.powi(2));
-                x_cap.min(x_brake).min(x_node).max(0.0).sqrt()
+
+                x_cap.min(x_brake).max(0.0).sqrt()
             }
             Some(b) => a.envelope_mm_s.min(b.envelope_mm_s),
             None => a.envelope_mm_s,

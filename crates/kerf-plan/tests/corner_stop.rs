@@ -1,0 +1,49 @@
+use kerf_geom::{Geometry, Line, Point};
+use kerf_plan::{Limits, Output, PlanMove, Planner};
+type P3 = Point<3>;
+#[test]
+fn an_exact_stop_corner_is_left_again() {
+    let limits = Limits::<3>::uniform(0.001, 200.0, 2000.0, 50_000.0);
+    let mut p = Planner::new(limits);
+    let a = P3::new(0.0, 0.0, 0.0);
+    let b = P3::new(10.0, 0.0, 0.0);
+    let c = P3::new(10.0, 10.0, 0.0);
+    p.push(PlanMove {
+        line: 1,
+        geometry: Geometry::Line(Line::new(a, b)),
+        feed_mm_s: 100.0,
+        blend_tolerance_mm: None,
+    })
+    .unwrap();
+    p.push(PlanMove {
+        line: 2,
+        geometry: Geometry::Line(Line::new(b, c)),
+        feed_mm_s: 100.0,
+        blend_tolerance_mm: None,
+    })
+    .unwrap();
+    p.flush();
+    let mut n = 0;
+    let mut last = 0.0;
+    while let Some(out) = p.next() {
+        if let Output::Sample(s) = out {
+            n += 1;
+            last = s.motion.s_mm;
+            if n > 100_000 {
+                let w = p.window();
+                for node in w.iter() {
+                    eprintln!(
+                        "node s={} v_limit={} env={} brk={} t={:?}",
+                        node.s_mm,
+                        node.v_limit_mm_s,
+                        node.envelope_mm_s,
+                        node.braking_mm_s2,
+                        node.tangent.as_slice()
+                    );
+                }
+                panic!("stuck at {:?} {:?}", s.motion, p.generator().stats());
+            }
+        }
+    }
+    assert_eq!(last, 20.0);
+}
