@@ -177,12 +177,12 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
 
     /// The next item; `None` when at rest with nothing ahead (the program is
     /// done, a hold or pause is in effect, or the stream waits for moves).
-    pub fn next(&mut self) -> Option<PlannedItem<D>> {
+    pub fn next_item(&mut self) -> Option<PlannedItem<D>> {
         if !self.started {
             self.started = true;
             return Some(PlannedItem::Sample(self.emit()));
         }
-        match self.planner.next()? {
+        match self.planner.next_output()? {
             Output::Action { line, action } => {
                 self.line = line;
                 Some(PlannedItem::Action { line, action })

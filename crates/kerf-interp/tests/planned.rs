@@ -63,12 +63,12 @@ fn run(config: &Config, program: Vec<Move>) -> Run {
         s.push(mv).unwrap();
         // Keep the look-ahead bounded, as a streaming caller would.
         while s.planner().pieces_ahead() > config.lookahead_moves {
-            s.next().unwrap();
+            s.next_item().unwrap();
         }
     }
     s.flush();
     let mut points = Vec::new();
-    while let Some(item) = s.next() {
+    while let Some(item) = s.next_item() {
         if let PlannedItem::Sample(sample) = item {
             points.push(sample.position);
         }

@@ -65,7 +65,7 @@ pub fn join<const D: usize>(
     let mut trim = (tol / per_d).min(max_trim_a).min(max_trim_b);
     let lines = matches!(a.geometry, Geometry::Line(_)) && matches!(b.geometry, Geometry::Line(_));
     for _ in 0..12 {
-        if !(trim > 1e-9) {
+        if trim.is_nan() || trim <= 1e-9 {
             return Join::Stop;
         }
         let ea = a.trimmed(0.0, trim);

@@ -21,7 +21,7 @@
 //! to the look-ahead it needs, takes no lock and does no IO.
 
 use crate::limits::Limits;
-use crate::quintic::{Motion, Quintic, shortest_stop};
+use crate::quintic::{Motion, Quintic, shortest_free_stop, shortest_stop};
 use crate::window::{Limit, Window, accel_bounds, jerk_bounds};
 
 /// A committed final approach to a stop.
@@ -207,26 +207,17 @@ impl<const D: usize> Generator<D> {
         let j_pred = predicted_jerk(limits);
         let (a_t, j_t) = self.approach_limits(w, limits, hint, m.s_mm + 1.0);
         // Land when the remaining ramp-out is short.
-        let ramp = if m.a_mm_s2 < 0.0 {
-            -m.a_mm_s2 / j_pred
-        } else {
-            0.0
-        };
-        let ramp_d = m.v_mm_s * ramp + 0.5 * m.a_mm_s2 * ramp * ramp + j_pred * ramp.powi(3) / 6.0;
-        if m.v_mm_s <= 2.0 || m.v_mm_s - m.a_mm_s2.min(0.0).powi(2) / (2.0 * j_pred) <= 1.0 {
-            let d0 = ramp_d.max(m.v_mm_s * ts).max(1e-6);
-            for f in [1.0, 1.3, 1.7, 2.2, 3.0, 4.0, 6.0, 9.0] {
-                if let Some((q, n)) = shortest_stop(m, d0 * f, ts, a_t, j_t, m.v_mm_s) {
-                    self.stats.stops += 1;
-                    self.approach = Some(Approach {
-                        quintic: q,
-                        periods: n,
-                        done: 0,
-                        stop_s_mm: m.s_mm + d0 * f,
-                    });
-                    return self.approach_step(w, hint, ts);
-                }
-            }
+        let slow = m.v_mm_s <= 2.0 || m.v_mm_s - m.a_mm_s2.min(0.0).powi(2) / j_pred <= 1.0;
+        if slow && let Some((q, n)) = shortest_free_stop(m, ts, a_t, j_t) {
+            self.stats.stops += 1;
+            let stop = q.at(n as f64 * ts).s_mm;
+            self.approach = Some(Approach {
+                quintic: q,
+                periods: n,
+                done: 0,
+                stop_s_mm: stop,
+            });
+            return self.approach_step(w, hint, ts);
         }
         let share_a = limits.shares.accel_generator;
         let (jlo, jhi) = self.jerk_interval(w, limits, hint, m);
@@ -245,7 +236,9 @@ impl<const D: usize> Generator<D> {
             if n.v_mm_s < 0.0 {
                 return false;
             }
-            if n.a_mm_s2 < 0.0 && n.v_mm_s < n.a_mm_s2 * n.a_mm_s2 / (2.0 * j_pred) {
+            // Twice the speed the ramp-out needs at j_pred: the landing quintic
+            // then has room within its own jerk.
+            if n.a_mm_s2 < 0.0 && n.v_mm_s < n.a_mm_s2 * n.a_mm_s2 / j_pred {
                 return false;
             }
             let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
@@ -433,9 +426,25 @@ impl<const D: usize> Generator<D> {
         let a_top = m.a_mm_s2.abs() + jhi.abs().max(jlo.abs()) * ts;
         let vp_top = v_top + a_top * a_top / (2.0 * j_pred);
         self.fill_scratch(w, hint, m.s_mm, vp_top, j_pred);
+        // Above the envelope (the override or the feed just dropped): brake
+        // towards it, but no harder than lets the braking ramp out at it.
+        let recovering = m.v_mm_s > w.envelope_at(m.s_mm, hint) * (1.0 + 1e-9) + 1e-9;
         let lower_ok = |me: &Self, n: &Motion| {
             if n.v_mm_s < 0.0 {
                 return false;
+            }
+            // Braking must ramp out (at the jerk the look-ahead assumes) before
+            // the speed reaches zero, or below the envelope when recovering.
+            if n.a_mm_s2 < 0.0 {
+                let after = n.v_mm_s - n.a_mm_s2 * n.a_mm_s2 / (2.0 * j_pred);
+                let floor = if recovering {
+                    w.envelope_at(n.s_mm, hint)
+                } else {
+                    0.0
+                };
+                if after < floor - 1e-12 {
+                    return false;
+                }
             }
             let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
             lo > hi || lo > 0.0 || n.a_mm_s2 >= lo
@@ -584,7 +593,7 @@ impl<const D: usize> Generator<D> {
             let room = v_top * v_top / (2.0 * cap.max(1e-6))
                 + v_top * cap_hi / (2.0 * j_pred)
                 + v_top * 1e-3;
-            if d > room || n.is_stop() && n.envelope_mm_s == 0.0 && d > room {
+            if d > room {
                 break;
             }
             k += 1;
@@ -615,7 +624,7 @@ impl<const D: usize> Generator<D> {
             }
             let a_env = (e_sp * e_sp - e_k * e_k) / (2.0 * d);
             let a_b = (x * j / vp.max(1e-12)).sqrt().min(cap).max(a_env).max(a0);
-            if !(a_b > 0.0) {
+            if a_b.is_nan() || a_b <= 0.0 {
                 return false;
             }
             let need = x / (2.0 * a_b) + vp * (a_b - a0).max(0.0) / (2.0 * j);

@@ -370,7 +370,8 @@ impl<const D: usize> Piece<D> {
             let left = self.geometric(k - eps, &mut cursor);
             let right = self.geometric(k + eps, &mut cursor);
             let dk = (right.curvature - left.curvature).amax();
-            if !(dk > 1e-9 * left.curvature.amax().max(right.curvature.amax()).max(1e-6)) {
+            let threshold = 1e-9 * left.curvature.amax().max(right.curvature.amax()).max(1e-6);
+            if dk.is_nan() || dk <= threshold {
                 continue;
             }
             let s = self.s0_mm + self.geometry.arc_length(self.u0, k);

@@ -127,9 +127,11 @@ pub struct Planner<const D: usize> {
     /// Sequence number the next pushed move gets.
     next_seq: u64,
     /// Actions waiting for the machine to reach their arc length at rest.
-    actions: VecDeque<(f64, u32, Action)>,
+    actions: VecDeque<(f64, u32, Action, u64)>,
     /// Periods of dwell left to hold.
     dwell_periods: u64,
+    /// Sequence number of the dwell being held.
+    dwell_seq: u64,
     nodes: Vec<Node<D>>,
     moves_committed: u64,
     aborted: bool,
@@ -150,6 +152,7 @@ impl<const D: usize> Planner<D> {
             next_seq: 0,
             actions: VecDeque::new(),
             dwell_periods: 0,
+            dwell_seq: 0,
             nodes: Vec::new(),
             moves_committed: 0,
             aborted: false,
@@ -220,7 +223,7 @@ impl<const D: usize> Planner<D> {
         if self.aborted {
             return Err(PlanError::Aborted);
         }
-        if !(mv.feed_mm_s > 0.0) {
+        if mv.feed_mm_s.is_nan() || mv.feed_mm_s <= 0.0 {
             return Err(PlanError::Feed {
                 line: mv.line,
                 feed_mm_s: mv.feed_mm_s,
@@ -228,7 +231,8 @@ impl<const D: usize> Planner<D> {
         }
         let seq = self.next_seq;
         self.next_seq += 1;
-        if !(mv.geometry.length() > 0.0) {
+        let length = mv.geometry.length();
+        if length.is_nan() || length <= 0.0 {
             return Ok(());
         }
         let mut piece = Piece::whole(mv.geometry, mv.line, mv.feed_mm_s);
@@ -323,8 +327,32 @@ impl<const D: usize> Planner<D> {
         self.flush();
         let seq = self.next_seq;
         self.next_seq += 1;
-        self.actions.push_back((self.s_end, line, action));
+        self.actions.push_back((self.s_end, line, action, seq));
         seq
+    }
+
+    /// Every move and action with a sequence number below this is executed:
+    /// the machine has passed the end of the move, or emitted the action.
+    pub fn done_seq(&self) -> u64 {
+        let mut done = self.next_seq;
+        if let Some(p) = &self.pending {
+            done = done.min(p.piece.seq);
+        }
+        if let Some(&(_, _, _, seq)) = self.actions.front() {
+            done = done.min(seq);
+        }
+        if self.dwell_periods > 0 {
+            // The dwell's action was emitted, but it is not over.
+            done = done.min(self.dwell_seq);
+        }
+        let s = self.generator.motion().s_mm;
+        for p in self.pieces.iter().skip(self.piece_at) {
+            if p.s1_mm() > s || !self.generator.is_at_rest() {
+                done = done.min(p.seq);
+                break;
+            }
+        }
+        done
     }
 
     /// Sequence number the next move or action will get.
@@ -378,15 +406,17 @@ impl<const D: usize> Planner<D> {
 
     /// The next period (or action). `None` when at rest with nothing committed
     /// ahead: the program is done, or the stream waits for more moves.
-    pub fn next(&mut self) -> Option<Output> {
+    pub fn next_output(&mut self) -> Option<Output> {
         let s = self.generator.motion().s_mm;
         if self.generator.is_at_rest()
-            && let Some(&(at, line, action)) = self.actions.front()
+            && let Some(&(at, line, action, seq)) = self.actions.front()
             && at <= s + 1e-9
         {
             self.actions.pop_front();
             if let Action::Dwell { seconds } = action {
-                self.dwell_periods = (seconds / self.limits.period_s).round().max(0.0) as u64;
+                // 1e-9 absorbs the rounding of seconds / period.
+                self.dwell_periods = (seconds / self.limits.period_s - 1e-9).ceil().max(0.0) as u64;
+                self.dwell_seq = seq;
             }
             if let Action::Pause { .. } = action {
                 self.generator.set_hold(true);

@@ -157,7 +157,7 @@ pub fn shortest_stop(
     j_max: f64,
     v_cap: f64,
 ) -> Option<(Quintic, u32)> {
-    if !(d >= 0.0) || !(start.v_mm_s >= 0.0) {
+    if d.is_nan() || d < 0.0 || start.v_mm_s.is_nan() || start.v_mm_s < 0.0 {
         return None;
     }
     if d == 0.0 && start.v_mm_s == 0.0 && start.a_mm_s2 == 0.0 {
@@ -200,6 +200,54 @@ pub fn shortest_stop(
     None
 }
 
+/// The shortest stop, in whole periods, from `start` to rest anywhere ahead:
+/// for each duration T the minimum-jerk profile with a free end position, a
+/// quartic, reaching rest after v0 T / 2 + a0 T² / 12 (the end condition
+/// s^(5)(T) = 0 of a free end); its acceleration within ±`a_max`, jerk within
+/// ±`j_max`, speed within [0, v0 + a0 T / 2] (no faster than the
+/// acceleration already under way takes it).
+pub fn shortest_free_stop(
+    start: Motion,
+    period_s: f64,
+    a_max: f64,
+    j_max: f64,
+) -> Option<(Quintic, u32)> {
+    let (v0, a0) = (start.v_mm_s, start.a_mm_s2);
+    if v0.is_nan() || v0 < 0.0 {
+        return None;
+    }
+    let ok = |n: u32| {
+        let t = n as f64 * period_s;
+        // No faster than the acceleration already under way takes it.
+        let top = v0 + a0.max(0.0) * t * 0.5 + 1e-9;
+        let d = v0 * t / 2.0 + a0 * t * t / 12.0;
+        if d.is_nan() || d < 0.0 {
+            return None;
+        }
+        let q = Quintic::stop(start, d, t);
+        let (lo, hi) = q.speed_range();
+        (q.max_abs_accel() <= a_max && q.max_abs_jerk() <= j_max && lo >= -1e-9 && hi <= top)
+            .then_some(q)
+    };
+    // Feasible durations form a range (too short breaks a limit; too long ends
+    // behind the start or goes backwards): scan for one, then search down.
+    let t_hi =
+        4.0 * (v0 / a_max + (a0.abs() + a_max) / j_max) + (v0 / j_max).sqrt() + 8.0 * period_s;
+    let n_hi = ((t_hi / period_s).ceil() as u32).clamp(1, 10_000_000);
+    let step = (n_hi / 64).max(1) as usize;
+    let mut n_ok = (1..=n_hi).step_by(step).find(|&n| ok(n).is_some())?;
+    let mut lo = n_ok.saturating_sub(step as u32);
+    while n_ok - lo > 1 {
+        let mid = lo + (n_ok - lo) / 2;
+        if ok(mid).is_some() {
+            n_ok = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    ok(n_ok).map(|q| (q, n_ok))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,6 +286,34 @@ mod tests {
         // A trapezoid at the same acceleration needs 0.1 s; the quintic is slower
         // but not absurdly so.
         assert!((100..=250).contains(&n), "{n}");
+    }
+
+    #[test]
+    fn a_free_stop_reaches_rest_within_its_limits() {
+        for (v, a) in [
+            (100.0, 0.0),
+            (50.0, -800.0),
+            (1e-14, 0.86),
+            (0.6, -102.0),
+            (0.0, 0.0),
+        ] {
+            let start = Motion {
+                s_mm: 5.0,
+                v_mm_s: v,
+                a_mm_s2: a,
+                j_mm_s3: 0.0,
+            };
+            let Some((q, n)) = shortest_free_stop(start, 0.001, 1000.0, 20_000.0) else {
+                panic!("no stop from {v} {a}")
+            };
+            let end = q.at(n as f64 * 0.001);
+            assert!(
+                end.v_mm_s.abs() < 1e-9 && end.a_mm_s2.abs() < 1e-6,
+                "{v} {a}: {end:?}"
+            );
+            assert!(q.max_abs_accel() <= 1000.0 && q.max_abs_jerk() <= 20_000.0);
+            assert!(q.speed_range().0 >= -1e-9);
+        }
     }
 
     #[test]

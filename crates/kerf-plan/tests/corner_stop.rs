@@ -25,7 +25,7 @@ fn an_exact_stop_corner_is_left_again() {
     p.flush();
     let mut n = 0;
     let mut last = 0.0;
-    while let Some(out) = p.next() {
+    while let Some(out) = p.next_output() {
         if let Output::Sample(s) = out {
             n += 1;
             last = s.motion.s_mm;
@@ -46,4 +46,44 @@ fn an_exact_stop_corner_is_left_again() {
         }
     }
     assert_eq!(last, 20.0);
+}
+
+#[test]
+fn a_hold_comes_to_rest_and_resumes() {
+    let limits = Limits::<3>::uniform(0.001, 200.0, 2000.0, 50_000.0);
+    let mut p = Planner::new(limits);
+    let a = P3::new(0.0, 0.0, 0.0);
+    let b = P3::new(100.0, 0.0, 0.0);
+    p.push(PlanMove {
+        line: 1,
+        geometry: Geometry::Line(Line::new(a, b)),
+        feed_mm_s: 150.0,
+        blend_tolerance_mm: None,
+    })
+    .unwrap();
+    p.flush();
+    let mut n = 0;
+    while let Some(out) = p.next_output() {
+        if let Output::Sample(s) = out {
+            n += 1;
+            if n == 300 {
+                p.hold();
+            }
+            if n > 300 && n % 20 == 0 {
+                eprintln!("{n} {:?} held {}", s.motion, p.is_held());
+            }
+            assert!(n < 5000, "never came to rest");
+        }
+    }
+    assert!(p.is_held());
+    let held_at = p.generator().motion().s_mm;
+    assert!(held_at > 10.0 && held_at < 100.0, "{held_at}");
+    p.resume();
+    let mut last = held_at;
+    while let Some(out) = p.next_output() {
+        if let Output::Sample(s) = out {
+            last = s.motion.s_mm;
+        }
+    }
+    assert_eq!(last, 100.0);
 }

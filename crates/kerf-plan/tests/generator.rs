@@ -2,6 +2,8 @@
 //! finite differences against the limits.
 
 use kerf_geom::Point;
+mod common;
+use common::fd_ratios;
 use kerf_plan::speed::speed_limit;
 use kerf_plan::{Generator, Limits, Node, Window};
 
@@ -49,21 +51,6 @@ fn run(window: &Window<2>, limits: &Limits<2>, max_steps: usize) -> (Vec<f64>, G
 }
 
 /// Largest per-axis |v|, |a|, |j| by finite differences, as fractions of the limits.
-fn fd_ratios(p: &[P2], limits: &Limits<2>) -> [f64; 3] {
-    let ts = limits.period_s;
-    let mut r = [0.0f64; 3];
-    for w in p.windows(4) {
-        for i in 0..2 {
-            let v = (w[1][i] - w[0][i]) / ts;
-            let a = (w[2][i] - 2.0 * w[1][i] + w[0][i]) / (ts * ts);
-            let j = (w[3][i] - 3.0 * w[2][i] + 3.0 * w[1][i] - w[0][i]) / (ts * ts * ts);
-            r[0] = r[0].max(v.abs() / limits.vel_mm_s[i]);
-            r[1] = r[1].max(a.abs() / limits.accel_mm_s2[i]);
-            r[2] = r[2].max(j.abs() / limits.jerk_mm_s3[i]);
-        }
-    }
-    r
-}
 
 #[test]
 fn a_line_starts_and_ends_at_rest_exactly_within_every_limit() {

@@ -2,6 +2,8 @@
 //! and every axis' limits by finite differences of the sample positions.
 
 use kerf_geom::{Cursor, Geometry, Nurbs, Path, Point};
+mod common;
+use common::fd_ratios;
 use kerf_plan::{Limits, Output, PlanMove, Planner};
 
 type P3 = Point<3>;
@@ -38,7 +40,7 @@ fn run(geometry: Geometry<3>, feed: f64, limits: Limits<3>) -> (Vec<P3>, Planner
     planner.flush();
     let mut points = vec![start];
     let mut cursor = Cursor::default();
-    while let Some(out) = planner.next() {
+    while let Some(out) = planner.next_output() {
         let Output::Sample(s) = out else { continue };
         let piece = planner.piece(s.piece).unwrap();
         let u = piece.u_at_length(s.motion.s_mm - piece.s0_mm);
@@ -46,22 +48,6 @@ fn run(geometry: Geometry<3>, feed: f64, limits: Limits<3>) -> (Vec<P3>, Planner
         assert!(points.len() < 1_000_000);
     }
     (points, planner)
-}
-
-fn fd_ratios(p: &[P3], limits: &Limits<3>) -> [f64; 3] {
-    let ts = limits.period_s;
-    let mut r = [0.0f64; 3];
-    for w in p.windows(4) {
-        for i in 0..3 {
-            let v = (w[1][i] - w[0][i]) / ts;
-            let a = (w[2][i] - 2.0 * w[1][i] + w[0][i]) / (ts * ts);
-            let j = (w[3][i] - 3.0 * w[2][i] + 3.0 * w[1][i] - w[0][i]) / (ts * ts * ts);
-            r[0] = r[0].max(v.abs() / limits.vel_mm_s[i]);
-            r[1] = r[1].max(a.abs() / limits.accel_mm_s2[i]);
-            r[2] = r[2].max(j.abs() / limits.jerk_mm_s3[i]);
-        }
-    }
-    r
 }
 
 #[test]

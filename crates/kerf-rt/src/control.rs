@@ -34,6 +34,9 @@ pub struct Commands {
     /// [`crate::Item::Held`] once at rest, then stay (samples at the same
     /// position) until `hold` goes false again, and continue from that point.
     pub hold: bool,
+    /// Resumes (cycle starts) so far, counting up: a program pause (M0, M1)
+    /// ends when this changes.
+    pub resumes: u32,
     /// Feed override, percent, always within [`FEED_OVERRIDE_PCT`]: change the
     /// feed smoothly towards `programmed * pct / 100`, capped by the limits.
     pub feed_override_pct: u16,
@@ -47,6 +50,7 @@ impl Default for Commands {
     fn default() -> Self {
         Self {
             hold: false,
+            resumes: 0,
             feed_override_pct: 100,
             abort: false,
             emergency_stop: false,
@@ -255,6 +259,9 @@ impl SeqLock {
 
 pub(crate) struct Shared {
     hold: AtomicBool,
+    /// Resumes (cycle starts) so far: a source paused by the program itself
+    /// (M0, M1) goes on at the next one.
+    resumes: AtomicU32,
     feed_override_pct: AtomicU16,
     abort: AtomicBool,
     estop: AtomicBool,
@@ -299,6 +306,7 @@ impl Control {
         Self {
             shared: Arc::new(Shared {
                 hold: AtomicBool::new(false),
+                resumes: AtomicU32::new(0),
                 feed_override_pct: AtomicU16::new(100),
                 abort: AtomicBool::new(false),
                 estop: AtomicBool::new(false),
@@ -328,6 +336,7 @@ impl Control {
     pub fn resume(&self) {
         self.shared.hold.store(false, Release);
         self.shared.at_rest.store(false, Relaxed);
+        self.shared.resumes.fetch_add(1, AcqRel);
     }
 
     /// Sets the feed override, clamped to [`FEED_OVERRIDE_PCT`]; returns the value set.
@@ -382,6 +391,7 @@ impl Control {
     pub fn commands(&self) -> Commands {
         Commands {
             hold: self.shared.hold.load(Acquire),
+            resumes: self.shared.resumes.load(Acquire),
             feed_override_pct: self.shared.feed_override_pct.load(Acquire),
             abort: self.shared.abort.load(Acquire),
             emergency_stop: self.shared.estop.load(Acquire),

@@ -12,8 +12,10 @@
 //! - [`dryrun`]: the `dry-run` backend (CSV or JSON lines, as fast as possible).
 //! - [`sim`]: the simulated machine and the travel check of a whole program.
 //! - [`stepdir`]: step and direction signals, the VCD trace, the step-rate pre-pass.
+//! - [`planned`]: the planned motion source: canonical moves fed from any
+//!   thread through the planner and the interpolator, obeying the operator.
 //! - [`retime`]: hold, resume, override and abort on a finished sample stream
-//!   by time scaling (until the planner obeys the commands itself).
+//!   by time scaling (for sources without a planner: tests, benchmarks).
 //! - [`testing`]: sources and a recording backend for tests and benchmarks.
 
 pub mod backend;
@@ -21,6 +23,7 @@ pub mod control;
 pub mod dryrun;
 pub mod job;
 mod os;
+pub mod planned;
 pub mod retime;
 pub mod sim;
 pub mod source;
