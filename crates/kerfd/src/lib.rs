@@ -1,1 +1,35 @@
-//! kerfd: kerfd: the daemon that speaks grbl 1.1 over TCP and drives one machine.
+//! kerfd: the daemon that speaks grbl 1.1 over TCP and drives one machine.
+//!
+//! Every grbl sender (cncjs, bCNC, Universal G-code Sender, `kerf send`)
+//! drives kerf through it unmodified; kerf's NURBS blocks arrive as more
+//! lines. Only this crate knows tokio and sockets; the protocol itself is
+//! `kerf-grbl`'s pure layer, the motion `kerf-rt`'s loop.
+//!
+//! Modules:
+//! - [`server`]: `bind` (loopback unless `allow_remote`), `run(listener,
+//!   options, shutdown)`: the accept loop (bounded connections, keepalive),
+//!   the pty, the supervisor, the controlled stop on shutdown.
+//! - [`connection`]: one client: bytes in, realtime commands at once, lines
+//!   answered in order, TCP backpressure, the vanished-client timeout.
+//! - [`machine`]: the one machine: configuration, `$` settings, modal
+//!   interpreter, jobs on `kerf_rt::run_job`, modes and alarms, what each
+//!   line and realtime command does, status reports.
+//! - [`motion`]: the seam to the motion pipeline (feeder and source of a job).
+//! - [`standin`]: the motion source used until `kerf_rt::planned` lands.
+//! - [`codes`]: kerf's G-code errors as grbl's `error:N`.
+//! - [`pty`]: the pseudo-terminal (openpty, raw mode, the link).
+//! - [`error`]: the crate's error type.
+//!
+//! The wire protocol, message by message, is in docs/protocol.md.
+
+pub mod codes;
+pub mod connection;
+pub mod error;
+pub mod machine;
+pub mod motion;
+pub mod pty;
+pub mod server;
+pub mod standin;
+
+pub use error::Error;
+pub use machine::{Machine, Options, RX_BUFFER_BYTES};

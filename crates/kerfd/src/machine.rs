@@ -1,0 +1,1399 @@
+//! The one machine kerfd owns, and what grbl's protocol does to it.
+//!
+//! [`Machine`] holds everything that outlives a connection: the running
+//! configuration and `$` settings, the modal interpreter (position, units,
+//! offsets, an open NURBS), the job on the machine (its [`Feed`] and the
+//! thread that runs `kerf_rt::run_job`), the mode (check, sleep), the alarm,
+//! the overrides, and the outboxes of the connected clients. Connections hand
+//! it lines ([`Machine::line`], [`Machine::resume`]) and realtime commands
+//! ([`Machine::realtime`]); the server's supervisor calls [`Machine::tick`]
+//! every few milliseconds to end jobs, reap them and raise their alarms.
+//!
+//! Everything is behind one `std::sync::Mutex`, held for microseconds and
+//! never across an await or a wait: a line that cannot go on (the planner
+//! queue is full, a dwell waits for the machine to stop, homing runs) comes
+//! back as [`Step::Wait`] and the connection asks again later.
+//!
+//! A job lives from the first motion of a stream to the moment the stream
+//! stops feeding it and the machine is at rest at its end; then it is
+//! finished, the status reads Idle, and the next motion starts a new job from
+//! where the machine stands.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use kerf_config::Config;
+use kerf_gcode::{Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Spindle};
+use kerf_grbl::command::{Restore, SystemCommand};
+use kerf_grbl::response::{self, BANNER, BuildInfo, HELP, Message, OK, Parameters, ParserState};
+use kerf_grbl::status::{Accessories, ReportOptions, Snapshot};
+use kerf_grbl::{
+    AlarmCode, ErrorCode, LineKind, MachineState, Overrides, Realtime, Settings, StatusReporter,
+    classify,
+};
+use kerf_rt::sim::{Sim, TRAVEL_SLACK_MM};
+use kerf_rt::{
+    BackendError, Control, LoopConfig, MAX_AXES, Outcome, Report, Setup, State, run_job,
+};
+use tokio::sync::{Notify, mpsc};
+use tracing::{error, info, warn};
+
+use crate::codes::grbl_error;
+use crate::motion::{self, Feed};
+
+/// Identifies a connection (TCP client or the pseudo-terminal).
+pub type ConnId = u64;
+
+/// The receive buffer kerfd announces (`$I`'s `[OPT:]`, `Bf:`), bytes. It
+/// holds at least this much without loss; see [`crate::connection`].
+pub const RX_BUFFER_BYTES: usize = 1024;
+
+/// Outgoing text of one connection, written by its writer task.
+#[derive(Clone)]
+pub struct Outbox {
+    pub tx: mpsc::UnboundedSender<String>,
+    /// Bytes queued and not yet written: a client that stops reading is
+    /// dropped instead of growing this without end.
+    pub queued: Arc<AtomicUsize>,
+    /// Told when the connection must close (it stopped reading).
+    pub close: Arc<Notify>,
+}
+
+/// A stream that has not fed the machine for this long has paused: the job
+/// runs to rest at the end of what was sent (a shorter gap between lines
+/// would cost a needless stop).
+pub const STREAM_PAUSE: Duration = Duration::from_millis(20);
+
+/// Most bytes queued for a client before kerfd gives it up.
+const OUTBOX_LIMIT_BYTES: usize = 4 << 20;
+
+impl Outbox {
+    fn send(&self, text: &str) {
+        if self.queued.load(Ordering::Relaxed) > OUTBOX_LIMIT_BYTES {
+            self.close.notify_one();
+            return;
+        }
+        self.queued.fetch_add(text.len(), Ordering::Relaxed);
+        let _ = self.tx.send(text.to_string());
+    }
+}
+
+/// How kerfd runs its machine.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    pub config: Config,
+    /// The simulated machine runs this many times faster than real time
+    /// (tests and benchmarks; 1 for a machine).
+    pub time_scale: f64,
+}
+
+impl Options {
+    pub fn new(config: Config) -> Self {
+        Self {
+            config,
+            time_scale: 1.0,
+        }
+    }
+}
+
+/// The answer to a line, or what it waits for.
+pub enum Step {
+    /// Answered (the answer is in the connection's outbox).
+    Done,
+    /// Not answered yet: call [`Machine::resume`] with it later.
+    Wait(Work),
+    /// Not looked at: give the same line again later (the machine is busy
+    /// homing, paused by M0, or an alarm's job is still stopping).
+    Retry,
+}
+
+/// What a line still has to do before it is answered.
+pub struct Work {
+    actions: VecDeque<Action>,
+    /// Appended to the answer (`ok`) when the actions are done.
+    answer: String,
+}
+
+impl Work {
+    /// True while the work pushes moves into the queue (the stream is
+    /// feeding the machine), false while it waits for the machine to stop.
+    pub fn is_feeding(&self) -> bool {
+        matches!(self.actions.front(), Some(Action::Push(_, _)))
+    }
+}
+
+enum Action {
+    /// Queue a move on a job of this kind.
+    Push(Move, JobKind),
+    /// G4: once the machine has stopped, this many seconds.
+    Dwell(f64),
+    DwellUntil(Instant),
+    /// M0: once stopped, pause reading until cycle start.
+    Pause,
+    /// M2/M30: once stopped, the program's modal state ends.
+    End,
+    /// Wait for the job to end (homing).
+    AwaitJobEnd,
+    /// Never done: a critical alarm or sleep holds the line until a reset.
+    Forever,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum JobKind {
+    Program,
+    Jog,
+    Home,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Abort {
+    /// Soft reset in motion: ALARM:3.
+    Reset,
+    /// Jog cancel: no alarm.
+    JogCancel,
+    /// A target outside the travel: ALARM:2.
+    SoftLimit,
+    /// kerfd is stopping.
+    Shutdown,
+}
+
+struct Job {
+    feed: Box<dyn Feed>,
+    thread: JoinHandle<Result<Report, BackendError>>,
+    kind: JobKind,
+    /// `finish` was called: the job ends once at rest; nothing more is pushed.
+    finishing: bool,
+    /// `flush` was called since the last push.
+    flushed: bool,
+    aborting: Option<Abort>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Normal,
+    Check,
+    Sleep,
+}
+
+struct Inner {
+    /// The running configuration (`$N=` writes applied).
+    config: Config,
+    /// The configuration kerfd started with (`$RST=$`).
+    base: Config,
+    settings: Settings,
+    interp: Interpreter,
+    mode: Mode,
+    /// The daemon's alarm (soft limit, reset in motion, sleep); the loop's
+    /// own alarm is in `Control`.
+    alarm: Option<AlarmCode>,
+    /// After a soft-limit alarm only a reset is heard (grbl's critical event).
+    critical: bool,
+    job: Option<Job>,
+    /// Moves per job queue, for `Bf:` while idle.
+    capacity: usize,
+    /// The connection that streams (one at a time).
+    streamer: Option<ConnId>,
+    /// The streamer is pushing moves (a job must not be finished).
+    feeding: bool,
+    /// The streamer has lines it has not answered.
+    busy: bool,
+    /// When the stream last fed the machine: a pause of [`STREAM_PAUSE`]
+    /// lets the job run to rest at the end of what was sent.
+    fed_at: Instant,
+    /// Soft resets so far: lines received before the latest are dropped.
+    epoch: u64,
+    overrides: Overrides,
+    /// A hold asked for before the job's loop was running; applied by `tick`.
+    hold_requested: bool,
+    /// M0 paused the program until cycle start.
+    paused: bool,
+    /// The safety door was opened (0x84) until cycle start.
+    door: bool,
+    clients: BTreeMap<ConnId, Outbox>,
+    build_user: String,
+    startup_lines: [String; 2],
+}
+
+/// The machine. See the module documentation.
+pub struct Machine {
+    inner: Mutex<Inner>,
+    control: Control,
+    time_scale: f64,
+}
+
+fn interpreter_at(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Interpreter {
+    let mut position = Position::default();
+    for (k, &i) in config.axis_indices().iter().enumerate() {
+        if let (Some(p), Some(v)) = (position.0.get_mut(i), pos_mm.get(k)) {
+            *p = *v;
+        }
+    }
+    Interpreter::new(kerf_gcode::Config {
+        initial_position: position,
+        ..kerf_gcode::Config::default()
+    })
+}
+
+fn position_of(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Position {
+    let mut position = Position::default();
+    for (k, &i) in config.axis_indices().iter().enumerate() {
+        if let (Some(p), Some(v)) = (position.0.get_mut(i), pos_mm.get(k)) {
+            *p = *v;
+        }
+    }
+    position
+}
+
+impl Inner {
+    fn send(&self, conn: ConnId, text: &str) {
+        if let Some(o) = self.clients.get(&conn) {
+            o.send(text);
+        }
+    }
+
+    fn broadcast(&self, text: &str) {
+        for o in self.clients.values() {
+            o.send(text);
+        }
+    }
+
+    fn message(&self, conn: ConnId, text: &str) {
+        if let Some(m) = response::custom_message(text) {
+            self.send(conn, &m);
+        }
+    }
+}
+
+impl Machine {
+    /// A machine at rest at the origin (or the nearest point of the travel).
+    pub fn new(options: Options) -> Result<Self, crate::Error> {
+        let config = options.config;
+        if !(options.time_scale.is_finite() && options.time_scale > 0.0) {
+            return Err(crate::Error::Config(format!(
+                "time scale {} must be a positive number",
+                options.time_scale
+            )));
+        }
+        if config.daemon.backend != "sim" {
+            return Err(crate::Error::Config(format!(
+                "daemon.backend = {:?}: kerfd drives the simulated machine (\"sim\") only",
+                config.daemon.backend
+            )));
+        }
+        let start = [0.0; MAX_AXES];
+        let inner = Inner {
+            settings: Settings::from_config(&config),
+            interp: interpreter_at(&config, &start),
+            capacity: motion::capacity(&config),
+            base: config.clone(),
+            config,
+            mode: Mode::Normal,
+            alarm: None,
+            critical: false,
+            job: None,
+            streamer: None,
+            feeding: false,
+            busy: false,
+            fed_at: Instant::now(),
+            epoch: 0,
+            overrides: Overrides::default(),
+            hold_requested: false,
+            paused: false,
+            door: false,
+            clients: BTreeMap::new(),
+            build_user: String::new(),
+            startup_lines: [String::new(), String::new()],
+        };
+        Ok(Self {
+            inner: Mutex::new(inner),
+            control: Control::new(),
+            time_scale: options.time_scale,
+        })
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The machine's controls and status (hold, resume, position, counters).
+    pub fn control(&self) -> &Control {
+        &self.control
+    }
+
+    /// Writes to one client (status reports).
+    pub fn send_to(&self, conn: ConnId, text: &str) {
+        self.lock().send(conn, text);
+    }
+
+    /// Soft resets so far.
+    pub fn epoch(&self) -> u64 {
+        self.lock().epoch
+    }
+
+    /// A new connection: its outbox, then the banner, as a board that resets
+    /// when its port opens.
+    pub fn connect(&self, conn: ConnId, outbox: Outbox) {
+        let mut g = self.lock();
+        outbox.send(BANNER);
+        if self.in_alarm(&g) {
+            outbox.send(&Message::AlarmLock.line());
+        }
+        g.clients.insert(conn, outbox);
+    }
+
+    /// A connection closed normally (its received lines were answered).
+    pub fn disconnect(&self, conn: ConnId) {
+        let mut g = self.lock();
+        g.clients.remove(&conn);
+        if g.streamer == Some(conn) {
+            g.streamer = None;
+            g.feeding = false;
+            g.busy = false;
+        }
+    }
+
+    /// The streaming client vanished (read timeout, keepalive, a reset
+    /// connection): feed hold, position kept; the next client resumes or resets.
+    pub fn client_lost(&self, conn: ConnId, why: &str) {
+        let mut g = self.lock();
+        g.clients.remove(&conn);
+        if g.streamer == Some(conn) {
+            g.streamer = None;
+            g.feeding = false;
+            g.busy = false;
+            if let Some(job) = &g.job
+                && job.aborting.is_none()
+            {
+                if job.kind == JobKind::Jog {
+                    self.cancel_jog(&mut g);
+                } else {
+                    g.hold_requested = true;
+                    self.control.hold();
+                }
+                warn!(conn, "streaming client lost ({why}): feed hold");
+            }
+        }
+    }
+
+    /// True while `conn` streams and the machine runs its motion.
+    pub fn is_streaming(&self, conn: ConnId) -> bool {
+        let g = self.lock();
+        g.streamer == Some(conn) && g.job.is_some()
+    }
+
+    /// What the connection is doing, for the job's end: `feeding` while it
+    /// pushes moves, `busy` while it has lines not answered.
+    pub fn activity(&self, conn: ConnId, feeding: bool, busy: bool) {
+        let mut g = self.lock();
+        if g.streamer == Some(conn) {
+            g.feeding = feeding;
+            g.busy = busy;
+            if feeding {
+                g.fed_at = Instant::now();
+            }
+        }
+    }
+
+    fn in_alarm(&self, g: &Inner) -> bool {
+        g.alarm.is_some() || g.critical || self.control.alarm().is_some()
+    }
+
+    fn state(&self, g: &Inner) -> MachineState {
+        if g.mode == Mode::Sleep {
+            return MachineState::Sleep;
+        }
+        if self.in_alarm(g) {
+            return MachineState::Alarm;
+        }
+        if let Some(job) = &g.job {
+            if job.aborting == Some(Abort::JogCancel) {
+                return MachineState::Jog;
+            }
+            let st = self.control.status().state;
+            return match job.kind {
+                JobKind::Home => MachineState::Home,
+                JobKind::Jog => MachineState::Jog,
+                JobKind::Program if g.door => {
+                    MachineState::Door(if st == (State::Hold { at_rest: true }) {
+                        0
+                    } else {
+                        2
+                    })
+                }
+                JobKind::Program => match st {
+                    State::Hold { at_rest } => MachineState::Hold { complete: at_rest },
+                    State::Alarm => MachineState::Alarm,
+                    State::Idle | State::Run => MachineState::Run,
+                },
+            };
+        }
+        if g.mode == Mode::Check {
+            MachineState::Check
+        } else if g.paused {
+            MachineState::Hold { complete: true }
+        } else if g.door {
+            MachineState::Door(0)
+        } else {
+            MachineState::Idle
+        }
+    }
+
+    /// The state a status report would show now.
+    pub fn machine_state(&self) -> MachineState {
+        let g = self.lock();
+        self.state(&g)
+    }
+
+    /// A status report for `conn` (its receive buffer has `rx_free` bytes).
+    pub fn status_report(&self, reporter: &mut StatusReporter, rx_free: usize) -> String {
+        let g = self.lock();
+        let st = self.control.status();
+        let modal = g.interp.state();
+        let offset = g
+            .interp
+            .config()
+            .work_offsets
+            .get(modal.work_offset)
+            .copied()
+            .unwrap_or_default();
+        let mut wco = [0.0; 3];
+        for (i, w) in wco.iter_mut().enumerate() {
+            *w = offset.0[i] + modal.g92_offset[i];
+        }
+        wco[2] += modal.tool_length_mm;
+        let blocks_free = match &g.job {
+            Some(j) => j.feed.capacity().saturating_sub(j.feed.queued()),
+            None => g.capacity,
+        };
+        let rpm = st.spindle_rpm;
+        let snap = Snapshot {
+            state: self.state(&g),
+            mpos_mm: [st.pos_mm[0], st.pos_mm[1], st.pos_mm[2]],
+            wco_mm: wco,
+            planner_blocks_free: blocks_free,
+            rx_bytes_free: rx_free,
+            line_number: (g.job.is_some() && st.line > 0).then_some(st.line),
+            feed_mm_min: st.feed_mm_s * 60.0,
+            spindle_rpm: rpm.abs(),
+            overrides: g.overrides,
+            accessories: Accessories {
+                spindle_cw: (rpm != 0.0).then_some(rpm > 0.0),
+                flood: st.flood,
+                mist: st.mist,
+            },
+            pins: Default::default(),
+        };
+        let options =
+            ReportOptions::from_mask(g.settings.report_mask(), g.settings.report_inches());
+        reporter.report(&snap, options)
+    }
+
+    /// A realtime command other than the status report (the connection
+    /// answers `?` with [`Machine::status_report`]).
+    pub fn realtime(&self, rt: Realtime) {
+        let mut g = self.lock();
+        match rt {
+            Realtime::SoftReset => self.soft_reset(&mut g),
+            Realtime::FeedHold => match g.job.as_ref().map(|j| j.kind) {
+                Some(JobKind::Jog) => self.cancel_jog(&mut g),
+                Some(_) => {
+                    g.hold_requested = true;
+                    self.control.hold();
+                }
+                None => {}
+            },
+            Realtime::SafetyDoor => {
+                g.door = true;
+                match g.job.as_ref().map(|j| j.kind) {
+                    Some(JobKind::Jog) => self.cancel_jog(&mut g),
+                    Some(_) => {
+                        g.hold_requested = true;
+                        self.control.hold();
+                    }
+                    None => {}
+                }
+            }
+            Realtime::CycleStart => {
+                g.paused = false;
+                g.door = false;
+                g.hold_requested = false;
+                self.control.resume();
+            }
+            Realtime::JogCancel if g.job.as_ref().is_some_and(|j| j.kind == JobKind::Jog) => {
+                self.cancel_jog(&mut g);
+            }
+            other if other.is_override() && g.overrides.apply(other) => {
+                self.control
+                    .set_feed_override(u16::from(g.overrides.feed_pct));
+            }
+            _ => {}
+        }
+    }
+
+    fn cancel_jog(&self, g: &mut Inner) {
+        if let Some(job) = &mut g.job
+            && job.aborting.is_none()
+        {
+            job.aborting = Some(Abort::JogCancel);
+            self.control.abort();
+        }
+    }
+
+    /// True when a job is in motion (or held mid-path): a reset stops it in alarm.
+    fn in_motion(&self, job: &Job) -> bool {
+        let st = self.control.status();
+        job.kind != JobKind::Program
+            || job.feed.queued() > 0
+            || st.feed_mm_s != 0.0
+            || self.control.commands().hold
+    }
+
+    fn soft_reset(&self, g: &mut Inner) {
+        g.epoch += 1;
+        let mut alarm_now = false;
+        let moving = g.job.as_ref().is_some_and(|j| self.in_motion(j));
+        if let Some(job) = &mut g.job {
+            if moving {
+                if job.aborting.is_none() || job.aborting == Some(Abort::JogCancel) {
+                    job.aborting = Some(Abort::Reset);
+                    alarm_now = true;
+                }
+                self.control.abort();
+            } else if !job.finishing {
+                job.feed.finish();
+                job.finishing = true;
+            }
+        }
+        if alarm_now {
+            g.alarm = Some(AlarmCode::AbortCycle);
+            warn!("soft reset in motion: ALARM:3");
+            g.broadcast(&response::alarm(AlarmCode::AbortCycle));
+        }
+        if g.mode == Mode::Sleep && g.alarm.is_none() {
+            g.alarm = Some(AlarmCode::AbortCycle);
+        }
+        g.mode = Mode::Normal;
+        g.critical = false;
+        g.paused = false;
+        g.door = false;
+        g.hold_requested = false;
+        g.overrides = Overrides::default();
+        self.control.set_feed_override(100);
+        g.streamer = None;
+        g.feeding = false;
+        g.busy = false;
+        let pos = self.control.status().pos_mm;
+        g.interp = interpreter_at(&g.config, &pos);
+        g.broadcast(BANNER);
+        if self.in_alarm(g) {
+            g.broadcast(&Message::AlarmLock.line());
+        } else {
+            for i in 0..g.startup_lines.len() {
+                let line = g.startup_lines[i].clone();
+                if line.is_empty() {
+                    continue;
+                }
+                let r = modal_only(&mut g.interp, &line).map(|_| ());
+                g.broadcast(&response::startup_line_result(&line, r));
+            }
+        }
+    }
+
+    /// Handles one received line (without its line end). `line_no` counts
+    /// the connection's lines, for logs.
+    pub fn line(&self, conn: ConnId, text: &str) -> Step {
+        let mut g = self.lock();
+        if g.critical || g.mode == Mode::Sleep {
+            return Step::Wait(Work {
+                actions: VecDeque::from([Action::Forever]),
+                answer: String::new(),
+            });
+        }
+        match classify(text) {
+            LineKind::Empty => {
+                g.send(conn, OK);
+                Step::Done
+            }
+            LineKind::System(Err(e)) => {
+                g.send(conn, &response::error(e));
+                Step::Done
+            }
+            LineKind::System(Ok(cmd)) => self.system(&mut g, conn, cmd),
+            LineKind::Gcode => self.gcode(&mut g, conn, text),
+        }
+    }
+
+    /// A line refused before parsing (too long, NUL, not UTF-8).
+    pub fn refuse(&self, conn: ConnId, code: ErrorCode) {
+        self.lock().send(conn, &response::error(code));
+    }
+
+    fn other_streams(&self, g: &Inner, conn: ConnId) -> bool {
+        g.streamer.is_some_and(|s| s != conn)
+    }
+
+    fn gcode(&self, g: &mut Inner, conn: ConnId, text: &str) -> Step {
+        let state = self.state(g);
+        match state {
+            MachineState::Alarm | MachineState::Jog => {
+                g.send(conn, &response::error(ErrorCode::SystemGcLock));
+                return Step::Done;
+            }
+            MachineState::Home => return Step::Retry,
+            _ if g.paused => return Step::Retry,
+            _ => {}
+        }
+        if self.other_streams(g, conn) {
+            g.message(conn, "another client is streaming");
+            g.send(conn, &response::error(ErrorCode::IdleError));
+            return Step::Done;
+        }
+        let mut block = Block::new(0);
+        if let Err(e) = kerf_gcode::parse_line_into(0, text.as_bytes(), &mut block) {
+            g.send(conn, &response::error(grbl_error(&e.kind)));
+            return Step::Done;
+        }
+        if block.percent {
+            // A program delimiter: kerfd streams programs one after another,
+            // so it neither opens nor closes anything here.
+            g.send(conn, OK);
+            return Step::Done;
+        }
+        // grbl's `Ln:` is the block's N number.
+        block.line = block.line_number.unwrap_or(0);
+        let mut moves = Vec::new();
+        if let Err(e) = g.interp.block(&block, &mut moves) {
+            g.send(conn, &response::error(grbl_error(&e.kind)));
+            return Step::Done;
+        }
+        let warnings: Vec<String> = g.interp.take_warnings().map(|w| w.to_string()).collect();
+        for w in warnings {
+            g.message(conn, &w);
+        }
+        if g.mode == Mode::Check {
+            if moves.iter().any(|m| matches!(m.kind, MoveKind::End)) {
+                self.end_program(g, conn);
+            }
+            g.send(conn, OK);
+            return Step::Done;
+        }
+        if let Some(axis) = moves.iter().find_map(|m| outside_travel(&g.config, m)) {
+            self.soft_limit(g, &axis);
+            return Step::Wait(Work {
+                actions: VecDeque::from([Action::Forever]),
+                answer: String::new(),
+            });
+        }
+        g.streamer = Some(conn);
+        let actions = moves
+            .into_iter()
+            .filter_map(|m| match m.kind {
+                MoveKind::Dwell { seconds } => Some(Action::Dwell(seconds)),
+                MoveKind::Pause { optional: false } => Some(Action::Pause),
+                // M1: kerf has no optional-stop switch; it is off.
+                MoveKind::Pause { optional: true } => None,
+                MoveKind::End => Some(Action::End),
+                _ => Some(Action::Push(m, JobKind::Program)),
+            })
+            .collect();
+        self.work(
+            g,
+            conn,
+            Work {
+                actions,
+                answer: OK.into(),
+            },
+        )
+    }
+
+    fn soft_limit(&self, g: &mut Inner, axis: &str) {
+        error!("target outside the travel of axis {axis}: ALARM:2");
+        g.critical = true;
+        g.alarm = Some(AlarmCode::SoftLimit);
+        if let Some(job) = &mut g.job
+            && job.aborting.is_none()
+        {
+            job.aborting = Some(Abort::SoftLimit);
+            self.control.abort();
+        }
+        g.broadcast(&response::alarm(AlarmCode::SoftLimit));
+        g.broadcast(&Message::ResetToContinue.line());
+    }
+
+    fn end_program(&self, g: &mut Inner, conn: ConnId) {
+        let pos = self.control.status().pos_mm;
+        g.interp = interpreter_at(&g.config, &pos);
+        g.send(conn, &Message::ProgramEnd.line());
+    }
+
+    /// Continues a line that waited.
+    pub fn resume(&self, conn: ConnId, work: Work) -> Step {
+        let mut g = self.lock();
+        self.work(&mut g, conn, work)
+    }
+
+    fn work(&self, g: &mut Inner, conn: ConnId, mut work: Work) -> Step {
+        while let Some(action) = work.actions.pop_front() {
+            match action {
+                Action::Push(mv, kind) => {
+                    if let Err(mv) = self.push(g, mv, kind) {
+                        work.actions.push_front(Action::Push(*mv, kind));
+                        return Step::Wait(work);
+                    }
+                }
+                Action::Dwell(seconds) => {
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::Dwell(seconds));
+                        return Step::Wait(work);
+                    }
+                    let until = Instant::now() + Duration::from_secs_f64(seconds / self.time_scale);
+                    work.actions.push_front(Action::DwellUntil(until));
+                }
+                Action::DwellUntil(t) => {
+                    if Instant::now() < t {
+                        work.actions.push_front(Action::DwellUntil(t));
+                        return Step::Wait(work);
+                    }
+                }
+                Action::Pause => {
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::Pause);
+                        return Step::Wait(work);
+                    }
+                    g.paused = true;
+                }
+                Action::End => {
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::End);
+                        return Step::Wait(work);
+                    }
+                    self.end_program(g, conn);
+                }
+                Action::AwaitJobEnd => {
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::AwaitJobEnd);
+                        return Step::Wait(work);
+                    }
+                }
+                Action::Forever => {
+                    work.actions.push_front(Action::Forever);
+                    return Step::Wait(work);
+                }
+            }
+        }
+        g.send(conn, &work.answer);
+        Step::Done
+    }
+
+    /// Queues a move, starting a job when none runs; gives the move back when
+    /// it has to wait (queue full, or the last job still ending).
+    fn push(&self, g: &mut Inner, mv: Move, kind: JobKind) -> Result<(), Box<Move>> {
+        if g.job
+            .as_ref()
+            .is_some_and(|j| j.finishing || j.kind != kind)
+        {
+            return Err(Box::new(mv));
+        }
+        if g.job.is_none() {
+            match self.start_job(g, kind) {
+                Ok(job) => g.job = Some(job),
+                Err(e) => {
+                    error!("job not started: {e}");
+                    if let Some(m) = response::custom_message(&format!("job not started: {e}")) {
+                        g.broadcast(&m);
+                    }
+                    return Err(Box::new(mv));
+                }
+            }
+        }
+        let Some(job) = g.job.as_mut() else {
+            return Err(Box::new(mv));
+        };
+        job.feed.try_push(mv)?;
+        job.flushed = false;
+        g.fed_at = Instant::now();
+        Ok(())
+    }
+
+    fn start_job(&self, g: &mut Inner, kind: JobKind) -> Result<Job, String> {
+        let config = g.config.clone();
+        let start = self.control.status().pos_mm;
+        let (feed, mut source) = motion::channel(&config, start)?;
+        g.capacity = feed.capacity();
+        let period_s = config.period_s / self.time_scale;
+        let loop_config = LoopConfig {
+            period_s,
+            ..LoopConfig::from_config(&config)
+        };
+        let setup = Setup {
+            axes: config.axes.iter().map(|a| a.name.clone()).collect(),
+            period_s,
+            start_mm: start,
+        };
+        let control = self.control.clone();
+        let thread = std::thread::Builder::new()
+            .name("kerfd-job".into())
+            .spawn(move || {
+                let mut backend = Sim::new(&config);
+                run_job(&mut source, &mut backend, &setup, &loop_config, &control)
+            })
+            .map_err(|e| format!("cannot start the job thread: {e}"))?;
+        Ok(Job {
+            feed,
+            thread,
+            kind,
+            finishing: false,
+            flushed: false,
+            aborting: None,
+        })
+    }
+
+    fn system(&self, g: &mut Inner, conn: ConnId, cmd: SystemCommand) -> Step {
+        let state = self.state(g);
+        if let Err(e) = cmd.check_state(state) {
+            g.send(conn, &response::error(e));
+            return Step::Done;
+        }
+        let motion = matches!(
+            cmd,
+            SystemCommand::Jog(_) | SystemCommand::Home(_) | SystemCommand::CheckMode
+        );
+        if motion && self.other_streams(g, conn) {
+            g.message(conn, "another client is streaming");
+            g.send(conn, &response::error(ErrorCode::IdleError));
+            return Step::Done;
+        }
+        let inches = g.settings.report_inches();
+        let text = match cmd {
+            SystemCommand::Help => HELP.to_string(),
+            SystemCommand::Settings => g.settings.format(),
+            SystemCommand::ParserState => parser_state(&g.interp).format(inches),
+            SystemCommand::Parameters => parameters(&g.interp).format(inches),
+            SystemCommand::BuildInfo => BuildInfo {
+                user: g.build_user.clone(),
+                ..BuildInfo::kerf(g.capacity, RX_BUFFER_BYTES)
+            }
+            .format(),
+            SystemCommand::SetBuildInfo(s) => {
+                g.build_user = s;
+                String::new()
+            }
+            SystemCommand::StartupLines => response::startup_lines(&g.startup_lines),
+            SystemCommand::SetStartupLine { index, line } => {
+                if !line.is_empty() {
+                    let mut scratch = g.interp.clone();
+                    if let Err(e) = modal_only(&mut scratch, &line) {
+                        g.send(conn, &response::error(e));
+                        return Step::Done;
+                    }
+                }
+                if let Some(slot) = g.startup_lines.get_mut(usize::from(index)) {
+                    *slot = line;
+                }
+                String::new()
+            }
+            SystemCommand::CheckMode => {
+                if g.mode == Mode::Check {
+                    g.send(conn, &Message::Disabled.line());
+                    g.send(conn, OK);
+                    self.soft_reset(g);
+                    return Step::Done;
+                }
+                if g.job.is_some() {
+                    return Step::Retry;
+                }
+                g.mode = Mode::Check;
+                Message::Enabled.line()
+            }
+            SystemCommand::Unlock => {
+                if g.job.is_some() {
+                    return Step::Retry;
+                }
+                if self.in_alarm(g) {
+                    self.control.reset();
+                    g.alarm = None;
+                    g.critical = false;
+                    info!("alarm cleared ($X)");
+                    Message::CautionUnlocked.line()
+                } else {
+                    String::new()
+                }
+            }
+            SystemCommand::Home(axis) => {
+                if g.settings.get(22) == Some(0.0) {
+                    g.send(conn, &response::error(ErrorCode::SettingDisabled));
+                    return Step::Done;
+                }
+                if g.job.is_some() {
+                    return Step::Retry;
+                }
+                return self.home(g, conn, axis);
+            }
+            SystemCommand::Jog(words) => return self.jog(g, conn, &words),
+            SystemCommand::Sleep => {
+                g.send(conn, OK);
+                g.broadcast(&Message::Sleeping.line());
+                g.mode = Mode::Sleep;
+                return Step::Done;
+            }
+            SystemCommand::Restore(what) => {
+                if matches!(what, Restore::Settings | Restore::All) {
+                    g.settings = Settings::from_config(&g.base);
+                    g.config = g.base.clone();
+                }
+                g.send(conn, &Message::RestoringDefaults.line());
+                g.send(conn, OK);
+                self.soft_reset(g);
+                return Step::Done;
+            }
+            SystemCommand::WriteSetting { id, value } => match g.settings.write(id, value) {
+                Ok(change) => {
+                    if change.machine {
+                        let mut config = g.config.clone();
+                        g.settings.apply_to(&mut config);
+                        g.config = config;
+                    }
+                    let note = if change.machine {
+                        "the machine takes it from its next motion"
+                    } else {
+                        "reported only"
+                    };
+                    g.message(
+                        conn,
+                        &format!("${id} set to {} (was {}): {note}", change.new, change.old),
+                    );
+                    String::new()
+                }
+                Err(e) => {
+                    g.send(conn, &response::error(e));
+                    return Step::Done;
+                }
+            },
+        };
+        g.send(conn, &text);
+        g.send(conn, OK);
+        Step::Done
+    }
+
+    fn home(&self, g: &mut Inner, conn: ConnId, axis: Option<char>) -> Step {
+        let pos = self.control.status().pos_mm;
+        let from = position_of(&g.config, &pos);
+        let mut to = from;
+        for (k, a) in g.config.axes.iter().enumerate() {
+            let letter = a.name.to_ascii_uppercase().chars().next();
+            if axis.is_none() || axis == letter {
+                let i = g
+                    .config
+                    .axis_indices()
+                    .get(k)
+                    .copied()
+                    .unwrap_or(usize::MAX);
+                if let Some(p) = to.0.get_mut(i) {
+                    *p = a.home_mm.clamp(a.travel_mm[0], a.travel_mm[1]);
+                }
+            }
+        }
+        // Homing clears the alarm, as grbl's does.
+        self.control.reset();
+        g.alarm = None;
+        g.streamer = Some(conn);
+        g.interp.set_position(to);
+        info!("homing to {:?}", &to.0[..3]);
+        let mv = Move {
+            line: 0,
+            kind: MoveKind::Rapid(Linear { from, to }),
+        };
+        self.work(
+            g,
+            conn,
+            Work {
+                actions: VecDeque::from([Action::Push(mv, JobKind::Home), Action::AwaitJobEnd]),
+                answer: OK.into(),
+            },
+        )
+    }
+
+    fn jog(&self, g: &mut Inner, conn: ConnId, words: &str) -> Step {
+        let mv = match jog_move(&g.config, &g.interp, words) {
+            Ok(m) => m,
+            Err(e) => {
+                g.send(conn, &response::error(e));
+                return Step::Done;
+            }
+        };
+        if outside_travel(&g.config, &mv).is_some() {
+            g.send(conn, &response::error(ErrorCode::TravelExceeded));
+            return Step::Done;
+        }
+        if let MoveKind::Line { geometry, .. } = &mv.kind {
+            g.interp.set_position(geometry.to);
+        }
+        g.streamer = Some(conn);
+        self.work(
+            g,
+            conn,
+            Work {
+                actions: VecDeque::from([Action::Push(mv, JobKind::Jog)]),
+                answer: OK.into(),
+            },
+        )
+    }
+
+    /// The supervisor's step: ends the job once the stream stopped feeding
+    /// it and the machine is at rest at its end; reaps a finished job and
+    /// raises its alarm; re-applies commands the loop was not running for.
+    pub fn tick(&self) {
+        let mut g = self.lock();
+        let done = g.job.as_ref().is_some_and(|j| j.thread.is_finished());
+        if done && let Some(job) = g.job.take() {
+            self.reap(&mut g, job);
+        }
+        if g.job.is_none() && !g.busy {
+            g.streamer = None;
+        }
+        let feeding = g.streamer.is_some() && g.feeding || g.fed_at.elapsed() < STREAM_PAUSE;
+        let running = self.control.is_running();
+        let commands = self.control.commands();
+        let hold_requested = g.hold_requested;
+        let Some(job) = g.job.as_mut() else { return };
+        if job.aborting.is_some() {
+            if running && !commands.abort {
+                self.control.abort();
+            }
+            return;
+        }
+        if hold_requested && running && !commands.hold {
+            self.control.hold();
+        }
+        if feeding || job.finishing {
+            return;
+        }
+        if !job.flushed {
+            job.feed.flush();
+            job.flushed = true;
+        }
+        let st = self.control.status();
+        if running && job.feed.queued() == 0 && st.feed_mm_s == 0.0 && !commands.hold {
+            job.feed.finish();
+            job.finishing = true;
+        }
+    }
+
+    fn reap(&self, g: &mut Inner, job: Job) {
+        let result = job.thread.join();
+        g.hold_requested = false;
+        let end = self.control.status().pos_mm;
+        let report = match result {
+            Ok(Ok(report)) => report,
+            Ok(Err(e)) => {
+                error!("job refused: {e}");
+                g.alarm.get_or_insert(AlarmCode::HardLimit);
+                g.broadcast(&response::alarm(AlarmCode::HardLimit));
+                if let Some(m) = response::custom_message(&format!("job refused: {e}")) {
+                    g.broadcast(&m);
+                }
+                g.interp.set_position(position_of(&g.config, &end));
+                return;
+            }
+            Err(_) => {
+                error!("the job thread panicked");
+                g.alarm.get_or_insert(AlarmCode::HardLimit);
+                g.broadcast(&response::alarm(AlarmCode::HardLimit));
+                g.interp.set_position(position_of(&g.config, &end));
+                return;
+            }
+        };
+        if report.counters.deadline_misses > 0 {
+            warn!(
+                misses = report.counters.deadline_misses,
+                "job ended with deadline misses"
+            );
+        }
+        let completed = report.outcome.is_completed();
+        if !completed || job.kind != JobKind::Program {
+            g.interp.set_position(position_of(&g.config, &end));
+        }
+        match (&report.outcome, job.aborting) {
+            (Outcome::Completed, _) => {}
+            (Outcome::Aborted, Some(Abort::JogCancel)) => {
+                self.control.reset();
+            }
+            (Outcome::Aborted, Some(_)) => {}
+            (outcome, _) => {
+                let code = match outcome {
+                    Outcome::Fault(BackendError::Travel { .. }) => AlarmCode::SoftLimit,
+                    Outcome::Aborted => AlarmCode::AbortCycle,
+                    _ => AlarmCode::HardLimit,
+                };
+                error!("job stopped: {outcome:?}: ALARM:{}", code.number());
+                g.alarm.get_or_insert(code);
+                g.broadcast(&response::alarm(code));
+                if let Some(m) = response::custom_message(&format!("{outcome:?}")) {
+                    g.broadcast(&m);
+                }
+            }
+        }
+    }
+
+    /// kerfd stops: the job is brought to rest within the limits.
+    pub fn stop(&self) {
+        let mut g = self.lock();
+        if let Some(job) = &mut g.job
+            && job.aborting.is_none()
+        {
+            if self.in_motion(job) {
+                job.aborting = Some(Abort::Shutdown);
+                self.control.abort();
+            } else if !job.finishing {
+                job.feed.finish();
+                job.finishing = true;
+            }
+        }
+    }
+
+    /// No job on the machine.
+    pub fn is_idle(&self) -> bool {
+        self.lock().job.is_none()
+    }
+}
+
+/// Runs a line for its modal effect only (startup lines): motion is refused.
+fn modal_only(interp: &mut Interpreter, line: &str) -> Result<(), ErrorCode> {
+    let block = kerf_gcode::parse_line(0, line).map_err(|e| grbl_error(&e.kind))?;
+    let mut scratch = interp.clone();
+    let mut moves = Vec::new();
+    scratch
+        .block(&block, &mut moves)
+        .map_err(|e| grbl_error(&e.kind))?;
+    if moves.iter().any(|m| {
+        matches!(
+            m.kind,
+            MoveKind::Rapid(_)
+                | MoveKind::Line { .. }
+                | MoveKind::Arc { .. }
+                | MoveKind::Nurbs { .. }
+                | MoveKind::Dwell { .. }
+        )
+    }) {
+        return Err(ErrorCode::InvalidStatement);
+    }
+    *interp = scratch;
+    Ok(())
+}
+
+fn parser_state(interp: &Interpreter) -> ParserState {
+    use kerf_gcode::{Motion, Plane};
+    let s = interp.state();
+    ParserState {
+        motion: match s.motion {
+            Motion::None => "80",
+            Motion::Rapid => "0",
+            Motion::Linear => "1",
+            Motion::ArcCw => "2",
+            Motion::ArcCcw => "3",
+            Motion::NurbsG62 => "6.2",
+            Motion::NurbsG52 => "5.2",
+        },
+        coord_system: 54 + s.work_offset.min(5) as u8,
+        plane: match s.plane {
+            Plane::XY => 17,
+            Plane::ZX => 18,
+            Plane::YZ => 19,
+        },
+        inches: s.inches,
+        incremental: !s.absolute,
+        inverse_time: s.inverse_time,
+        program_flow: None,
+        spindle: match s.spindle {
+            Spindle::Off => 5,
+            Spindle::Clockwise { .. } => 3,
+            Spindle::CounterClockwise { .. } => 4,
+        },
+        mist: s.mist,
+        flood: s.flood,
+        tool: s.tool,
+        feed_mm_min: s.feed.map_or(0.0, |f| if s.inches { f * 25.4 } else { f }),
+        spindle_rpm: s.speed_rpm,
+    }
+}
+
+fn parameters(interp: &Interpreter) -> Parameters {
+    let s = interp.state();
+    let mut p = Parameters::default();
+    for (i, w) in interp.config().work_offsets.iter().take(6).enumerate() {
+        p.coord_systems[i] = w.xyz();
+    }
+    p.g92 = [s.g92_offset[0], s.g92_offset[1], s.g92_offset[2]];
+    p.tlo = s.tool_length_mm;
+    p
+}
+
+/// `$J=` words as a move from the parser's position (grbl's jog rules).
+fn jog_move(config: &Config, interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
+    use kerf_grbl::words::{code_parts, words};
+    let s = interp.state();
+    let ws = words(text)?;
+    let mut inches = s.inches;
+    let mut incremental = !s.absolute;
+    let mut machine = false;
+    let mut axes = [None; 3];
+    let mut feed = None;
+    for w in &ws {
+        match (w.letter, code_parts(w.value)) {
+            (b'G', (20, 0)) => inches = true,
+            (b'G', (21, 0)) => inches = false,
+            (b'G', (90, 0)) => incremental = false,
+            (b'G', (91, 0)) => incremental = true,
+            (b'G', (53, 0)) => machine = true,
+            (b'X', _) => axes[0] = Some(w.value),
+            (b'Y', _) => axes[1] = Some(w.value),
+            (b'Z', _) => axes[2] = Some(w.value),
+            (b'F', _) => feed = Some(w.value),
+            _ => return Err(ErrorCode::InvalidJogCommand),
+        }
+    }
+    let unit = if inches { 25.4 } else { 1.0 };
+    let feed = feed.ok_or(ErrorCode::UndefinedFeedRate)?;
+    if feed.is_nan() || feed <= 0.0 {
+        return Err(ErrorCode::UndefinedFeedRate);
+    }
+    if axes.iter().all(Option::is_none) {
+        return Err(ErrorCode::NoAxisWords);
+    }
+    let from = s.position;
+    let offset = interp
+        .config()
+        .work_offsets
+        .get(s.work_offset)
+        .copied()
+        .unwrap_or_default();
+    let mut to = from;
+    for (i, a) in axes.iter().enumerate() {
+        if let Some(v) = a {
+            let wco = offset.0[i] + s.g92_offset[i] + if i == 2 { s.tool_length_mm } else { 0.0 };
+            to.0[i] = if incremental {
+                from.0[i] + v * unit
+            } else if machine {
+                v * unit
+            } else {
+                v * unit + wco
+            };
+        }
+    }
+    let _ = config;
+    Ok(Move {
+        line: 0,
+        kind: MoveKind::Line {
+            geometry: Linear { from, to },
+            feed_mm_s: feed * unit / 60.0,
+            path: PathControl::ExactStop,
+        },
+    })
+}
+
+/// The name of the axis a move would leave the travel on, if any.
+fn outside_travel(config: &Config, m: &Move) -> Option<String> {
+    let (lo, hi) = move_box(m)?;
+    for (k, &i) in config.axis_indices().iter().enumerate() {
+        let Some(axis) = config.axes.get(k) else {
+            continue;
+        };
+        let [min, max] = axis.travel_mm;
+        let (Some(l), Some(h)) = (lo.get(i), hi.get(i)) else {
+            continue;
+        };
+        if !(l.is_finite() && h.is_finite())
+            || *l < min - TRAVEL_SLACK_MM
+            || *h > max + TRAVEL_SLACK_MM
+        {
+            return Some(axis.name.clone());
+        }
+    }
+    None
+}
+
+/// The box (X Y Z A B C) a motion move stays within; None for other moves.
+fn move_box(m: &Move) -> Option<([f64; 6], [f64; 6])> {
+    let mut lo = [f64::INFINITY; 6];
+    let mut hi = [f64::NEG_INFINITY; 6];
+    let mut add = |p: &[f64]| {
+        for i in 0..6.min(p.len()) {
+            lo[i] = lo[i].min(p[i]);
+            hi[i] = hi[i].max(p[i]);
+            if p[i].is_nan() {
+                lo[i] = f64::NAN;
+            }
+        }
+    };
+    match &m.kind {
+        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => {
+            add(&g.from.0);
+            add(&g.to.0);
+        }
+        MoveKind::Arc { geometry, .. } => {
+            add(&geometry.from.0);
+            add(&geometry.to.0);
+            for p in arc_extremes(geometry) {
+                add(&p);
+            }
+        }
+        MoveKind::Nurbs { geometry, .. } => {
+            add(&geometry.from.0);
+            add(&geometry.to.0);
+            let b = geometry.curve.bounding_box();
+            let mut pmin = geometry.from.0;
+            let mut pmax = geometry.from.0;
+            for i in 0..3 {
+                pmin[i] = b.min[i];
+                pmax[i] = b.max[i];
+            }
+            add(&pmin);
+            add(&pmax);
+        }
+        _ => return None,
+    }
+    Some((lo, hi))
+}
+
+/// The points where an arc crosses its plane's axis directions.
+fn arc_extremes(arc: &kerf_gcode::ArcMove) -> Vec<[f64; 6]> {
+    let (a, b, _) = arc.plane.axes();
+    let c = arc.center;
+    let radius = |p: &Position| (p.0[a] - c[a]).hypot(p.0[b] - c[b]);
+    let r = radius(&arc.from).max(radius(&arc.to));
+    let angle = |p: &Position| (p.0[b] - c[b]).atan2(p.0[a] - c[a]);
+    let tau = std::f64::consts::TAU;
+    let (ts, te) = (angle(&arc.from), angle(&arc.to));
+    let (lo, mut sweep) = if arc.clockwise {
+        (te, ts - te)
+    } else {
+        (ts, te - ts)
+    };
+    let mut guard = 0;
+    while sweep <= 0.0 && guard < 4 {
+        sweep += tau;
+        guard += 1;
+    }
+    let full =
+        arc.extra_turns > 0 || (arc.from.0[a] == arc.to.0[a] && arc.from.0[b] == arc.to.0[b]);
+    let mut out = Vec::new();
+    for k in 0..4 {
+        let theta = f64::from(k) * tau / 4.0;
+        let mut d = (theta - lo) % tau;
+        if d < 0.0 {
+            d += tau;
+        }
+        if full || d <= sweep {
+            let mut p = arc.from.0;
+            p[a] = c[a] + r * theta.cos();
+            p[b] = c[b] + r * theta.sin();
+            out.push(p);
+        }
+    }
+    // The helix rises along the normal axis between the two ends.
+    out.push(arc.to.0);
+    out
+}

@@ -1,0 +1,335 @@
+//! The server: accepts connections (at most `daemon.max_connections`),
+//! serves the pseudo-terminal if configured, runs the machine's supervisor,
+//! and on shutdown brings the machine to rest before returning.
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::os::fd::AsRawFd;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::io::AsyncWriteExt;
+use tokio::net::{TcpListener, TcpStream};
+use tokio::sync::{Semaphore, watch};
+use tokio::task::JoinSet;
+use tracing::{error, info, warn};
+
+use crate::Error;
+use crate::connection;
+use crate::machine::{Machine, Options};
+use crate::pty::{self, PtyMaster};
+
+/// How often the supervisor looks at the machine.
+const TICK: Duration = Duration::from_millis(2);
+
+/// Longest wait for the machine to come to rest on shutdown.
+const STOP_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Binds `daemon.listen`, refusing a non-loopback address unless
+/// `daemon.allow_remote` is true (and warning when it is).
+pub async fn bind(daemon: &kerf_config::Daemon) -> Result<TcpListener, Error> {
+    let addrs: Vec<SocketAddr> = tokio::net::lookup_host(&daemon.listen)
+        .await
+        .map_err(|e| Error::io(format!("daemon.listen = {}", daemon.listen), e))?
+        .collect();
+    let Some(addr) = addrs.first().copied() else {
+        return Err(Error::Config(format!(
+            "daemon.listen = {} names no address",
+            daemon.listen
+        )));
+    };
+    if !addr.ip().is_loopback() {
+        if !daemon.allow_remote {
+            return Err(Error::RemoteRefused {
+                addr: daemon.listen.clone(),
+            });
+        }
+        warn!("listening on {addr}, beyond this machine: the grbl protocol has no authentication");
+    }
+    TcpListener::bind(addr)
+        .await
+        .map_err(|e| Error::io(format!("binding {addr}"), e))
+}
+
+/// Serves grbl 1.1 on `listener` (and the pty of `daemon.pty_link`) until
+/// `shutdown` completes; then stops the machine within its limits and
+/// returns once it is at rest.
+pub async fn run(
+    listener: TcpListener,
+    options: Options,
+    shutdown: impl Future,
+) -> Result<(), Error> {
+    let daemon = options.config.daemon.clone();
+    let machine = Arc::new(Machine::new(options)?);
+    let timeout = Duration::from_secs_f64(daemon.client_timeout_s.clamp(0.01, 86_400.0));
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let mut tasks = JoinSet::new();
+
+    let sup = machine.clone();
+    let mut sup_stop = stop_rx.clone();
+    tasks.spawn(async move {
+        let mut tick = tokio::time::interval(TICK);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tokio::select! {
+                _ = tick.tick() => sup.tick(),
+                _ = sup_stop.changed() => return,
+            }
+        }
+    });
+
+    let mut pty_link = None;
+    if let Some(path) = &daemon.pty_link {
+        let path = std::path::PathBuf::from(path);
+        let master = PtyMaster::open().map_err(|e| Error::io("opening a pseudo-terminal", e))?;
+        pty::link(&master.slave_path, &path)
+            .map_err(|e| Error::io(format!("linking {}", path.display()), e))?;
+        info!(
+            "serving on the pseudo-terminal {} ({})",
+            path.display(),
+            master.slave_path.display()
+        );
+        pty_link = Some(path.clone());
+        tasks.spawn(serve_pty(
+            master,
+            path,
+            machine.clone(),
+            timeout,
+            stop_rx.clone(),
+        ));
+    }
+
+    match listener.local_addr() {
+        Ok(a) => info!("listening on {a}"),
+        Err(e) => warn!("listening (address unknown: {e})"),
+    }
+    let limit = Arc::new(Semaphore::new(daemon.max_connections.max(1)));
+    let accept = accept_loop(
+        &listener,
+        &machine,
+        &limit,
+        daemon.max_connections.max(1),
+        timeout,
+        &stop_rx,
+        &mut tasks,
+    );
+    tokio::select! {
+        r = accept => r?,
+        _ = shutdown => info!("shutting down: bringing the machine to rest"),
+    }
+
+    machine.stop();
+    let deadline = tokio::time::Instant::now() + STOP_TIMEOUT;
+    while !machine.is_idle() && tokio::time::Instant::now() < deadline {
+        machine.tick();
+        tokio::time::sleep(TICK).await;
+    }
+    if !machine.is_idle() {
+        error!("the machine did not come to rest in {STOP_TIMEOUT:?}: emergency stop");
+        machine.control().emergency_stop();
+        for _ in 0..500 {
+            machine.tick();
+            if machine.is_idle() {
+                break;
+            }
+            tokio::time::sleep(TICK).await;
+        }
+    }
+    let _ = stop_tx.send(true);
+    let _ = tokio::time::timeout(Duration::from_secs(3), async {
+        while tasks.join_next().await.is_some() {}
+    })
+    .await;
+    tasks.abort_all();
+    if let Some(path) = pty_link {
+        let _ = std::fs::remove_file(path);
+    }
+    info!("stopped");
+    Ok(())
+}
+
+async fn accept_loop(
+    listener: &TcpListener,
+    machine: &Arc<Machine>,
+    limit: &Arc<Semaphore>,
+    max: usize,
+    timeout: Duration,
+    stop: &watch::Receiver<bool>,
+    tasks: &mut JoinSet<()>,
+) -> Result<(), Error> {
+    let mut next_id: u64 = 1;
+    let mut backoff = Duration::from_millis(10);
+    loop {
+        let (socket, peer) = match listener.accept().await {
+            Ok(s) => {
+                backoff = Duration::from_millis(10);
+                s
+            }
+            Err(e) => {
+                // Out of descriptors, a connection reset before accept, ...: wait and go on.
+                warn!("accept failed: {e}; retrying in {backoff:?}");
+                tokio::time::sleep(backoff).await;
+                backoff = (backoff * 2).min(Duration::from_secs(1));
+                continue;
+            }
+        };
+        // Reap finished connection tasks so the set does not grow.
+        while tasks.try_join_next().is_some() {}
+        let permit = match limit.clone().try_acquire_owned() {
+            Ok(p) => p,
+            Err(_) => {
+                warn!(%peer, "refused: {max} connections already");
+                let mut socket = socket;
+                tokio::spawn(async move {
+                    if let Some(m) = kerf_grbl::response::custom_message(&format!(
+                        "kerfd serves at most {max} connections"
+                    )) {
+                        let _ = socket.write_all(m.as_bytes()).await;
+                    }
+                    let _ = socket.shutdown().await;
+                });
+                continue;
+            }
+        };
+        let id = next_id;
+        next_id += 1;
+        prepare(&socket, timeout);
+        info!(conn = id, %peer, "connected");
+        let machine = machine.clone();
+        let stop = stop.clone();
+        tasks.spawn(async move {
+            let end = connection::serve(socket, machine, id, timeout, stop).await;
+            drop(permit);
+            let _ = end;
+        });
+    }
+}
+
+/// No Nagle delay (every `ok` goes out at once) and TCP keepalive probes,
+/// so that a peer that vanished is noticed within about the client timeout.
+fn prepare(socket: &TcpStream, timeout: Duration) {
+    if let Err(e) = socket.set_nodelay(true) {
+        warn!("TCP_NODELAY: {e}");
+    }
+    let fd = socket.as_raw_fd();
+    let idle = (timeout.as_secs() / 2).clamp(1, 7200) as libc::c_int;
+    let interval = (timeout.as_secs() / 6).clamp(1, 600) as libc::c_int;
+    let set = |level: libc::c_int, name: libc::c_int, value: libc::c_int| {
+        // SAFETY: setsockopt on a valid socket with a c_int option value.
+        let r = unsafe {
+            libc::setsockopt(
+                fd,
+                level,
+                name,
+                (&value as *const libc::c_int).cast(),
+                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+            )
+        };
+        if r != 0 {
+            warn!("setsockopt {name}: {}", std::io::Error::last_os_error());
+        }
+    };
+    set(libc::SOL_SOCKET, libc::SO_KEEPALIVE, 1);
+    set(libc::IPPROTO_TCP, libc::TCP_KEEPIDLE, idle);
+    set(libc::IPPROTO_TCP, libc::TCP_KEEPINTVL, interval);
+    set(libc::IPPROTO_TCP, libc::TCP_KEEPCNT, 3);
+}
+
+/// The pty connection, opened again (and re-linked) if it ever ends.
+async fn serve_pty(
+    mut master: PtyMaster,
+    path: std::path::PathBuf,
+    machine: Arc<Machine>,
+    timeout: Duration,
+    stop: watch::Receiver<bool>,
+) {
+    let id = 0;
+    loop {
+        let end = connection::serve(master, machine.clone(), id, timeout, stop.clone()).await;
+        if *stop.borrow() {
+            return;
+        }
+        warn!("pseudo-terminal connection ended ({end:?}); opening a new one");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        master = match PtyMaster::open() {
+            Ok(m) => m,
+            Err(e) => {
+                error!("cannot open a new pseudo-terminal: {e}");
+                return;
+            }
+        };
+        if let Err(e) = pty::link(&master.slave_path, &path) {
+            error!("cannot link {}: {e}", path.display());
+            return;
+        }
+    }
+}
+
+/// kerfd on a thread of its own (its own tokio runtime), on 127.0.0.1 and a
+/// free port: for tests, benchmarks and programs that do not use tokio.
+/// Dropping it shuts the daemon down (the machine is brought to rest first).
+pub struct Background {
+    /// Where it listens.
+    pub addr: SocketAddr,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<Result<(), Error>>>,
+}
+
+impl Background {
+    pub fn start(options: Options) -> Result<Self, Error> {
+        let std_listener = std::net::TcpListener::bind("127.0.0.1:0")
+            .map_err(|e| Error::io("binding 127.0.0.1:0", e))?;
+        let addr = std_listener
+            .local_addr()
+            .map_err(|e| Error::io("reading the bound address", e))?;
+        std_listener
+            .set_nonblocking(true)
+            .map_err(|e| Error::io("setting the listener non-blocking", e))?;
+        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::Builder::new()
+            .name("kerfd".into())
+            .spawn(move || {
+                let rt = tokio::runtime::Builder::new_multi_thread()
+                    .worker_threads(2)
+                    .enable_all()
+                    .build()
+                    .map_err(|e| Error::io("starting the tokio runtime", e))?;
+                rt.block_on(async move {
+                    let listener = TcpListener::from_std(std_listener)
+                        .map_err(|e| Error::io("registering the listener", e))?;
+                    run(listener, options, async {
+                        let _ = stopped.await;
+                    })
+                    .await
+                })
+            })
+            .map_err(|e| Error::io("starting the kerfd thread", e))?;
+        Ok(Self {
+            addr,
+            stop: Some(stop),
+            thread: Some(thread),
+        })
+    }
+
+    /// Shuts down and waits for the machine to come to rest.
+    pub fn stop(mut self) -> Result<(), Error> {
+        self.shutdown()
+    }
+
+    fn shutdown(&mut self) -> Result<(), Error> {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(Error::Config("the kerfd thread panicked".into())),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        let _ = self.shutdown();
+    }
+}
