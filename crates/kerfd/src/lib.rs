@@ -14,8 +14,8 @@
 //! - [`machine`]: the one machine: configuration, `$` settings, modal
 //!   interpreter, jobs on `kerf_rt::run_job`, modes and alarms, what each
 //!   line and realtime command does, status reports.
-//! - [`motion`]: the seam to the motion pipeline (feeder and source of a job).
-//! - [`standin`]: the motion source used until `kerf_rt::planned` lands.
+//! - [`motion`]: the seam to the motion pipeline (feeder and source of a job:
+//!   `kerf_rt::planned`).
 //! - [`codes`]: kerf's G-code errors as grbl's `error:N`.
 //! - [`pty`]: the pseudo-terminal (openpty, raw mode, the link).
 //! - [`error`]: the crate's error type.
@@ -29,7 +29,6 @@ pub mod machine;
 pub mod motion;
 pub mod pty;
 pub mod server;
-pub mod standin;
 
 pub use error::Error;
 pub use machine::{Machine, Options, RX_BUFFER_BYTES};

@@ -3,13 +3,14 @@
 //! A job on the machine is a pair: a [`Feed`], kept by the daemon, into which
 //! the streamed moves go one by one, and a motion source, which
 //! `kerf_rt::run_job` runs on its producer thread. [`channel`] makes the pair
-//! for a machine configuration and a start position. The contract is
-//! `kerf_rt::planned`'s (the planner and interpolator behind `MotionSource`);
-//! until that lands, [`crate::standin`] implements it.
+//! for a machine configuration and a start position: `kerf_rt::planned`'s
+//! feeder and source (the planner and the interpolator, obeying hold,
+//! override and abort within the machine's limits).
 
 use kerf_config::Config;
 use kerf_gcode::Move;
-use kerf_rt::{MAX_AXES, MotionSource};
+use kerf_rt::planned::{self, Feeder, Full, PlannedSource};
+use kerf_rt::{Commands, Item, MAX_AXES, MotionSource};
 
 /// The daemon's side of a job's motion queue. Never blocks.
 pub trait Feed: Send {
@@ -26,22 +27,47 @@ pub trait Feed: Send {
     fn capacity(&self) -> usize;
 }
 
+impl Feed for Feeder {
+    fn try_push(&self, mv: Move) -> Result<(), Box<Move>> {
+        Feeder::try_push(self, mv).map_err(|Full(mv)| mv)
+    }
+    fn flush(&self) {
+        Feeder::flush(self)
+    }
+    fn finish(&self) {
+        Feeder::finish(self)
+    }
+    fn queued(&self) -> usize {
+        Feeder::queued(self)
+    }
+    fn capacity(&self) -> usize {
+        Feeder::capacity(self)
+    }
+}
+
 /// A job's motion source, its error made text.
 pub type Source = Box<dyn MotionSource<Error = String>>;
 
-/// Why a job's motion could not be set up.
-pub type SetupError = String;
+struct Planned(PlannedSource);
+
+impl MotionSource for Planned {
+    type Error = String;
+    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, String> {
+        self.0.next(cmd).map_err(|e| e.to_string())
+    }
+}
 
 /// The feeder and the source of a new job starting at `start_mm` (sample
 /// order, the configured axes first).
 pub fn channel(
     config: &Config,
     start_mm: [f64; MAX_AXES],
-) -> Result<(Box<dyn Feed>, Source), SetupError> {
-    crate::standin::channel(config, start_mm)
+) -> Result<(Box<dyn Feed>, Source), String> {
+    let (feeder, source) = planned::channel(config, start_mm).map_err(|e| e.to_string())?;
+    Ok((Box::new(feeder), Box::new(Planned(source))))
 }
 
 /// The queue size a job of this machine will have (`$I`, `Bf:` while idle).
 pub fn capacity(config: &Config) -> usize {
-    crate::standin::capacity(config)
+    config.lookahead_moves
 }

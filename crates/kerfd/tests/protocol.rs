@@ -5,7 +5,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{BANNER, Client, mpos, near, options, program, start, stream};
+use common::{BANNER, Client, mpos, near, options, program, start, stream, wait_past_x};
 use kerf_grbl::status::MachineState;
 use kerfd::server::Background;
 
@@ -57,7 +57,7 @@ fn hold_and_resume_mid_program_stop_on_the_path_and_continue_to_the_end() {
     let d = start();
     let mut c = Client::connect(d.addr);
     assert_eq!(c.command("G1 X40 F1200").1, "ok");
-    c.wait_state(MachineState::Run);
+    assert_eq!(wait_past_x(&mut c, 1.0).state, MachineState::Run);
     c.send(b"!");
     let held = c.wait_state(MachineState::Hold { complete: true });
     std::thread::sleep(Duration::from_millis(100));
@@ -93,7 +93,7 @@ fn soft_reset_in_motion_stops_in_alarm_3_until_unlocked() {
     let d = start();
     let mut c = Client::connect(d.addr);
     assert_eq!(c.command("G1 X50 F1200").1, "ok");
-    c.wait_state(MachineState::Run);
+    wait_past_x(&mut c, 1.0);
     c.send(&[0x18]);
     assert_eq!(c.line(), "ALARM:3");
     assert_eq!(c.line(), "");
@@ -121,7 +121,7 @@ fn a_second_client_gets_status_and_realtime_commands_but_does_not_stream() {
     let d = start();
     let mut a = Client::connect(d.addr);
     assert_eq!(a.command("G1 X40 F1200").1, "ok");
-    a.wait_state(MachineState::Run);
+    wait_past_x(&mut a, 1.0);
     let mut b = Client::connect(d.addr);
     assert_eq!(b.status().state, MachineState::Run);
     let (msgs, answer) = b.command("G0 Y5");
@@ -144,7 +144,7 @@ fn a_streaming_client_that_vanishes_leaves_the_machine_held_for_the_next_to_resu
     let d = Background::start(options(0.3, |_| {})).unwrap();
     let mut a = Client::connect(d.addr);
     assert_eq!(a.command("G1 X60 F1200").1, "ok");
-    a.wait_state(MachineState::Run);
+    wait_past_x(&mut a, 1.0);
     // `a` goes silent without closing: no FIN, no RST.
     let mut b = Client::connect(d.addr);
     let held = b.wait_state(MachineState::Hold { complete: true });
@@ -325,7 +325,7 @@ fn a_jog_runs_in_jog_state_and_jog_cancel_stops_it_without_alarm() {
     let d = start();
     let mut c = Client::connect(d.addr);
     assert_eq!(c.command("$J=G91 X50 F1200").1, "ok");
-    c.wait_state(MachineState::Jog);
+    assert_eq!(wait_past_x(&mut c, 1.0).state, MachineState::Jog);
     assert_eq!(
         c.command("G0 Y1").1,
         "error:9",

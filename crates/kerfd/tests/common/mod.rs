@@ -174,6 +174,19 @@ impl Client {
     }
 }
 
+/// Polls until X has passed `x_mm` (the machine is really moving).
+pub fn wait_past_x(c: &mut Client, x_mm: f64) -> StatusReport {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let r = c.status();
+        if mpos(&r)[0] > x_mm {
+            return r;
+        }
+        assert!(Instant::now() < deadline, "X never passed {x_mm}: {r:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 pub fn mpos(r: &StatusReport) -> [f64; 3] {
     match r.position {
         Position::Machine(p) => p,
