@@ -9,6 +9,7 @@ mod check;
 mod convert;
 mod machine;
 mod plot;
+mod remote;
 mod run;
 mod send;
 
@@ -40,6 +41,15 @@ enum Command {
     /// Stream a part program with grbl's character counting to kerfd
     /// (`--to HOST:PORT`) or to a grbl board (`--port DEVICE`).
     Send(send::Args),
+    /// Print kerfd's status report (`--to HOST:PORT`).
+    Status(remote::Args),
+    /// Feed hold on kerfd's machine, then print the status report.
+    Hold(remote::Args),
+    /// Cycle start (resume) on kerfd's machine, then print the status report.
+    Resume(remote::Args),
+    /// Soft reset kerfd's machine (an alarm if it was moving), then print the
+    /// status report.
+    Reset(remote::Args),
 }
 
 fn main() -> ExitCode {
@@ -50,5 +60,9 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot::run(&args),
         Command::Convert(args) => convert::run(&args),
         Command::Send(args) => send::run(&args),
+        Command::Status(args) => remote::run(&args, remote::Action::Status),
+        Command::Hold(args) => remote::run(&args, remote::Action::Hold),
+        Command::Resume(args) => remote::run(&args, remote::Action::Resume),
+        Command::Reset(args) => remote::run(&args, remote::Action::Reset),
     }
 }
