@@ -45,6 +45,8 @@ pub struct PlannedSampler<const D: usize, T> {
     line: u32,
     started: bool,
     cursor: Cursor,
+    /// The planner's state at the last sample.
+    last_plan: Option<kerf_plan::PlannedSample>,
 }
 
 impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
@@ -67,6 +69,7 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
             line: 0,
             started: false,
             cursor: Cursor::default(),
+            last_plan: None,
         })
     }
 
@@ -189,10 +192,17 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
             }
             Output::Sample(ps) => {
                 self.line = ps.line;
+                self.last_plan = Some(ps);
                 self.follow(ps.piece, ps.motion.s_mm);
                 Some(PlannedItem::Sample(self.emit()))
             }
         }
+    }
+
+    /// The planner's tangential state and active limit at the last sample
+    /// (`None` before the first planned one).
+    pub fn last_plan(&self) -> Option<kerf_plan::PlannedSample> {
+        self.last_plan
     }
 
     /// A sample at the current position now (the machine held at rest).

@@ -52,6 +52,7 @@ use crate::run::{self, Failure, SampleSink};
 pub enum Choice {
     Sim,
     StepDir,
+    Board,
 }
 
 impl Choice {
@@ -59,6 +60,7 @@ impl Choice {
         match self {
             Choice::Sim => "the simulated machine (sim)",
             Choice::StepDir => "the step/dir generator (stepdir)",
+            Choice::Board => "the kerf-link board (board)",
         }
     }
 }
@@ -170,7 +172,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let setup = run::Setup::new(&args.sample)?;
     let config = &setup.config;
     let program = setup.program.display().to_string();
-    if choice == Choice::Sim && args.output.is_some() {
+    if choice != Choice::StepDir && args.output.is_some() {
         return Err(Failure::Usage(
             "--output is for --backend dry-run (samples) and stepdir (the VCD trace)".into(),
         ));
@@ -179,7 +181,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
         Choice::StepDir => {
             Some(StepDirConfig::from_config(config).map_err(|e| Failure::Usage(e.to_string()))?)
         }
-        Choice::Sim => None,
+        Choice::Sim | Choice::Board => None,
     };
 
     // Pass 1, before motion: validation, travel, step rates.
@@ -225,41 +227,93 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
             };
             Box::new(StepDir::new(cfg, vcd).map_err(|e| Failure::Usage(e.to_string()))?)
         }
+        (Choice::Board, _) => {
+            let port = args
+                .port
+                .clone()
+                .or_else(|| config.board.port.clone())
+                .ok_or_else(|| {
+                    Failure::Usage("--backend board needs --port DEVICE (or [board] port)".into())
+                })?;
+            let mut cfg = config.clone();
+            cfg.period_s = setup.period_s;
+            Box::new(
+                kerf_link::BoardBackend::open(&port, &cfg)
+                    .map_err(|e| Failure::Usage(e.to_string()))?,
+            )
+        }
         _ => Box::new(Sim::new(config)),
     };
 
-    // Pass 2, in real time: the sampler on its own thread, time-scaled under
-    // the operator's commands on the producer thread, executed by the loop.
-    let (tx, rx) = std::sync::mpsc::sync_channel(4096);
-    let stream_setup = setup.clone();
-    let sampler = std::thread::Builder::new()
-        .name("kerf-sampler".into())
-        .spawn(move || {
-            let mut feed = Feed { tx, line: 0 };
-            match run::sample_program(&stream_setup, &mut feed, None) {
-                Ok(_) | Err(Failure::BrokenPipe) => {}
-                Err(Failure::Usage(m)) => drop(feed.tx.send(Err(m))),
-                Err(Failure::Invalid(m)) => drop(feed.tx.send(Err(m.join("; ")))),
-            }
-        })
-        .map_err(|e| Failure::Usage(format!("cannot start the sampler: {e}")))?;
-    let v_max: Vec<f64> = config.axes.iter().map(|a| a.max_velocity_mm_s).collect();
-    let a_max: Vec<f64> = config.axes.iter().map(|a| a.max_accel_mm_s2).collect();
-    let j_max: Vec<f64> = config.axes.iter().map(|a| a.max_jerk_mm_s3).collect();
-    let limits = RetimeLimits::for_axes(
-        &check.peak_vel_mm_s[..v_max.len().min(MAX_AXES)],
-        &v_max,
-        &a_max,
-        &j_max,
-    );
+    // Pass 2, in real time. The planned profile: the program's moves fed
+    // from their own thread to the planner, which obeys the operator itself.
+    // The constant profile: the sampler on its own thread, time-scaled under
+    // the operator's commands on the producer thread.
     let pulled = Arc::new(AtomicU64::new(0));
-    let counter = pulled.clone();
-    let stream = rx.into_iter().inspect(move |it| {
-        if let Ok(Item::Sample(_)) = it {
-            counter.fetch_add(1, Ordering::Relaxed);
-        }
-    });
-    let mut source = Retimed::new(stream, setup.period_s, limits);
+    let mut source: Box<dyn kerf_rt::MotionSource<Error = String>> =
+        if setup.profile == run::Profile::Planned {
+            let mut cfg = config.clone();
+            cfg.period_s = setup.period_s;
+            cfg.interpolator = setup.interp;
+            let (feeder, planned) = kerf_rt::planned::channel(&cfg, start_mm)
+                .map_err(|e| Failure::Usage(e.to_string()))?;
+            let moves = run::ProgramMoves::open(&setup)?;
+            std::thread::Builder::new()
+                .name("kerf-reader".into())
+                .spawn(move || {
+                    for m in moves {
+                        let Ok(mut m) = m else { break };
+                        loop {
+                            match feeder.try_push(m) {
+                                Ok(()) => break,
+                                Err(kerf_rt::planned::Full(back)) => {
+                                    if feeder.ended() {
+                                        return;
+                                    }
+                                    m = *back;
+                                    std::thread::sleep(Duration::from_millis(2));
+                                }
+                            }
+                        }
+                    }
+                    feeder.finish();
+                })
+                .map_err(|e| Failure::Usage(format!("cannot start the reader: {e}")))?;
+            Box::new(Counted {
+                inner: planned,
+                pulled: pulled.clone(),
+            })
+        } else {
+            let (tx, rx) = std::sync::mpsc::sync_channel(4096);
+            let stream_setup = setup.clone();
+            std::thread::Builder::new()
+                .name("kerf-sampler".into())
+                .spawn(move || {
+                    let mut feed = Feed { tx, line: 0 };
+                    match run::sample_program(&stream_setup, &mut feed, None) {
+                        Ok(_) | Err(Failure::BrokenPipe) => {}
+                        Err(Failure::Usage(m)) => drop(feed.tx.send(Err(m))),
+                        Err(Failure::Invalid(m)) => drop(feed.tx.send(Err(m.join("; ")))),
+                    }
+                })
+                .map_err(|e| Failure::Usage(format!("cannot start the sampler: {e}")))?;
+            let v_max: Vec<f64> = config.axes.iter().map(|a| a.max_velocity_mm_s).collect();
+            let a_max: Vec<f64> = config.axes.iter().map(|a| a.max_accel_mm_s2).collect();
+            let j_max: Vec<f64> = config.axes.iter().map(|a| a.max_jerk_mm_s3).collect();
+            let limits = RetimeLimits::for_axes(
+                &check.peak_vel_mm_s[..v_max.len().min(MAX_AXES)],
+                &v_max,
+                &a_max,
+                &j_max,
+            );
+            let counter = pulled.clone();
+            let stream = rx.into_iter().inspect(move |it| {
+                if let Ok(Item::Sample(_)) = it {
+                    counter.fetch_add(1, Ordering::Relaxed);
+                }
+            });
+            Box::new(Retimed::new(stream, setup.period_s, limits))
+        };
     let loop_cfg = LoopConfig {
         period_s: setup.period_s,
         ..LoopConfig::from_config(config)
@@ -275,7 +329,6 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let result = run_job(&mut source, &mut *backend, &rt_setup, &loop_cfg, &control);
     ui.stop();
     drop(source);
-    let _ = sampler.join();
     let report = result.map_err(|e| Failure::Usage(format!("{program}: {e}")))?;
     for w in &report.warnings {
         eprintln!("kerf run: warning: {w}");
@@ -300,6 +353,23 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     } else {
         ExitCode::from(STOPPED)
     })
+}
+
+/// Counts the samples a source yields (the progress bar).
+struct Counted<S> {
+    inner: S,
+    pulled: Arc<AtomicU64>,
+}
+
+impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for Counted<S> {
+    type Error = String;
+    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<Item>, String> {
+        let item = self.inner.next(cmd).map_err(|e| e.to_string())?;
+        if let Some(Item::Sample(_)) = item {
+            self.pulled.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(item)
+    }
 }
 
 /// `--backend dry-run`: run.rs's sample stream printed by kerf-rt's dry-run

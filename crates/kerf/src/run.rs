@@ -27,8 +27,8 @@ use kerf_gcode::canonical::Position;
 use kerf_gcode::{Block, Interpreter, MAX_LINE_BYTES, Move, parse_line_into};
 use kerf_geom::Point;
 use kerf_interp::{
-    AnyInterpolator, ConstantFeed, Interpolator as _, MoveConverter, Sample, Sampler, Segment,
-    Stats,
+    AnyInterpolator, ConstantFeed, Interpolator as _, MoveConverter, PlannedItem, PlannedSampler,
+    Sample, Sampler, Segment, Stats,
 };
 
 /// Options shared by `kerf run` and `kerf plot`: what to sample and how.
@@ -46,7 +46,7 @@ pub struct SampleArgs {
     #[arg(long, value_name = "NAME")]
     pub interp: Option<InterpKind>,
     /// Feed profile along the path.
-    #[arg(long, value_enum, default_value_t = Profile::Constant)]
+    #[arg(long, value_enum, default_value_t = Profile::Planned)]
     pub profile: Profile,
     /// Machine configuration (TOML); default: the built-in machine.
     #[arg(long, value_name = "FILE")]
@@ -56,10 +56,22 @@ pub struct SampleArgs {
 /// How the feed varies along a move.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Profile {
+    /// The planner's: jerk-limited along the path within every axis' limits,
+    /// the chord and corner tolerances, with look-ahead; at rest at both ends.
+    Planned,
     /// Each move at its programmed feed from its first sample to its last,
     /// no acceleration (rapids at the axes' velocity limits): the thesis'
     /// setting.
     Constant,
+}
+
+impl Profile {
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Planned => "planned",
+            Profile::Constant => "constant",
+        }
+    }
 }
 
 /// Where the samples go.
@@ -71,6 +83,11 @@ pub enum BackendKind {
     Sim,
     /// Step and direction signals in real time; `--output FILE.vcd` traces them.
     Stepdir,
+    /// A kerf-link motion board on `--port` (kerf-board plays one on a pty).
+    Board,
+    /// A grbl 1.1 board on `--port`, drip-fed G-code (NURBS converted to
+    /// G1/G2/G3 within `[grbl] convert_tolerance_mm`).
+    Grbl,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -93,6 +110,10 @@ pub struct Args {
     /// Write the samples to FILE instead of standard output.
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Serial device of `--backend board` or `grbl` (default: the config's
+    /// `[board] port` or `[grbl] port`).
+    #[arg(long, value_name = "DEVICE")]
+    pub port: Option<String>,
 }
 
 /// Why a command stopped.
@@ -366,6 +387,28 @@ impl Iterator for Moves {
     }
 }
 
+/// The canonical moves of a program that has passed validation, streamed
+/// again (for the real-time planned source): `Err` if the file changed.
+pub struct ProgramMoves(Moves);
+
+impl ProgramMoves {
+    pub fn open(setup: &Setup) -> Result<Self, Failure> {
+        Ok(Self(Moves::open(&setup.program, setup.start_position())?))
+    }
+}
+
+impl Iterator for ProgramMoves {
+    type Item = Result<Move, String>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let item = self.0.next()?;
+        let _ = self.0.warnings();
+        Some(match item {
+            Item::Move(m) => Ok(m),
+            Item::Error(m) | Item::Io(m) => Err(m),
+        })
+    }
+}
+
 /// Most errors listed before the rest are only counted.
 const MAX_ERRORS: usize = 100;
 
@@ -418,6 +461,37 @@ struct Segments<const D: usize> {
 
 type OnSegment<const D: usize> = Box<dyn FnMut(&Segment<D>)>;
 
+impl<const D: usize> Segments<D> {
+    /// The next canonical move itself (for the planner), with the segment hook
+    /// called on its segment. `None` at the end or at the first error (kept).
+    fn next_move(&mut self) -> Option<Move> {
+        if self.error.is_some() {
+            return None;
+        }
+        let item = self.moves.next()?;
+        let _ = self.moves.warnings();
+        match item {
+            Item::Move(m) => {
+                if let Some(f) = self.on_segment.as_mut() {
+                    match self.converter.convert(&m) {
+                        Ok(Some(segment)) => f(&segment),
+                        Ok(None) => {}
+                        Err(e) => {
+                            self.error = Some(format!("{}:{e}", self.moves.path));
+                            return None;
+                        }
+                    }
+                }
+                Some(m)
+            }
+            Item::Error(m) | Item::Io(m) => {
+                self.error = Some(m);
+                None
+            }
+        }
+    }
+}
+
 impl<const D: usize> Iterator for Segments<D> {
     type Item = Segment<D>;
 
@@ -457,6 +531,9 @@ pub struct Summary {
 /// Receives samples: `t`, the source line, one position per configured axis.
 pub trait SampleSink {
     fn sample(&mut self, t_s: f64, line: u32, position: &[f64]) -> io::Result<()>;
+    /// With the planned profile, called before each sample (but the first)
+    /// with the planner's speed there and what limits it (the plot draws it).
+    fn plan(&mut self, _speed_mm_s: f64, _limit: kerf_plan::Limit) {}
 }
 
 /// Called with every segment (the plot keeps control polygons from it).
@@ -529,9 +606,10 @@ fn sample_d<const D: usize>(
         on_segment,
     };
     let start_point = Point::<D>::from_fn(|k, _| start.0[setup.config.axis_indices()[k]]);
-    let feed = match setup.profile {
-        Profile::Constant => ConstantFeed::new(setup.period_s),
-    };
+    if setup.profile == Profile::Planned {
+        return sample_planned(setup, sink, &mut segments, start_point);
+    }
+    let feed = ConstantFeed::new(setup.period_s);
     let mut sampler = Sampler::new(
         start_point,
         &mut segments,
@@ -558,11 +636,86 @@ fn sample_d<const D: usize>(
     })
 }
 
+/// The planned profile: the program's moves through the planner (keeping
+/// `lookahead_moves` of them ahead), sampled by the interpolator. A pause
+/// (M0, M1) does not wait in a run without an operator: it is passed.
+fn sample_planned<const D: usize>(
+    setup: &Setup,
+    sink: &mut dyn SampleSink,
+    segments: &mut Segments<D>,
+    start: Point<D>,
+) -> Result<Summary, Failure> {
+    let mut sampler = PlannedSampler::new(&setup.config, start, AnyInterpolator::new(setup.interp))
+        .map_err(|e| Failure::Usage(e.to_string()))?
+        .with_period(setup.period_s);
+    let lookahead = setup.config.lookahead_moves;
+    let mut exhausted = false;
+    let mut last: Option<Sample<D>> = None;
+    loop {
+        while !exhausted && sampler.planner().pieces_ahead() < lookahead {
+            match segments.next_move() {
+                Some(m) => sampler
+                    .push(m)
+                    .map_err(|e| Failure::Invalid(vec![format!("{}:{e}", segments.moves.path)]))?,
+                None => {
+                    exhausted = true;
+                    sampler.flush();
+                }
+            }
+        }
+        match sampler.next_item() {
+            Some(PlannedItem::Sample(s)) => {
+                if let Some(p) = sampler.last_plan()
+                    && s.index > 0
+                {
+                    sink.plan(p.motion.v_mm_s, p.limit);
+                }
+                sink.sample(s.t_s, s.line, s.position.as_slice())
+                    .map_err(|e| io_failure("writing the samples", e))?;
+                last = Some(s);
+            }
+            Some(PlannedItem::Action {
+                action: kerf_plan::Action::Pause { .. },
+                ..
+            }) => {
+                sampler.planner_mut().resume();
+            }
+            Some(PlannedItem::Action { .. }) => {}
+            None if exhausted => break,
+            None => {}
+        }
+    }
+    if let Some(e) = segments.error.take() {
+        return Err(Failure::Usage(format!(
+            "{e} (the program changed while it ran?)"
+        )));
+    }
+    Ok(Summary {
+        samples: last.map_or(0, |s| s.index + 1),
+        duration_s: last.map_or(0.0, |s| s.t_s),
+        stats: sampler.interpolator().stats(),
+    })
+}
+
 pub fn run(args: &Args) -> ExitCode {
     match args.backend {
         BackendKind::DryRun => {}
         BackendKind::Sim => return crate::machine::run(args, crate::machine::Choice::Sim),
         BackendKind::Stepdir => return crate::machine::run(args, crate::machine::Choice::StepDir),
+        BackendKind::Board => return crate::machine::run(args, crate::machine::Choice::Board),
+        BackendKind::Grbl => {
+            let setup = match Setup::new(&args.sample) {
+                Ok(s) => s,
+                Err(f) => return f.report("run"),
+            };
+            let Some(port) = args.port.clone().or_else(|| setup.config.grbl.port.clone()) else {
+                return Failure::Usage(
+                    "--backend grbl needs --port DEVICE (or [grbl] port)".into(),
+                )
+                .report("run");
+            };
+            return crate::send::run_backend(&setup.program, &setup.config, &port);
+        }
     }
     match run_inner(args) {
         Ok(()) => ExitCode::SUCCESS,
@@ -605,9 +758,7 @@ pub fn describe(setup: &Setup, summary: &Summary) -> String {
         summary.duration_s,
         setup.interp.name(),
         setup.period_s,
-        match setup.profile {
-            Profile::Constant => "constant",
-        }
+        setup.profile.name()
     );
     if setup.interp == InterpKind::SpeedControlled {
         text += &format!(

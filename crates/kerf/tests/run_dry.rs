@@ -255,6 +255,8 @@ fn plot_draws_png_and_svg() {
             "0.002",
             "--interp",
             "speed-controlled",
+            "--profile",
+            "constant",
             "--output",
             out.to_str().unwrap(),
         ]);

@@ -122,8 +122,18 @@ fn stepdir_writes_a_vcd_trace_and_a_step_summary() {
 
 #[test]
 fn stepdir_refuses_a_program_faster_than_the_step_rate() {
+    // The constant profile runs line 3 at its 500 mm/s, past the 250 000
+    // steps/s of 800 steps/mm (the planned profile would cap it at the axis'
+    // 200 mm/s).
     let p = program("fast.nc", "G90 G21\nG1 X50 F3000\nG1 X100 F30000\nM30\n");
-    let (code, _out, err) = check(&["run", p.to_str().unwrap(), "--backend", "stepdir"]);
+    let (code, _out, err) = check(&[
+        "run",
+        p.to_str().unwrap(),
+        "--backend",
+        "stepdir",
+        "--profile",
+        "constant",
+    ]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("line 3: axis x needs"), "{err}");
 }
