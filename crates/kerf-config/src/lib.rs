@@ -129,7 +129,11 @@ pub struct Realtime {
 
 impl Default for Realtime {
     fn default() -> Self {
-        Self { lead_s: 0.05, fifo_priority: 80, lock_memory: true }
+        Self {
+            lead_s: 0.05,
+            fifo_priority: 80,
+            lock_memory: true,
+        }
     }
 }
 
@@ -145,7 +149,10 @@ pub struct StepDir {
 
 impl Default for StepDir {
     fn default() -> Self {
-        Self { min_pulse_s: 2e-6, dir_setup_s: 1e-6 }
+        Self {
+            min_pulse_s: 2e-6,
+            dir_setup_s: 1e-6,
+        }
     }
 }
 
@@ -229,7 +236,12 @@ pub struct Grbl {
 
 impl Default for Grbl {
     fn default() -> Self {
-        Self { port: None, baud: 115_200, rx_buffer_bytes: 128, convert_tolerance_mm: 0.005 }
+        Self {
+            port: None,
+            baud: 115_200,
+            rx_buffer_bytes: 128,
+            convert_tolerance_mm: 0.005,
+        }
     }
 }
 
@@ -270,14 +282,22 @@ impl Config {
     pub fn axis_indices(&self) -> Vec<usize> {
         self.axes
             .iter()
-            .map(|a| AXIS_NAMES.iter().position(|n| *n == a.name).unwrap_or(usize::MAX))
+            .map(|a| {
+                AXIS_NAMES
+                    .iter()
+                    .position(|n| *n == a.name)
+                    .unwrap_or(usize::MAX)
+            })
             .collect()
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
         let bad = |m: String| Err(ConfigError::Invalid(m));
         if !(self.period_s.is_finite() && self.period_s >= 1e-5 && self.period_s <= 0.1) {
-            return bad(format!("period_s = {} is outside 1e-5 .. 0.1 s", self.period_s));
+            return bad(format!(
+                "period_s = {} is outside 1e-5 .. 0.1 s",
+                self.period_s
+            ));
         }
         for (key, v) in [
             ("chord_tolerance_mm", self.chord_tolerance_mm),
@@ -288,20 +308,31 @@ impl Config {
             }
         }
         if self.lookahead_moves < 2 {
-            return bad(format!("lookahead_moves = {} must be at least 2", self.lookahead_moves));
+            return bad(format!(
+                "lookahead_moves = {} must be at least 2",
+                self.lookahead_moves
+            ));
         }
         if self.axes.is_empty() {
             return bad("no [[axis]] configured".into());
         }
         for (i, a) in self.axes.iter().enumerate() {
             let Some(pos) = AXIS_NAMES.iter().position(|n| *n == a.name) else {
-                return bad(format!("axis {}: name '{}' is not one of x y z a b c", i + 1, a.name));
+                return bad(format!(
+                    "axis {}: name '{}' is not one of x y z a b c",
+                    i + 1,
+                    a.name
+                ));
             };
             if self.axes[..i].iter().any(|b| b.name == a.name) {
                 return bad(format!("axis '{}' is configured twice", a.name));
             }
             if pos != i && i < 3 {
-                return bad(format!("the first three axes must be x, y, z in that order; axis {} is '{}'", i + 1, a.name));
+                return bad(format!(
+                    "the first three axes must be x, y, z in that order; axis {} is '{}'",
+                    i + 1,
+                    a.name
+                ));
             }
             for (key, v) in [
                 ("max_velocity_mm_s", a.max_velocity_mm_s),
@@ -311,19 +342,28 @@ impl Config {
                 ("max_step_rate_hz", a.max_step_rate_hz),
             ] {
                 if !(v.is_finite() && v > 0.0) {
-                    return bad(format!("axis '{}': {key} = {v} must be a positive number", a.name));
+                    return bad(format!(
+                        "axis '{}': {key} = {v} must be a positive number",
+                        a.name
+                    ));
                 }
             }
             let [lo, hi] = a.travel_mm;
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return bad(format!("axis '{}': travel_mm = [{lo}, {hi}] must be [min, max] with min < max", a.name));
+                return bad(format!(
+                    "axis '{}': travel_mm = [{lo}, {hi}] must be [min, max] with min < max",
+                    a.name
+                ));
             }
         }
         if self.axes.len() < 3 {
             return bad("kerf needs at least the x, y and z axes".into());
         }
         if !(self.realtime.lead_s.is_finite() && self.realtime.lead_s > 0.0) {
-            return bad(format!("realtime.lead_s = {} must be positive", self.realtime.lead_s));
+            return bad(format!(
+                "realtime.lead_s = {} must be positive",
+                self.realtime.lead_s
+            ));
         }
         Ok(())
     }
@@ -350,7 +390,8 @@ mod tests {
 
     #[test]
     fn axes_must_start_x_y_z() {
-        let text = include_str!("../../../config/kerf.toml").replacen("name = \"x\"", "name = \"b\"", 1);
+        let text =
+            include_str!("../../../config/kerf.toml").replacen("name = \"x\"", "name = \"b\"", 1);
         assert!(Config::parse(&text).is_err());
     }
 }
