@@ -103,7 +103,7 @@ pub struct Args {
     #[command(flatten)]
     pub sample: SampleArgs,
     /// What executes the samples.
-    #[arg(long, value_enum, default_value_t = BackendKind::DryRun)]
+    #[arg(long, value_enum, default_value_t = BackendKind::Sim)]
     pub backend: BackendKind,
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
@@ -547,6 +547,9 @@ pub trait SegmentView {
     fn feed_mm_s(&self) -> Option<f64>;
     /// A G0 move.
     fn is_rapid(&self) -> bool;
+    /// The source line (1-based): the planned profile pushes moves ahead of
+    /// the samples, so the plot matches feeds to samples by line.
+    fn line(&self) -> u32;
 }
 
 impl<const D: usize> SegmentView for Segment<D> {
@@ -569,6 +572,9 @@ impl<const D: usize> SegmentView for Segment<D> {
     }
     fn is_rapid(&self) -> bool {
         matches!(&self.kind, kerf_interp::SegmentKind::Motion(m) if m.rapid)
+    }
+    fn line(&self) -> u32 {
+        self.line
     }
 }
 

@@ -127,7 +127,7 @@ fn a_program_that_fails_validation_prints_no_sample() {
     assert_eq!(out, "", "no header, no samples");
     assert!(err.contains("bad.nc:4:"), "{err}");
     let open = temp("open.nc", "G06.2 P3 K0 X0 Y0 R1 F600\nK0 X1 Y1 R1\n");
-    let (code, out, err) = kerf(&["run", open.to_str().unwrap()]);
+    let (code, out, err) = kerf(&["run", open.to_str().unwrap(), "--backend", "dry-run"]);
     assert_eq!((code, out.as_str()), (1, ""), "{err}");
 }
 
@@ -138,6 +138,8 @@ fn jsonl_carries_the_same_numbers_as_csv() {
     let (_, csv, _) = kerf(&[
         "run",
         p,
+        "--backend",
+        "dry-run",
         "--period",
         "0.002",
         "--interp",
@@ -147,6 +149,8 @@ fn jsonl_carries_the_same_numbers_as_csv() {
     let (code, stdout, err) = kerf(&[
         "run",
         p,
+        "--backend",
+        "dry-run",
         "--period",
         "0.002",
         "--interp",
@@ -180,7 +184,14 @@ fn jsonl_carries_the_same_numbers_as_csv() {
 #[test]
 fn numbers_are_shortest_round_trip() {
     let p = repo("programs/thesis-nurbs.nc");
-    let (_, csv, _) = kerf(&["run", p.to_str().unwrap(), "--period", "0.002"]);
+    let (_, csv, _) = kerf(&[
+        "run",
+        p.to_str().unwrap(),
+        "--backend",
+        "dry-run",
+        "--period",
+        "0.002",
+    ]);
     for line in csv.lines().skip(1).take(500) {
         for field in line.split(',') {
             let v: f64 = field.parse().unwrap();
@@ -211,6 +222,8 @@ fn further_configured_axes_join_the_header() {
     let (code, out, err) = kerf(&[
         "run",
         prog.to_str().unwrap(),
+        "--backend",
+        "dry-run",
         "--config",
         cfg.to_str().unwrap(),
         "--period",
