@@ -323,6 +323,11 @@ impl Machine {
         &self.control
     }
 
+    /// The `[daemon]` table of the running configuration.
+    pub fn daemon_config(&self) -> kerf_config::Daemon {
+        self.lock().config.daemon.clone()
+    }
+
     /// Writes to one client (status reports).
     pub fn send_to(&self, conn: ConnId, text: &str) {
         self.lock().send(conn, text);
@@ -1232,7 +1237,7 @@ fn parameters(interp: &Interpreter) -> Parameters {
 }
 
 /// `$J=` words as a move from the parser's position (grbl's jog rules).
-fn jog_move(config: &Config, interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
+pub fn jog_move(config: &Config, interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
     use kerf_grbl::words::{code_parts, words};
     let s = interp.state();
     let ws = words(text)?;

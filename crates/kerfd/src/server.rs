@@ -59,8 +59,17 @@ pub async fn run(
     options: Options,
     shutdown: impl Future,
 ) -> Result<(), Error> {
-    let daemon = options.config.daemon.clone();
     let machine = Arc::new(Machine::new(options)?);
+    run_machine(listener, machine, shutdown).await
+}
+
+/// [`run`] on a machine the caller made (and may look at: its counters).
+pub async fn run_machine(
+    listener: TcpListener,
+    machine: Arc<Machine>,
+    shutdown: impl Future,
+) -> Result<(), Error> {
+    let daemon = machine.daemon_config();
     let timeout = Duration::from_secs_f64(daemon.client_timeout_s.clamp(0.01, 86_400.0));
     let (stop_tx, stop_rx) = watch::channel(false);
     let mut tasks = JoinSet::new();
@@ -271,6 +280,8 @@ async fn serve_pty(
 pub struct Background {
     /// Where it listens.
     pub addr: SocketAddr,
+    /// The machine it drives.
+    pub machine: Arc<Machine>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<Result<(), Error>>>,
 }
@@ -286,6 +297,8 @@ impl Background {
             .set_nonblocking(true)
             .map_err(|e| Error::io("setting the listener non-blocking", e))?;
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let machine = Arc::new(Machine::new(options)?);
+        let driven = machine.clone();
         let thread = std::thread::Builder::new()
             .name("kerfd".into())
             .spawn(move || {
@@ -297,7 +310,7 @@ impl Background {
                 rt.block_on(async move {
                     let listener = TcpListener::from_std(std_listener)
                         .map_err(|e| Error::io("registering the listener", e))?;
-                    run(listener, options, async {
+                    run_machine(listener, driven, async {
                         let _ = stopped.await;
                     })
                     .await
@@ -306,6 +319,7 @@ impl Background {
             .map_err(|e| Error::io("starting the kerfd thread", e))?;
         Ok(Self {
             addr,
+            machine,
             stop: Some(stop),
             thread: Some(thread),
         })
