@@ -249,6 +249,9 @@ fn position_of(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Position {
 
 impl Inner {
     fn send(&self, conn: ConnId, text: &str) {
+        if text.is_empty() {
+            return;
+        }
         if let Some(o) = self.clients.get(&conn) {
             o.send(text);
         }
