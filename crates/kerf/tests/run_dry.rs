@@ -256,36 +256,215 @@ fn bad_options_are_usage_errors() {
     assert_eq!(code, 2, "{err}");
 }
 
-#[test]
-fn plot_draws_png_and_svg() {
-    let p = repo("programs/thesis-nurbs.nc");
-    for ext in ["png", "svg"] {
-        let out = temp(&format!("thesis.{ext}"), "");
-        let (code, _, err) = kerf(&[
-            "plot",
-            p.to_str().unwrap(),
-            "--period",
-            "0.002",
-            "--interp",
-            "speed-controlled",
-            "--profile",
-            "constant",
-            "--output",
-            out.to_str().unwrap(),
-        ]);
-        assert_eq!(code, 0, "{err}");
-        let bytes = std::fs::read(&out).unwrap();
-        assert!(bytes.len() > 10_000, "{ext}: {} bytes", bytes.len());
-        if ext == "png" {
-            assert_eq!(&bytes[..4], b"\x89PNG");
-        } else {
-            let text = String::from_utf8(bytes).unwrap();
-            assert!(
-                text.contains("<svg") && text.contains("max |v - F| = 3.28e-3 mm/s"),
-                "the title names the figure"
-            );
-        }
+/// Runs `kerf plot` into `name` (in the temporary directory) and checks the
+/// file is a picture of some size; its bytes.
+fn plot(name: &str, program: &Path, args: &[&str]) -> Vec<u8> {
+    let out = temp(name, "");
+    let mut all = vec!["plot", program.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--output", out.to_str().unwrap()]);
+    let (code, _, err) = kerf(&all);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&out).unwrap();
+    assert!(bytes.len() > 10_000, "{name}: {} bytes", bytes.len());
+    if name.ends_with(".png") {
+        assert_eq!(&bytes[..4], b"\x89PNG", "{name}");
+    } else {
+        assert!(bytes.starts_with(b"<svg"), "{name}");
     }
+    bytes
+}
+
+/// The texts of an SVG picture, in drawing order.
+fn svg_texts(svg: &[u8]) -> Vec<String> {
+    let svg = std::str::from_utf8(svg).unwrap();
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let body = &t[t.find('>')? + 1..t.find("</text>")?];
+            Some(
+                body.trim()
+                    .replace("&lt;", "<")
+                    .replace("&gt;", ">")
+                    .replace("&amp;", "&"),
+            )
+        })
+        .collect()
+}
+
+/// The legend of a planned plot: every cause named with its share of the
+/// cycle in percent ("<1" read as 0.5).
+fn legend(texts: &[String]) -> Vec<(String, f64)> {
+    texts
+        .iter()
+        .filter_map(|t| {
+            let (name, share) = t.strip_suffix(" %")?.rsplit_once(' ')?;
+            let share = if share == "<1" {
+                0.5
+            } else {
+                share.parse().ok()?
+            };
+            Some((name.to_string(), share))
+        })
+        .collect()
+}
+
+#[test]
+fn constant_plot_draws_the_thesis_figure_as_png_and_svg() {
+    let p = repo("programs/thesis-nurbs.nc");
+    let args = [
+        "--period",
+        "0.002",
+        "--interp",
+        "speed-controlled",
+        "--profile",
+        "constant",
+    ];
+    plot("thesis-constant.png", &p, &args);
+    let texts = svg_texts(&plot("thesis-constant.svg", &p, &args));
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("max |v - F| = 3.28e-3 mm/s")),
+        "the title names the figure: {texts:?}"
+    );
+    assert!(legend(&texts).is_empty(), "no limits in the thesis' mode");
     let (code, _, err) = kerf(&["plot", p.to_str().unwrap(), "--output", "x.jpg"]);
     assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn planned_plot_of_the_thesis_curve_names_its_limits_and_cycle_time() {
+    let p = repo("programs/thesis-nurbs.nc");
+    plot("thesis-planned.png", &p, &[]);
+    let texts = svg_texts(&plot("thesis-planned.svg", &p, &[]));
+    // The cycle time is the dry run's: its last sample's time.
+    let (code, csv, err) = kerf(&["run", p.to_str().unwrap(), "--backend", "dry-run"]);
+    assert_eq!(code, 0, "{err}");
+    let last: f64 = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let title = format!(
+        "thesis-nurbs.nc: exact interpolator, Ts = 1 ms, planned profile, F = 200 mm/s; cycle time {last:.3} s"
+    );
+    assert_eq!(texts.first(), Some(&title));
+    let legend = legend(&texts);
+    let names: Vec<&str> = legend.iter().map(|(n, _)| n.as_str()).collect();
+    // At 200 mm/s the loops (radius 5.6 mm) need 7 100 mm/s² of centripetal
+    // acceleration, the axes allow 2 000: the planner slows there, and it
+    // brakes for the program's end.
+    for name in ["commanded", "acceleration", "end"] {
+        assert!(names.contains(&name), "{name} in {names:?}");
+    }
+    check_legend(&legend);
+    assert!(texts.iter().any(|t| t == "commanded feed F (dashed)"));
+}
+
+/// Every legend entry is a limit (or the machine at rest), each at most
+/// once, in the planner's order, with shares that add up to the whole cycle
+/// (each rounded to a percent).
+fn check_legend(legend: &[(String, f64)]) {
+    let order = [
+        "commanded",
+        "velocity",
+        "chord",
+        "acceleration",
+        "jerk",
+        "corner",
+        "end",
+        "at rest",
+    ];
+    let mut at = 0;
+    for (name, _) in legend {
+        let k = order.iter().position(|o| o == name);
+        assert!(
+            k.is_some_and(|k| k >= at),
+            "{name} out of place in {legend:?}"
+        );
+        at = k.unwrap() + 1;
+    }
+    let total: f64 = legend.iter().map(|(_, s)| s).sum();
+    assert!(
+        (total - 100.0).abs() <= 0.5 * legend.len() as f64,
+        "{legend:?}"
+    );
+}
+
+#[test]
+fn planned_plot_legend_names_the_limits_that_occur_and_only_those() {
+    // The built-in machine: X and Y allow 200 mm/s and 2 000 mm/s², the chord
+    // tolerance is 1 um; this one allows 0.01 um.
+    let config = std::fs::read_to_string(repo("config/kerf.toml")).unwrap();
+    let line = "chord_tolerance_mm = 0.001\n";
+    assert!(config.contains(line));
+    let fine = temp(
+        "fine-chords.toml",
+        &config.replace(line, "chord_tolerance_mm = 0.00001\n"),
+    );
+    let fine = ["--config", fine.to_str().unwrap()];
+    // (program, options, limits present, limits absent)
+    let cases: [(&str, &[&str], &[&str], &[&str]); 4] = [
+        // 20 mm/s on a line: nothing curves, no axis is near its speed.
+        (
+            "G90 G21 G94\nG1 X50 F1200\nM30\n",
+            &[],
+            &["commanded", "end"],
+            &["velocity", "chord", "corner", "at rest"],
+        ),
+        // 500 mm/s asked of the X axis.
+        (
+            "G90 G21 G94\nG1 X100 F30000\nM30\n",
+            &[],
+            &["velocity"],
+            &["commanded", "chord", "corner", "at rest"],
+        ),
+        // A circle of 1 mm at 1 ms: 0.01 um of chord error allows 8.9 mm/s,
+        // the centripetal acceleration 44.7 mm/s.
+        (
+            "G90 G21 G94\nG1 X1 F6000\nG2 X1 Y0 I-1 J0\nM30\n",
+            &fine,
+            &["chord"],
+            &["velocity", "at rest"],
+        ),
+        // Half a second of dwell in a 3.5 s program.
+        (
+            "G90 G21 G94\nG1 X20 F1200\nG4 P0.5\nG1 X0\nM30\n",
+            &[],
+            &["commanded", "at rest"],
+            &["velocity", "chord"],
+        ),
+    ];
+    for (k, (program, options, present, absent)) in cases.iter().enumerate() {
+        let p = temp(&format!("limits-{k}.nc"), program);
+        let svg = plot(&format!("limits-{k}.svg"), &p, options);
+        let texts = svg_texts(&svg);
+        let legend = legend(&texts);
+        check_legend(&legend);
+        let names: Vec<&str> = legend.iter().map(|(n, _)| n.as_str()).collect();
+        if let Some((_, share)) = legend.iter().find(|(n, _)| n == "at rest") {
+            let cycle_s: f64 = texts[0]
+                .split("cycle time ")
+                .nth(1)
+                .and_then(|t| t.strip_suffix(" s"))
+                .and_then(|t| t.parse().ok())
+                .unwrap();
+            let dwell = 100.0 * 0.5 / cycle_s;
+            assert!(
+                (share - dwell).abs() <= 1.0,
+                "{share} % at rest, {dwell} % dwell"
+            );
+        }
+        for name in *present {
+            assert!(names.contains(name), "{program}: {name} in {names:?}");
+        }
+        for name in *absent {
+            assert!(!names.contains(name), "{program}: no {name} in {names:?}");
+        }
+    }
 }
