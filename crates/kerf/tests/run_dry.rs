@@ -409,7 +409,8 @@ fn planned_plot_legend_names_the_limits_that_occur_and_only_those() {
     );
     let fine = ["--config", fine.to_str().unwrap()];
     // (program, options, limits present, limits absent)
-    let cases: [(&str, &[&str], &[&str], &[&str]); 4] = [
+    type Case<'a> = (&'a str, &'a [&'a str], &'a [&'a str], &'a [&'a str]);
+    let cases: [Case; 4] = [
         // 20 mm/s on a line: nothing curves, no axis is near its speed.
         (
             "G90 G21 G94\nG1 X50 F1200\nM30\n",
