@@ -166,14 +166,28 @@ fn deviation<const D: usize>(
                 .point(b.u0 + (ub - b.u0) * i as f64 / N_TAIL as f64, &mut c),
         );
     }
-    let mut worst = 0.0f64;
-    for i in 0..=32 {
-        let p = blend.point(i as f64 / 32.0, &mut c);
-        let d = poly
-            .windows(2)
+    let mut dist = |u: f64| {
+        let p = blend.point(u, &mut c);
+        poly.windows(2)
             .map(|w| point_segment(&p, &w[0], &w[1]))
-            .fold(f64::INFINITY, f64::min);
-        worst = worst.max(d);
+            .fold(f64::INFINITY, f64::min)
+    };
+    // The distance is the smaller of those to the two moves: its peak is a
+    // kink where they cross, which coarse samples step over. Coarse samples
+    // find it, fine ones around the coarse peak resolve it.
+    const COARSE: usize = 32;
+    const FINE: usize = 64;
+    let (mut worst, mut at) = (0.0f64, 0usize);
+    for i in 0..=COARSE {
+        let d = dist(i as f64 / COARSE as f64);
+        if d > worst {
+            (worst, at) = (d, i);
+        }
+    }
+    let lo = at.saturating_sub(1) as f64 / COARSE as f64;
+    let hi = (at + 1).min(COARSE) as f64 / COARSE as f64;
+    for i in 0..=FINE {
+        worst = worst.max(dist(lo + (hi - lo) * i as f64 / FINE as f64));
     }
     worst
 }
@@ -285,6 +299,39 @@ mod tests {
         assert!(dev <= 0.01 && dev > 0.009, "{dev}");
         assert!((blend.start - P2::new(10.0 - trim_mm, 0.0)).norm() < 1e-12);
         assert!((blend.end - P2::new(10.0, trim_mm)).norm() < 1e-12);
+    }
+
+    /// The deviation to the programmed arc and line, measured apart from the
+    /// blend's own check: densely, against the exact circle.
+    #[test]
+    fn an_arc_into_a_line_is_blended_within_the_tolerance() {
+        use kerf_geom::Arc;
+        for r in [1.0, 0.3, 5.0] {
+            // A full clockwise circle ending at (r, 0) going -Y, then +X.
+            let from = P2::new(r, 0.0);
+            let arc = Arc::new(from, from, [0, 1], [0.0, 0.0], true, 0).unwrap();
+            let a = Piece::whole(Geometry::Arc(arc), 1, 100.0);
+            let b = line([r, 0.0], [20.0, 0.0]);
+            let Join::Blend { blend, .. } = join(&a, &b, Some(0.01), 5.0, 5.0) else {
+                panic!("no blend")
+            };
+            let mut c = Cursor::default();
+            let mut worst = 0.0f64;
+            for i in 0..=2000 {
+                let p = blend.geometry.point(i as f64 / 2000.0, &mut c);
+                let to_circle = (p.norm() - r).abs();
+                let to_line = if p[0] >= r {
+                    p[1].abs()
+                } else {
+                    (p - from).norm()
+                };
+                worst = worst.max(to_circle.min(to_line));
+            }
+            assert!(
+                worst <= 0.01 * (1.0 + 1e-6),
+                "r {r}: {worst} mm off the path"
+            );
+        }
     }
 
     #[test]
