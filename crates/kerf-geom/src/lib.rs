@@ -26,9 +26,11 @@
 //! - [`arc`]: circular and helical arcs (plane axes turn, every other axis
 //!   moves linearly), with a radius that may change linearly from start to end.
 //! - [`geometry`]: the [`Geometry`] enum.
+//! - [`chords`]: the polyline a CAM system would send, within a tolerance.
 //! - [`quad`]: adaptive Gauss-Legendre quadrature (arc length).
 
 pub mod arc;
+pub mod chords;
 pub mod geometry;
 pub mod line;
 pub mod nurbs;

@@ -12,6 +12,7 @@
 //!   moves into them over the machine's configured axes.
 //! - [`feed`]: the [`FeedSource`] interface that gives each step's length, and
 //!   the constant profile [`ConstantFeed`].
+//! - [`metrics`]: finite-difference peaks and chord error of a sample stream.
 //! - [`planned`]: the planned profile: moves through the planner
 //!   (`kerf-plan`), sampled by an interpolator with the arc length closed-loop.
 //! - [`sampler`]: the [`Sampler`] iterator: samples at t = k·Ts, each
@@ -19,6 +20,7 @@
 
 pub mod feed;
 pub mod interpolator;
+pub mod metrics;
 pub mod planned;
 pub mod sampler;
 pub mod segment;
