@@ -178,40 +178,23 @@ fn check_within(name: &str, config: &Config, program: Vec<Move>, corner_toleranc
     let ts = config.period_s;
     let mut worst = [0.0f64; 3];
     let mut worst_at = [0usize; 3];
-    for (k, w) in p.windows(4).enumerate() {
-        for (i, axis) in config.axes.iter().enumerate() {
-            let v = (w[1][i] - w[0][i]) / ts;
-            let a = (w[2][i] - 2.0 * w[1][i] + w[0][i]) / (ts * ts);
-            let j = (w[3][i] - 3.0 * w[2][i] + 3.0 * w[1][i] - w[0][i]) / (ts * ts * ts);
-            for (q, r) in [
-                v.abs() / axis.max_velocity_mm_s,
-                a.abs() / axis.max_accel_mm_s2,
-                j.abs() / axis.max_jerk_mm_s3,
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                if r > worst[q] {
-                    worst[q] = r;
-                    worst_at[q] = k;
-                }
+    for ((peak, at), axis) in kerf_interp::metrics::fd_peaks(p, ts)
+        .iter()
+        .zip(&config.axes)
+    {
+        let limits = [
+            axis.max_velocity_mm_s,
+            axis.max_accel_mm_s2,
+            axis.max_jerk_mm_s3,
+        ];
+        for q in 0..3 {
+            if peak[q] / limits[q] > worst[q] {
+                worst[q] = peak[q] / limits[q];
+                worst_at[q] = at[q];
             }
         }
     }
-    let mut chord = 0.0f64;
-    for w in p.windows(3) {
-        let (a, b, c) = (w[1] - w[0], w[2] - w[1], w[2] - w[0]);
-        let cross = (a.norm_squared() * b.norm_squared() - a.dot(&b).powi(2))
-            .max(0.0)
-            .sqrt();
-        if cross > 0.0 {
-            let r = a.norm() * b.norm() * c.norm() / (2.0 * cross);
-            let half = 0.5 * b.norm();
-            if r > half {
-                chord = chord.max(r - (r * r - half * half).sqrt());
-            }
-        }
-    }
+    let chord = kerf_interp::metrics::chord_error(p);
     let n = p.len();
     let at_rest = |k: usize| {
         (0..3).all(|i| {
@@ -281,6 +264,19 @@ fn sharp_corners_are_blended_within_the_tolerance_and_every_limit() {
 }
 
 #[test]
+fn short_moves_on_unequal_axes_land_at_rest_and_end() {
+    // The shipped machine: Z has half the speed and acceleration of X and Y.
+    let mut c = Config::builtin();
+    for axis in &mut c.axes {
+        axis.travel_mm = [-1000.0, 1000.0];
+    }
+    check("short moves", &c, program("short_moves.ngc"));
+    // At a long period the same program still ends.
+    c.period_s = 0.01;
+    check("short moves at 10 ms", &c, program("short_moves.ngc"));
+}
+
+#[test]
 fn arcs_and_helices_keep_every_limit() {
     check(
         "helix",
@@ -308,32 +304,11 @@ fn cam_polyline_of_the_thesis_curve_is_slower_than_the_nurbs() {
     let curve = curve.unwrap();
     let mut text = String::from("G21 G90 G17 G64\nG1 X0 Y0 F12000\n");
     let mut cur = Cursor::default();
-    let (mut u, u_end) = curve.domain();
-    let mut segments = 0;
-    while u < u_end {
-        // Longest step with sagitta <= 1 um, by bisection on the parameter.
-        let p0 = curve.point(u, &mut cur);
-        let (mut lo, mut hi) = (u, u_end);
-        for _ in 0..50 {
-            let m = 0.5 * (lo + hi);
-            let p1 = curve.point(m, &mut cur);
-            let sag = (1..8)
-                .map(|k| {
-                    let q = curve.point(u + (m - u) * k as f64 / 8.0, &mut cur);
-                    let ab = p1 - p0;
-                    ((q - p0) - ab * ((q - p0).dot(&ab) / ab.norm_squared().max(1e-300))).norm()
-                })
-                .fold(0.0, f64::max);
-            if sag <= 1e-3 { lo = m } else { hi = m }
-        }
-        u = if hi >= u_end && lo > u_end - 1e-12 {
-            u_end
-        } else {
-            lo.max(u + 1e-9)
-        };
+    let params = kerf_geom::chords::chord_params(&curve, 1e-3);
+    let segments = params.len() - 1;
+    for &u in &params[1..] {
         let p = curve.point(u, &mut cur);
         text.push_str(&format!("X{:.6} Y{:.6}\n", p[0], p[1]));
-        segments += 1;
     }
     text.push_str("M2\n");
     let t_lines = check(&format!("thesis as {segments} G1"), &c, moves(&text));
@@ -341,4 +316,69 @@ fn cam_polyline_of_the_thesis_curve_is_slower_than_the_nurbs() {
     // As many as a chord approximation at 1 um needs (673, docs/performance.md).
     assert!(segments > 600);
     assert!(t_nurbs < t_lines, "NURBS {t_nurbs} s vs G1 {t_lines} s");
+}
+
+mod random_curves {
+    use super::*;
+    use kerf_gcode::{NurbsDialect, NurbsMove, PathControl, Position};
+    use kerf_geom::Nurbs;
+    use proptest::prelude::*;
+
+    fn arb_nurbs() -> impl Strategy<Value = Nurbs<3>> {
+        (2usize..=5, 0usize..=4).prop_flat_map(|(degree, extra)| {
+            let n = degree + 1 + extra;
+            (
+                proptest::collection::vec((-40.0f64..40.0, -40.0f64..40.0, -5.0f64..5.0), n),
+                proptest::collection::vec(0.5f64..3.0, n),
+                proptest::collection::vec(0.2f64..1.0, n - degree),
+            )
+                .prop_filter_map(
+                    "a curve kerf accepts",
+                    move |(pts, weights, gaps)| {
+                        let mut knots = vec![0.0; degree + 1];
+                        let mut k = 0.0;
+                        for g in &gaps[..gaps.len() - 1] {
+                            k += g;
+                            knots.push(k);
+                        }
+                        k += gaps[gaps.len() - 1];
+                        knots.extend(std::iter::repeat_n(k, degree + 1));
+                        let mut points: Vec<P3> =
+                            pts.iter().map(|&(x, y, z)| P3::new(x, y, z)).collect();
+                        points[0] = P3::zeros();
+                        // Distinct neighbours: repeated control points are a case of their
+                        // own (a span of zero length), tested apart.
+                        if points.windows(2).any(|w| (w[1] - w[0]).norm() < 1.0) {
+                            return None;
+                        }
+                        Nurbs::new(degree, points, weights, knots).ok()
+                    },
+                )
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+
+        /// Any curve, run from rest to rest, keeps every axis within its limits
+        /// and ends exactly on its end point.
+        #[test]
+        fn random_nurbs_keep_every_limit(curve in arb_nurbs()) {
+            prop_assume!(curve.length() > 5.0);
+            let c = config(200.0, 2000.0, 50_000.0, 0.001);
+            let name = format!("random degree {} points {:?} weights {:?} knots {:?}", curve.degree(), curve.points().iter().map(|p| [p[0], p[1], p[2]]).collect::<Vec<_>>(), curve.weights(), curve.knots());
+            let end = curve.end();
+            let mut to = Position::default();
+            to.0[..3].copy_from_slice(end.as_slice());
+            let program = vec![Move {
+                line: 1,
+                kind: MoveKind::Nurbs {
+                    geometry: Box::new(NurbsMove { from: Position::default(), to, curve, dialect: NurbsDialect::FanucG062 }),
+                    feed_mm_s: 150.0,
+                    path: PathControl::default(),
+                },
+            }];
+            check(&name, &c, program);
+        }
+    }
 }

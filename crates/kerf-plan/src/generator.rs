@@ -22,7 +22,7 @@
 
 use crate::limits::Limits;
 use crate::quintic::{Motion, Quintic, shortest_free_stop, shortest_stop};
-use crate::window::{Limit, Window, accel_bounds, jerk_bounds};
+use crate::window::{Limit, Window, accel_bounds, jerk_bounds_with};
 
 /// A committed final approach to a stop.
 #[derive(Debug, Clone, Copy)]
@@ -168,6 +168,24 @@ impl<const D: usize> Generator<D> {
                 }
             }
         }
+        // Arrived: within a distance and a speed that landing in one period
+        // turns into a thousandth of the jerk limit. (Braking into a stop
+        // whose envelope falls to zero as a root may otherwise approach it
+        // for ever, halving the distance each period.)
+        let snap_mm = 1e-3 * limits.min_jerk() * ts * ts * ts;
+        if stop_s - normal.s_mm <= snap_mm
+            && normal.v_mm_s * ts <= snap_mm
+            && normal.a_mm_s2.abs() * ts * ts <= snap_mm
+        {
+            let landed = Motion {
+                s_mm: stop_s,
+                v_mm_s: 0.0,
+                a_mm_s2: 0.0,
+                j_mm_s3: 0.0,
+            };
+            self.limit = Limit::End;
+            return self.commit(landed, w, hint);
+        }
         if normal.s_mm >= stop_s && w.node(stop_local).is_stop() {
             // Passing a stop while moving: land on it (a limit breach, counted).
             self.stats.overshoots += 1;
@@ -220,7 +238,7 @@ impl<const D: usize> Generator<D> {
             return self.approach_step(w, hint, ts);
         }
         let share_a = limits.shares.accel_generator;
-        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m);
+        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m, 0.0);
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
         } else {
@@ -400,19 +418,32 @@ impl<const D: usize> Generator<D> {
         };
         // Jerk bounds hold at the start of the period and at its end (the
         // coupling terms change with speed and acceleration over the period).
-        let (mut jlo, mut jhi) = self.jerk_interval(w, limits, hint, m);
-        if jlo <= jhi {
-            let (_, hi2) = self.jerk_interval(w, limits, hint, kin(jhi));
-            let (lo2, _) = self.jerk_interval(w, limits, hint, kin(jlo));
-            jhi = jhi.min(hi2);
-            jlo = jlo.max(lo2);
-        }
+        // At the end the acceleration is a + Ts j: the bounds there are linear
+        // in j through it (the speed and position are taken at j = 0; the jerk
+        // moves them by Ts²/2 j and Ts³/6 j only).
+        let (mut jlo, mut jhi) = self.jerk_interval(w, limits, hint, m, 0.0);
+        let end = Motion {
+            a_mm_s2: m.a_mm_s2,
+            ..kin(0.0)
+        };
+        let (lo2, hi2) = self.jerk_interval(w, limits, hint, end, ts);
+        jhi = jhi.min(hi2);
+        jlo = jlo.max(lo2);
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
         } else {
+            // No jerk keeps every axis within its bound: take the least bad
+            // one, but never one that lets the acceleration grow. The coupling
+            // terms 3 K_i v a grow with it, and following them would feed back
+            // into an ever larger acceleration.
             self.stats.infeasible_jerk += 1;
+            // Nor one beyond the jerk the look-ahead plans with: letting the
+            // acceleration go in one period is a jerk spike of its own.
             let mid = 0.5 * (jlo + jhi);
-            (mid, mid)
+            let j_pred = predicted_jerk(limits);
+            let toward_zero = (-m.a_mm_s2 / ts).clamp(-j_pred, j_pred);
+            let j = mid.clamp(toward_zero.min(0.0), toward_zero.max(0.0));
+            (j, j)
         };
         let (lo_now, hi_now) = self.accel_interval(w, limits, hint, m.s_mm, m.v_mm_s, share_a);
         if lo_now > hi_now {
@@ -437,8 +468,11 @@ impl<const D: usize> Generator<D> {
             // the speed reaches zero, or below the envelope when recovering.
             if n.a_mm_s2 < 0.0 {
                 let after = n.v_mm_s - n.a_mm_s2 * n.a_mm_s2 / (2.0 * j_pred);
+                // Where the ramp-out ends (it lasts |a| / j, at most at speed
+                // v): the envelope may itself be falling there.
                 let floor = if recovering {
-                    w.envelope_at(n.s_mm, hint)
+                    let ramp_mm = n.v_mm_s * (-n.a_mm_s2) / j_pred;
+                    w.envelope_at(n.s_mm + ramp_mm, hint)
                 } else {
                     0.0
                 };
@@ -468,7 +502,10 @@ impl<const D: usize> Generator<D> {
                 (n.v_mm_s, n.s_mm)
             };
             let e_sp = w.envelope_at(sp, hint);
-            vp <= e_sp && me.can_brake(vp, sp, e_sp, (-n.a_mm_s2).max(0.0), j_pred)
+            vp <= e_sp
+                && me.passes_under(m.s_mm, n)
+                && me.ramps_under(n, vp, sp)
+                && me.can_brake(vp, sp, e_sp, (-n.a_mm_s2).max(0.0), j_pred)
         };
 
         // Smallest jerk that keeps the lower constraints (speed >= 0, braking
@@ -540,20 +577,87 @@ impl<const D: usize> Generator<D> {
         limits: &Limits<D>,
         hint: usize,
         m: Motion,
+        ahead_s: f64,
     ) -> (f64, f64) {
         let k = w.interval(m.s_mm, hint);
         let share = limits.shares.accel_generator;
-        let (mut lo, mut hi) = jerk_bounds(w.node(k), m.v_mm_s, m.a_mm_s2, limits, share);
+        let reserved = self.jump_reserve(w, limits, hint, m);
+        let (mut lo, mut hi) = jerk_bounds_with(
+            w.node(k),
+            m.v_mm_s,
+            m.a_mm_s2,
+            limits,
+            share,
+            &reserved,
+            ahead_s,
+        );
         if k + 1 < w.len() {
-            let (l, h) = jerk_bounds(w.node(k + 1), m.v_mm_s, m.a_mm_s2, limits, share);
+            let (l, h) = jerk_bounds_with(
+                w.node(k + 1),
+                m.v_mm_s,
+                m.a_mm_s2,
+                limits,
+                share,
+                &reserved,
+                ahead_s,
+            );
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        // Nodes swept over since the current state (a short blend, a peak).
+        let k0 = w.interval(self.m.s_mm, hint);
+        let (v, a) = (
+            m.v_mm_s.max(self.m.v_mm_s),
+            if m.a_mm_s2.abs() > self.m.a_mm_s2.abs() {
+                m.a_mm_s2
+            } else {
+                self.m.a_mm_s2
+            },
+        );
+        for i in (k0 + 1)..k {
+            let (l, h) = jerk_bounds_with(w.node(i), v, a, limits, share, &reserved, ahead_s);
             lo = lo.max(l);
             hi = hi.min(h);
         }
         (lo, hi)
     }
 
+    /// Jerk each axis must keep in reserve near a curvature step: a step of
+    /// centripetal acceleration Δa = v² |ΔK_i| between two samples shows in the
+    /// third differences of the positions as up to 0.75 Δa / Ts on each of the
+    /// three that straddle it, on top of the motion's own jerk. A third
+    /// difference spans three periods, so steps within four periods' travel
+    /// either side of the state count.
+    fn jump_reserve(&self, w: &Window<D>, limits: &Limits<D>, hint: usize, m: Motion) -> [f64; D] {
+        let ts = limits.period_s;
+        let v = m.v_mm_s.max(self.m.v_mm_s);
+        let reach = jump_reach(v, m.a_mm_s2.max(self.m.a_mm_s2), ts);
+        let mut out = [0.0f64; D];
+        let mut k = w.interval((self.m.s_mm.min(m.s_mm) - reach).max(0.0), hint);
+        let end = self.m.s_mm.max(m.s_mm) + reach;
+        while k + 1 < w.len() && w.node(k).s_mm <= end {
+            let (a, b) = (w.node(k), w.node(k + 1));
+            if b.s_mm == a.s_mm {
+                // The step itself, and the step of the coupling terms
+                // 3 K_i v a + K'_i v³ across it (the bounds are evaluated on one
+                // side, the period may end on the other).
+                let acc = m.a_mm_s2.abs().max(self.m.a_mm_s2.abs());
+                for (i, r) in out.iter_mut().enumerate() {
+                    let dk = (b.curvature[i] - a.curvature[i]).abs();
+                    let dkp = (b.curvature_rate[i] - a.curvature_rate[i]).abs();
+                    let step = 0.75 * v * v * dk / ts + 3.0 * dk * v * acc + dkp * v * v * v;
+                    *r = f64::max(*r, step);
+                }
+            }
+            k += 1;
+        }
+        out
+    }
+
     /// Tangential acceleration interval at arc length `s` and speed `v`, over both
-    /// nodes of the interval holding `s`.
+    /// nodes of the interval holding `s`, and over every node passed since the
+    /// current state (at the higher of the current speed and `v`: a period may
+    /// sweep over a short blend whose curvature peaks between its ends).
     fn accel_interval(
         &self,
         w: &Window<D>,
@@ -567,6 +671,13 @@ impl<const D: usize> Generator<D> {
         let (mut lo, mut hi) = accel_bounds(w.node(k), v, limits, share);
         if k + 1 < w.len() {
             let (l, h) = accel_bounds(w.node(k + 1), v, limits, share);
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        let k0 = w.interval(self.m.s_mm, hint);
+        let v_passed = v.max(self.m.v_mm_s);
+        for i in (k0 + 1)..k {
+            let (l, h) = accel_bounds(w.node(i), v_passed, limits, share);
             lo = lo.max(l);
             hi = hi.min(h);
         }
@@ -600,13 +711,59 @@ impl<const D: usize> Generator<D> {
         }
     }
 
+    /// Arc length behind the state the window must keep: the curvature steps
+    /// there still show in the finite differences (see `jump_reserve`).
+    pub fn keep_behind_mm(&self, limits: &Limits<D>) -> f64 {
+        jump_reach(self.m.v_mm_s, self.m.a_mm_s2, limits.period_s)
+    }
+
+    /// Whether the period from `s0` to `n` stays under the envelope at every
+    /// node it sweeps over (a curvature step or a short peak may lie wholly
+    /// inside one period). The speed on the way is at most the larger of the
+    /// two ends; the state at `s0` is under the envelope already.
+    fn passes_under(&self, s0: f64, n: &Motion) -> bool {
+        let start = self.scratch.partition_point(|&(s, _, _)| s <= s0);
+        for &(s_k, e_k, _) in &self.scratch[start..] {
+            if s_k > n.s_mm {
+                break;
+            }
+            if n.v_mm_s > e_k * (1.0 + 1e-9) + 1e-9 {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Whether ramping the acceleration of `n` out (reaching `vp` at `sp`)
+    /// stays under the envelope at the nodes on the way. With the acceleration
+    /// falling from `a` over the ramp, the speed a distance `d` on is at most
+    /// sqrt(v² + 2 a d), and never above `vp`.
+    fn ramps_under(&self, n: &Motion, vp: f64, sp: f64) -> bool {
+        if n.a_mm_s2 <= 0.0 {
+            return true;
+        }
+        let start = self.scratch.partition_point(|&(s, _, _)| s <= n.s_mm);
+        for &(s_k, e_k, _) in &self.scratch[start..] {
+            if s_k > sp {
+                break;
+            }
+            let d = s_k - n.s_mm;
+            let v_k = vp.min((n.v_mm_s * n.v_mm_s + 2.0 * n.a_mm_s2 * d).sqrt());
+            if v_k > e_k * (1.0 + 1e-9) + 1e-9 {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Whether, from speed `vp` at `sp` with braking `a0` already applied,
     /// jerk-limited braking (jerk `j`) can bring the speed under the envelope at
     /// every node ahead. Braking at `a_b` after ramping from `a0` reaches the
     /// envelope E_k of a node `d` ahead if
     /// d >= (vp² - E_k²) / (2 a_b) + vp (a_b - a0) / (2 j)
     /// (the ramp delays braking by at most half its duration at speed vp; the
-    /// exact distance is shorter by (a_b - a0)³ / (24 j²)). The braking `a_b`
+    /// exact distance is shorter by (a_b - a0)³ / (24 j²)), plus the ramp-out
+    /// at the end when the target is near rest. The braking `a_b`
     /// is at least what the envelope itself uses from `sp` to the node (which
     /// the backward pass found available), and up to the best trade between
     /// ramp and braking, sqrt((vp² - E_k²) j / vp), where the least braking
@@ -623,17 +780,33 @@ impl<const D: usize> Generator<D> {
                 return false;
             }
             let a_env = (e_sp * e_sp - e_k * e_k) / (2.0 * d);
-            let a_b = (x * j / vp.max(1e-12)).sqrt().min(cap).max(a_env).max(a0);
-            if a_b.is_nan() || a_b <= 0.0 {
-                return false;
-            }
-            let need = x / (2.0 * a_b) + vp * (a_b - a0).max(0.0) / (2.0 * j);
-            if d < need {
+            let a_free = (x * j / vp.max(1e-12)).sqrt().min(cap).max(a0);
+            // Braking into (nearly) rest must also ramp out: over its last
+            // a_b / j the jerk-limited stop covers a_b³ / (6 j²) where the
+            // parabola covers a_b³ / (8 j²). The harder braking the envelope
+            // uses costs more ramp-out, so both are tried.
+            let fits = |a_b: f64| {
+                if a_b.is_nan() || a_b <= 0.0 {
+                    return false;
+                }
+                let mut need = x / (2.0 * a_b) + vp * (a_b - a0).max(0.0) / (2.0 * j);
+                if e_k < a_b * a_b / (2.0 * j) {
+                    need += a_b * a_b * a_b / (24.0 * j * j);
+                }
+                d >= need
+            };
+            if !fits(a_free) && !fits(a_free.max(a_env)) {
                 return false;
             }
         }
         true
     }
+}
+
+/// Travel within which a curvature step still shows in the third differences
+/// of the positions (they span three periods), with a period to spare.
+fn jump_reach(v: f64, a: f64, ts: f64) -> f64 {
+    4.0 * (v.abs() * ts + a.abs() * ts * ts) + 1e-9
 }
 
 /// The jerk the braking look-ahead assumes is available for ramping the

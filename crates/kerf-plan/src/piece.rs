@@ -5,6 +5,9 @@ use kerf_geom::{Cursor, Geometric, Geometry, Nurbs, Path, Point};
 
 use crate::limits::Limits;
 use crate::speed::{curvature_jump_speed, speed_limit};
+
+/// Most the tangent turns between neighbouring nodes.
+const MAX_TURN: f64 = 3.0 * std::f64::consts::PI / 180.0;
 use crate::window::{Limit, Node};
 
 /// What a piece is.
@@ -181,7 +184,12 @@ impl<const D: usize> Piece<D> {
         }
         let mut cursor = Cursor::default();
         let mut params = Vec::new();
-        self.sample_params(&mut params, &mut cursor);
+        let mut cusps = Vec::new();
+        self.sample_params(&mut params, &mut cusps, &mut cursor, limits);
+        let jumps = match &self.geometry {
+            Geometry::Nurbs(n) => self.knot_jumps(n, limits),
+            _ => Vec::new(),
+        };
         let mut s = self.s0_mm;
         let mut prev_u = self.u0;
         let first = out.len();
@@ -198,8 +206,41 @@ impl<const D: usize> Piece<D> {
                 };
             }
             prev_u = u;
+            if let Some((_, left, right, v_jump)) = jumps.iter().find(|j| j.0 == u) {
+                // The curvature steps at this knot: a node on each side, at the
+                // same arc length, both at the step's speed limit.
+                for g in [left, right] {
+                    let mut node = self.node(s, g, limits);
+                    if *v_jump < node.v_limit_mm_s {
+                        node.v_limit_mm_s = *v_jump;
+                        node.limit = Limit::Corner;
+                    }
+                    out.push(node);
+                }
+                continue;
+            }
+            if cusps.contains(&u) {
+                // A stop where the tangent reverses: a node on each side at the
+                // same arc length, arriving along the tangent of the node before
+                // and leaving along that of the node after. The curvature at
+                // the cusp itself is singular and constrains nothing the
+                // neighbours do not: the machine is at rest there.
+                let before = params[i.saturating_sub(1)];
+                let after = params[(i + 1).min(params.len() - 1)];
+                for side in [before, after] {
+                    let mut g = self.geometric(side, &mut cursor);
+                    g.curvature = Point::zeros();
+                    g.curvature_rate = Point::zeros();
+                    let mut node = self.node(s, &g, limits);
+                    node.v_limit_mm_s = 0.0;
+                    node.limit = Limit::Corner;
+                    out.push(node);
+                }
+                continue;
+            }
             let g = self.geometric(u, &mut cursor);
-            out.push(self.node(s, &g, limits));
+            let node = self.node(s, &g, limits);
+            out.push(node);
         }
         let measured = s - self.s0_mm;
         if measured > 0.0 && out.len() > first + 1 {
@@ -212,11 +253,6 @@ impl<const D: usize> Piece<D> {
         // differ from the whole length by rounding).
         if let Some(last) = out.last_mut() {
             last.s_mm = self.s1_mm();
-        }
-        // Curvature steps at interior knots of a NURBS (degree 2 curves are only
-        // C1 at simple knots): split nodes just after the knot.
-        if let Geometry::Nurbs(n) = &self.geometry {
-            self.knot_jumps(n, limits, first, out);
         }
     }
 
@@ -247,8 +283,13 @@ impl<const D: usize> Piece<D> {
     /// Parameters to place nodes at: both ends, every knot, and enough in
     /// between that the tangent turns at most 3 degrees and the arc length is at
     /// most 2 mm between neighbours; then the curvature maxima between them.
-    fn sample_params(&self, params: &mut Vec<f64>, cursor: &mut Cursor) {
-        const MAX_TURN: f64 = 3.0 * std::f64::consts::PI / 180.0;
+    fn sample_params(
+        &self,
+        params: &mut Vec<f64>,
+        cusps: &mut Vec<f64>,
+        cursor: &mut Cursor,
+        limits: &Limits<D>,
+    ) {
         const MAX_DS: f64 = 2.0;
         params.push(self.u0);
         let mut breaks = vec![self.u0];
@@ -284,24 +325,34 @@ impl<const D: usize> Piece<D> {
             let n = (n_turn.max(n_len).max(4.0) as usize).min(100_000);
             let mut prev = a;
             for i in 1..=n {
-                let u = a + (b - a) * i as f64 / n as f64;
-                self.refine(prev, u, params, cursor, MAX_TURN, 0);
+                // Exactly `b` at the end: a knot must be found again by value.
+                let u = if i == n {
+                    b
+                } else {
+                    a + (b - a) * i as f64 / n as f64
+                };
+                self.refine(prev, u, params, cusps, cursor, limits, 0);
                 params.push(u);
                 prev = u;
             }
         }
+        // Peaks and cusps were found inside their intervals, in order; sorting
+        // keeps the order certain whatever the search returned at the edges.
+        params.sort_by(f64::total_cmp);
         params.dedup();
     }
 
     /// Adds parameters between `a` and `b` where the tangent turns too much, and
     /// the curvature maximum where the curvature peaks between them.
+    #[allow(clippy::too_many_arguments)]
     fn refine(
         &self,
         a: f64,
         b: f64,
         params: &mut Vec<f64>,
+        cusps: &mut Vec<f64>,
         cursor: &mut Cursor,
-        max_turn: f64,
+        limits: &Limits<D>,
         depth: u32,
     ) {
         let ga = self.geometric(a, cursor);
@@ -309,58 +360,81 @@ impl<const D: usize> Piece<D> {
         let m = 0.5 * (a + b);
         let gm = self.geometric(m, cursor);
         let turn = ga.tangent.dot(&gb.tangent).clamp(-1.0, 1.0).acos();
-        if depth < 12 && turn > max_turn {
-            self.refine(a, m, params, cursor, max_turn, depth + 1);
+        // The tangent turns by more than a right angle within the chord
+        // tolerance: a cusp for every purpose of the machine, which could only
+        // sweep it within a period at a jerk far beyond its limits.
+        let sharp = turn > std::f64::consts::FRAC_PI_2
+            && kerf_geom::quad::gauss16(
+                &mut |x| self.geometry.derivs::<2>(x, &mut Cursor::default())[1].norm(),
+                a,
+                b,
+            ) < limits.chord_tolerance_mm;
+        // The envelope is interpolated between nodes: where the speed limit
+        // changes steeply (near a cusp, the rate of curvature change grows by
+        // orders of magnitude), nodes close enough to follow it.
+        let steep = || {
+            let v = |g: &Geometric<D>| {
+                if g.tangent.iter().all(|t| t.is_finite()) {
+                    speed_limit(&g.tangent, &g.curvature, &g.curvature_rate, limits).0
+                } else {
+                    0.0
+                }
+            };
+            let (va, vb) = (v(&ga), v(&gb));
+            va.min(vb) < 0.5 * va.max(vb)
+        };
+        if depth < 12
+            && ((turn > MAX_TURN && !sharp) || (turn <= std::f64::consts::FRAC_PI_2 && steep()))
+        {
+            self.refine(a, m, params, cusps, cursor, limits, depth + 1);
             params.push(m);
-            self.refine(m, b, params, cursor, max_turn, depth + 1);
+            self.refine(m, b, params, cusps, cursor, limits, depth + 1);
             return;
         }
-        let (ka, kb, km) = (
-            ga.curvature.norm(),
-            gb.curvature.norm(),
-            gm.curvature.norm(),
-        );
-        if km > ka && km > kb {
-            params.push(self.curvature_peak(a, b, cursor));
+        if turn > std::f64::consts::FRAC_PI_2 || !turn.is_finite() {
+            // The tangent reverses within a 4096th of a span or within the
+            // chord tolerance: a cusp, where the parametric speed vanishes or
+            // nearly so. The machine must stop exactly there.
+            let speed = |u: f64, c: &mut Cursor| self.geometry.derivs::<2>(u, c)[1].norm();
+            let u = golden(a, b, |u| -speed(u, cursor));
+            params.push(u);
+            cusps.push(u);
+            return;
         }
-    }
-
-    /// Golden-section search for the curvature maximum in (a, b).
-    fn curvature_peak(&self, a: f64, b: f64, cursor: &mut Cursor) -> f64 {
-        let k = |u: f64, c: &mut Cursor| self.geometric(u, c).curvature.norm();
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut lo, mut hi) = (a, b);
-        let mut x1 = hi - g * (hi - lo);
-        let mut x2 = lo + g * (hi - lo);
-        let (mut f1, mut f2) = (k(x1, cursor), k(x2, cursor));
-        for _ in 0..60 {
-            if f1 > f2 {
-                hi = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = hi - g * (hi - lo);
-                f1 = k(x1, cursor);
-            } else {
-                lo = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = lo + g * (hi - lo);
-                f2 = k(x2, cursor);
-            }
-            if hi - lo <= 1e-13 * (b - a).abs().max(1e-300) {
-                break;
-            }
+        // Peaks of the curvature and of its rate of change between samples.
+        let norms = |g: &Geometric<D>| (g.curvature.norm(), g.curvature_rate.norm());
+        let ((ka, ra), (kb, rb), (km, rm)) = (norms(&ga), norms(&gb), norms(&gm));
+        let kappa_peak = km > ka && km > kb;
+        let rate_peak = rm > ra && rm > rb;
+        // The speed limit itself: its per-axis terms may dip where neither
+        // norm peaks.
+        let v_of =
+            |g: &Geometric<D>| speed_limit(&g.tangent, &g.curvature, &g.curvature_rate, limits).0;
+        let v_dip = v_of(&gm) < v_of(&ga).min(v_of(&gb));
+        let mut peaks = [f64::NAN; 3];
+        if kappa_peak {
+            peaks[0] = golden(a, b, |u| self.geometric(u, cursor).curvature.norm());
         }
-        0.5 * (lo + hi)
+        if rate_peak {
+            peaks[1] = golden(a, b, |u| self.geometric(u, cursor).curvature_rate.norm());
+        }
+        if v_dip {
+            peaks[2] = golden(a, b, |u| -v_of(&self.geometric(u, cursor)));
+        }
+        params.extend(peaks.iter().filter(|u| u.is_finite()));
     }
 
     /// At every interior knot inside the piece where the curvature vector
     /// steps, the node at the knot takes the left-hand geometry and a node
-    /// 1e-7 mm further on the right-hand one; both carry the speed limit of the
+    /// at the same arc length on the right-hand one; both carry the speed limit of the
     /// step.
-    fn knot_jumps(&self, n: &Nurbs<D>, limits: &Limits<D>, first: usize, out: &mut Vec<Node<D>>) {
+    fn knot_jumps(
+        &self,
+        n: &Nurbs<D>,
+        limits: &Limits<D>,
+    ) -> Vec<(f64, Geometric<D>, Geometric<D>, f64)> {
         let eps = 1e-9 * (self.u1 - self.u0);
-        let mut inserts = Vec::new();
+        let mut out = Vec::new();
         let mut cursor = Cursor::default();
         for w in n.knots().windows(2) {
             let k = w[1];
@@ -374,29 +448,14 @@ impl<const D: usize> Piece<D> {
             if dk.is_nan() || dk <= threshold {
                 continue;
             }
-            let s = self.s0_mm + self.geometry.arc_length(self.u0, k);
-            let v_jump = curvature_jump_speed(&left.curvature, &right.curvature, limits);
-            inserts.push((s, left, right, v_jump));
+            out.push((
+                k,
+                left,
+                right,
+                curvature_jump_speed(&left.curvature, &right.curvature, limits),
+            ));
         }
-        for (s, left, right, v_jump) in inserts {
-            let idx = first + out[first..].partition_point(|nd| nd.s_mm < s - 1e-9);
-            let mut l = self.node(s, &left, limits);
-            let mut r = self.node(s + 1e-7, &right, limits);
-            for nd in [&mut l, &mut r] {
-                if v_jump < nd.v_limit_mm_s {
-                    nd.v_limit_mm_s = v_jump;
-                    nd.limit = Limit::Corner;
-                }
-            }
-            // Replace the node at the knot (if any) by the pair.
-            if idx < out.len() && (out[idx].s_mm - s).abs() <= 1e-9 {
-                out[idx] = l;
-                out.insert(idx + 1, r);
-            } else {
-                out.insert(idx, r);
-                out.insert(idx, l);
-            }
-        }
+        out
     }
 }
 
@@ -425,6 +484,34 @@ impl<const D: usize> Path<D> for Piece<D> {
     fn bounding_box(&self) -> kerf_geom::Aabb<D> {
         self.geometry.bounding_box()
     }
+}
+
+/// Golden-section search for the maximum of `f` on (a, b).
+fn golden(a: f64, b: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut lo, mut hi) = (a, b);
+    let mut x1 = hi - g * (hi - lo);
+    let mut x2 = lo + g * (hi - lo);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..60 {
+        if f1 > f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+        if hi - lo <= 1e-13 * (b - a).abs().max(1e-300) {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 fn finite_or_zero<const D: usize>(p: Point<D>) -> Point<D> {

@@ -436,7 +436,15 @@ impl<const D: usize> Planner<D> {
         self.window.refresh(&self.limits);
         self.generator.step(&self.window, &self.limits);
         let out = self.sample_here();
-        self.window.drop_before(self.generator.node_index());
+        // Keep the nodes a curvature step behind the state could still be felt
+        // from (the generator reserves jerk for it), drop the rest.
+        let keep_s = self.generator.motion().s_mm - self.generator.keep_behind_mm(&self.limits);
+        let mut k = self.window.first_index();
+        let current = self.generator.node_index();
+        while k < current && self.window.get(k + 1).is_some_and(|n| n.s_mm <= keep_s) {
+            k += 1;
+        }
+        self.window.drop_before(k);
         while self.piece_at > 0 {
             self.pieces.pop_front();
             self.first_piece += 1;

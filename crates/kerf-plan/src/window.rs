@@ -103,8 +103,10 @@ pub fn accel_bounds<const D: usize>(
     share: f64,
 ) -> (f64, f64) {
     let x = v * v;
-    let mut lo = f64::NEG_INFINITY;
-    let mut hi = f64::INFINITY;
+    // Finite even where the tangent is degenerate (see `jerk_bounds_with`).
+    let cap = share * limits.accel_mm_s2.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let mut lo = -cap;
+    let mut hi = cap;
     for i in 0..D {
         let a_max = share * limits.accel_mm_s2[i];
         let t = node.tangent[i];
@@ -140,11 +142,31 @@ pub fn jerk_bounds<const D: usize>(
     limits: &Limits<D>,
     share: f64,
 ) -> (f64, f64) {
-    let mut lo = f64::NEG_INFINITY;
-    let mut hi = f64::INFINITY;
-    for i in 0..D {
-        let j_max = share * limits.jerk_mm_s3[i];
-        let t = node.tangent[i];
+    jerk_bounds_with(node, v, a, limits, share, &[0.0; D], 0.0)
+}
+
+/// As [`jerk_bounds`], with `reserved[i]` of each axis' jerk taken already (a
+/// curvature step nearby shows in the finite differences as jerk).
+pub fn jerk_bounds_with<const D: usize>(
+    node: &Node<D>,
+    v: f64,
+    a: f64,
+    limits: &Limits<D>,
+    share: f64,
+    reserved: &[f64; D],
+    ahead_s: f64,
+) -> (f64, f64) {
+    // Along a unit tangent some axis carries at least 1/sqrt(D) of the path's
+    // jerk, so the path jerk never needs more than the norm of the axis limits:
+    // the interval stays finite even at a node whose tangent is degenerate.
+    let cap = share * limits.jerk_mm_s3.iter().map(|j| j * j).sum::<f64>().sqrt();
+    let mut lo = -cap;
+    let mut hi = cap;
+    for (i, r) in reserved.iter().enumerate() {
+        let j_max = (share * limits.jerk_mm_s3[i] - r).max(0.0);
+        // The acceleration `ahead_s` later is a + ahead_s j: its coupling term
+        // moves with the jerk chosen, so it joins the jerk's coefficient.
+        let t = node.tangent[i] + 3.0 * node.curvature[i] * v * ahead_s;
         let c = 3.0 * node.curvature[i] * v * a + node.curvature_rate[i] * v * v * v;
         if t.abs() < 1e-12 {
             continue;
@@ -348,8 +370,9 @@ impl<const D: usize> Window<D> {
     }
 
     /// Envelope at arc length `s`, starting the search at local index `hint`.
-    /// Between two nodes it is the lower of the speed caps (x = v² interpolated
-    /// linearly) and the braking parabola back from the next node.
+    /// Between two nodes it is the lowest of the speed caps (x = v²
+    /// interpolated linearly), the braking parabola back from the next node,
+    /// and the higher of the two node envelopes.
     pub fn envelope_at(&self, s: f64, hint: usize) -> f64 {
         let k = self.interval(s, hint);
         let a = &self.nodes[k];
@@ -365,8 +388,12 @@ impl<const D: usize> Window<D> {
                 let x_cap = cap(a) * (1.0 - f) + cap(b) * f;
                 let x_brake =
                     b.envelope_mm_s.powi(2) + 2.0 * a.braking_mm_s2 * (b.s_mm - s).max(0.0);
-
-                x_cap.min(x_brake).max(0.0).sqrt()
+                // Never above both node envelopes: a node's envelope may be
+                // lower than braking alone allows, where the interval's bounds
+                // held only up to a lower speed, and that speed holds for the
+                // whole interval.
+                let x_env = a.envelope_mm_s.max(b.envelope_mm_s).powi(2);
+                x_cap.min(x_brake).min(x_env).max(0.0).sqrt()
             }
             Some(b) => a.envelope_mm_s.min(b.envelope_mm_s),
             None => a.envelope_mm_s,
@@ -533,6 +560,10 @@ fn coupling_braking_limit<const D: usize>(
     (x * (1.0 - 1e-12)).min(x_max)
 }
 
+/// Relative speed above the envelope at which the envelope's braking is
+/// still available (see `max_feasible_x`).
+const SPEED_MARGIN: f64 = 0.05;
+
 /// The largest x = v² in [0, x_cap] at `node` from which some tangential
 /// acceleration within the per-axis bounds (at both ends of the interval: the
 /// generator checks both) reaches at most `x_next` after `ds`.
@@ -545,18 +576,35 @@ fn max_feasible_x<const D: usize>(
     limits: &Limits<D>,
     share: f64,
 ) -> (f64, f64) {
+    // Braking must be let off at the jerk the generator has: where less is
+    // available ahead (the curvature grows and its centripetal part takes the
+    // axes' acceleration), no more may be used here than the next node's plus
+    // what the jerk takes away over the interval, j ds / v.
+    let j_ramp = (1.0 - limits.shares.jerk_curvature - limits.shares.jerk_coupling).max(0.1)
+        * limits.min_jerk();
     // Feasibility at x, and the braking available there (the per-axis lower
     // bound of both ends, the stricter).
     let check = |x: f64| -> (bool, f64) {
         let v = x.sqrt();
-        let (lo_a, hi_a) = accel_bounds(node, v, limits, share);
-        let (lo_b, hi_b) = accel_bounds(next, v, limits, share);
+        // The bounds are taken a little above the speed itself: the generator
+        // rounds the envelope's corners with finite jerk and may run slightly
+        // above it, where centripetal acceleration and the coupling term leave
+        // less braking; the braking planned here must still be there.
+        let v_margin = v * (1.0 + SPEED_MARGIN);
+        let (lo_a, hi_a) = accel_bounds(node, v_margin, limits, share);
+        let (lo_b, hi_b) = accel_bounds(next, v_margin, limits, share);
         let (lo, hi) = (lo_a.max(lo_b), hi_a.min(hi_b));
         let braking = if lo.is_finite() && lo <= hi {
             (-lo).max(0.0)
         } else {
             0.0
         };
+        let braking = if ds > 0.0 {
+            braking.min(next.braking_mm_s2 + j_ramp * ds / v.max(1e-9))
+        } else {
+            braking
+        };
+        let lo = lo.max(-braking);
         if lo > hi {
             return (false, braking);
         }
@@ -582,8 +630,11 @@ fn max_feasible_x<const D: usize>(
         x_lin = coupling_braking_limit(node, next, x_lin, x_next, ds, limits);
     }
     // Both ends are checked at this node's speed: the next node's own speed
-    // limit caps it too.
-    x_lin = x_lin.min(next.v_limit_mm_s.powi(2));
+    // limit caps it too; a point limit (a stop or a corner) holds at that
+    // point only, and the braking towards it is what the interval is for.
+    if next.limit != Limit::Corner {
+        x_lin = x_lin.min(next.v_limit_mm_s.powi(2));
+    }
     // The closed forms sit exactly on the boundary: step inside by rounding.
     x_lin *= 1.0 - 1e-12;
     if x_lin > 0.0 {
