@@ -36,7 +36,7 @@ use kerf_grbl::{
 };
 use kerf_rt::sim::{Sim, TRAVEL_SLACK_MM};
 use kerf_rt::{
-    BackendError, Control, LoopConfig, MAX_AXES, Outcome, Report, Setup, State, run_job,
+    Backend, BackendError, Control, LoopConfig, MAX_AXES, Outcome, Report, Setup, State, run_job,
 };
 use tokio::sync::{Notify, mpsc};
 use tracing::{error, info, warn};
@@ -280,11 +280,20 @@ impl Machine {
                 options.time_scale
             )));
         }
-        if config.daemon.backend != "sim" {
-            return Err(crate::Error::Config(format!(
-                "daemon.backend = {:?}: kerfd drives the simulated machine (\"sim\") only",
-                config.daemon.backend
-            )));
+        match config.daemon.backend.as_str() {
+            "sim" => {}
+            "board" if config.board.port.is_some() => {}
+            "board" => {
+                return Err(crate::Error::Config(
+                    "daemon.backend = \"board\" needs [board] port = \"DEVICE\"".into(),
+                ));
+            }
+            other => {
+                return Err(crate::Error::Config(format!(
+                    "daemon.backend = {other:?}: kerfd drives the simulated machine (\"sim\") \
+                     or a kerf-link board (\"board\")"
+                )));
+            }
         }
         let start = [0.0; MAX_AXES];
         let inner = Inner {
@@ -845,8 +854,23 @@ impl Machine {
         let thread = std::thread::Builder::new()
             .name("kerfd-job".into())
             .spawn(move || {
-                let mut backend = Sim::new(&config);
-                run_job(&mut source, &mut backend, &setup, &loop_config, &control)
+                let mut backend: Box<dyn Backend> =
+                    match (&*config.daemon.backend, &config.board.port) {
+                        ("board", Some(port)) => {
+                            // Opened for each job: a board that went away is
+                            // found again once it is back.
+                            let mut cfg = config.clone();
+                            cfg.period_s = period_s;
+                            match kerf_link::BoardBackend::open(port, &cfg) {
+                                Ok(board) => Box::new(board),
+                                Err(e) => {
+                                    return Err(BackendError::Other(format!("board {port}: {e}")));
+                                }
+                            }
+                        }
+                        _ => Box::new(Sim::new(&config)),
+                    };
+                run_job(&mut source, &mut *backend, &setup, &loop_config, &control)
             })
             .map_err(|e| format!("cannot start the job thread: {e}"))?;
         Ok(Job {

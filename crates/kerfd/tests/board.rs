@@ -1,0 +1,106 @@
+//! kerfd driving a kerf-link board (`daemon.backend = "board"`): the reference
+//! board on a pseudo-terminal executes what a grbl client streams, and a board
+//! that is not there raises an alarm with the reason instead of moving.
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use common::{Client, mpos, near, options, program, stream};
+use kerf_grbl::status::MachineState;
+use kerf_link::board::{Board, BoardSpec};
+use kerf_link::serve::{MemoryRecorder, Pty, ServeOptions, serve};
+use kerfd::server::Background;
+
+fn board_options(port: &str) -> kerfd::Options {
+    let mut o = options(30.0, |c| {
+        c.daemon.backend = "board".into();
+        c.board.port = Some(port.into());
+    });
+    // The board keeps its own clock: real time on both sides.
+    o.time_scale = 1.0;
+    o
+}
+
+#[test]
+fn a_streamed_program_is_executed_by_the_board() {
+    let mut pty = Pty::open().unwrap();
+    let path = pty.path.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = Arc::clone(&stop);
+    let spec = BoardSpec::from_config(&kerf_config::Config::builtin());
+    let board = std::thread::spawn(move || {
+        let mut board = Board::new(spec);
+        let mut rec = MemoryRecorder::default();
+        let opts = ServeOptions {
+            speed: 1.0,
+            ..ServeOptions::default()
+        };
+        let r = serve(&mut pty.master, &mut board, &opts, &mut rec, &s);
+        (r, rec)
+    });
+
+    let d = Background::start(board_options(&path)).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    let lines = program("G21 G90 G94\nG1 X5 Y2 F1200\nG1 X0 Y4\n");
+    let (answers, _) = stream(&mut c, &lines, 128);
+    assert!(answers.iter().all(|a| a == "ok"), "{answers:?}");
+    let end = c.wait_state(MachineState::Idle);
+    assert!(near(mpos(&end), [0.0, 4.0, 0.0]), "{end:?}");
+    drop(c);
+    drop(d);
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Relaxed);
+    let (served, rec) = board.join().unwrap();
+    served.expect("the board served the link without error");
+    assert!(rec.executed.len() > 100, "{} samples", rec.executed.len());
+    let last = rec.executed.last().unwrap();
+    assert!(
+        (last.pos_mm[0] - 0.0).abs() < 1e-3 && (last.pos_mm[1] - 4.0).abs() < 1e-3,
+        "the board ended at {:?}",
+        &last.pos_mm[..3]
+    );
+    // Every executed sample lies on the programmed path, within the corner
+    // tolerance where the corner is blended.
+    let seg = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+        (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    };
+    let worst = rec
+        .executed
+        .iter()
+        .map(|e| {
+            let p = [e.pos_mm[0], e.pos_mm[1]];
+            seg(p, [0.0, 0.0], [5.0, 2.0]).min(seg(p, [5.0, 2.0], [0.0, 4.0]))
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 0.0101, "{worst} mm off the path");
+}
+
+#[test]
+fn a_board_that_is_not_there_raises_an_alarm_and_nothing_moves() {
+    let d = Background::start(board_options("/nonexistent/kerf-board")).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    c.send(b"G1 X5 F1200\n");
+    assert_eq!(c.line(), "ok");
+    let r = c.wait_state(MachineState::Alarm);
+    assert_eq!(mpos(&r), [0.0, 0.0, 0.0]);
+    assert!(
+        c.log.iter().any(|l| l.contains("/nonexistent/kerf-board")),
+        "the reason names the port: {:?}",
+        c.log
+    );
+}
+
+#[test]
+fn board_without_a_port_is_refused_at_start() {
+    let o = options(30.0, |c| {
+        c.daemon.backend = "board".into();
+        c.board.port = None;
+    });
+    let e = Background::start(o).err().expect("refused");
+    assert!(e.to_string().contains("[board] port"), "{e}");
+}
