@@ -277,6 +277,15 @@ fn short_moves_on_unequal_axes_land_at_rest_and_end() {
 }
 
 #[test]
+fn a_move_into_a_dwell_holds_its_feed_until_it_must_brake() {
+    let c = config(200.0, 2000.0, 50_000.0, 0.001);
+    let t = check("dwell", &c, program("dwell.ngc"));
+    // 10 mm at 100 mm/min is 6 s, the dwell 0.5 s; the rapid, the last move
+    // and the ramps take well under a second more.
+    assert!(t > 6.5 && t < 7.5, "{t} s");
+}
+
+#[test]
 fn arcs_and_helices_keep_every_limit() {
     check(
         "helix",

@@ -425,8 +425,15 @@ impl<const D: usize> Planner<D> {
             return Some(Output::Action { line, action });
         }
         if self.dwell_periods > 0 {
+            // At rest for the dwell: its own line, and nothing but the
+            // program holding the machine (not the last move's limit).
             self.dwell_periods -= 1;
-            return Some(self.sample_here());
+            return Some(Output::Sample(PlannedSample {
+                motion: self.generator.motion(),
+                piece: self.first_piece + self.piece_at as u64,
+                limit: Limit::End,
+                line: self.line,
+            }));
         }
         if self.generator.is_idle(&self.window)
             || (self.generator.is_held() && self.generator.is_at_rest())

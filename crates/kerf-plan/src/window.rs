@@ -385,7 +385,14 @@ impl<const D: usize> Window<D> {
                         .max(0.0)
                         .powi(2)
                 };
-                let x_cap = cap(a) * (1.0 - f) + cap(b) * f;
+                // A point limit (a stop, a corner, a curvature step) holds at
+                // its node only: inside the interval the other end's cap does.
+                let (ca, cb) = match (a.limit == Limit::Corner, b.limit == Limit::Corner) {
+                    (false, true) => (cap(a), cap(a)),
+                    (true, false) => (cap(b), cap(b)),
+                    _ => (cap(a), cap(b)),
+                };
+                let x_cap = ca * (1.0 - f) + cb * f;
                 let x_brake =
                     b.envelope_mm_s.powi(2) + 2.0 * a.braking_mm_s2 * (b.s_mm - s).max(0.0);
                 // Never above both node envelopes: a node's envelope may be

@@ -87,3 +87,37 @@ fn a_hold_comes_to_rest_and_resumes() {
     }
     assert_eq!(last, 100.0);
 }
+
+#[test]
+fn dwell_samples_carry_the_dwell_line_at_rest() {
+    use kerf_plan::{Action, Limit};
+    let limits = Limits::<3>::uniform(0.001, 200.0, 2000.0, 50_000.0);
+    let mut p = Planner::new(limits);
+    let a = P3::new(0.0, 0.0, 0.0);
+    let b = P3::new(5.0, 0.0, 0.0);
+    p.push(PlanMove {
+        line: 1,
+        geometry: Geometry::Line(Line::new(a, b)),
+        feed_mm_s: 50.0,
+        blend_tolerance_mm: Some(0.01),
+    })
+    .unwrap();
+    p.push_action(2, Action::Dwell { seconds: 0.1 });
+    p.flush();
+    let mut dwell = Vec::new();
+    let mut after_action = false;
+    while let Some(out) = p.next_output() {
+        match out {
+            Output::Action { line: 2, .. } => after_action = true,
+            Output::Sample(s) if after_action => dwell.push(s),
+            _ => {}
+        }
+    }
+    assert_eq!(dwell.len(), 100, "0.1 s at 1 ms");
+    for s in &dwell {
+        assert_eq!(s.line, 2);
+        assert_eq!(s.limit, Limit::End);
+        assert_eq!(s.motion.s_mm, 5.0);
+        assert_eq!(s.motion.v_mm_s, 0.0);
+    }
+}
