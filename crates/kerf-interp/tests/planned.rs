@@ -285,6 +285,32 @@ fn a_move_into_a_dwell_holds_its_feed_until_it_must_brake() {
     assert!(t > 6.5 && t < 7.5, "{t} s");
 }
 
+/// Every shipped part program, on the shipped machine (Z slower than X and Y).
+/// The distance to the path is not checked here: these paths cross and run
+/// back over themselves, which the forward search of [`deviation`] is not
+/// made for (the fixtures above check it).
+#[test]
+fn shipped_programs_keep_every_limit() {
+    let mut c = Config::builtin();
+    for axis in &mut c.axes {
+        axis.travel_mm = [-1000.0, 1000.0];
+    }
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../programs");
+    let mut files: Vec<_> = ["", "linuxcnc-gpl-2.0"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(format!("{root}/{d}")).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "nc" || x == "ngc"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 10, "{files:?}");
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        check_within(&name, &c, moves(&text), f64::INFINITY);
+    }
+}
+
 #[test]
 fn arcs_and_helices_keep_every_limit() {
     check(
