@@ -513,7 +513,8 @@ fn linear_braking_limit<const D: usize>(
                 continue;
             }
             let l = -share * limits.accel_mm_s2[i] / t.abs();
-            let m = -n.curvature[i] / t;
+            // The bounds are taken at the speed times 1 + SPEED_MARGIN.
+            let m = -n.curvature[i] * MARGIN2 / t;
             let den = m + inv;
             let rhs = x_next * inv - l;
             if den > 0.0 {
@@ -546,30 +547,40 @@ fn coupling_braking_limit<const D: usize>(
             }
         }
     }
-    // g(x) = x_next + 2 ds b / sqrt(x) - x: decreasing, convex, g(x_next) > 0.
-    let g = |x: f64| x_next + 2.0 * ds * b / x.sqrt() - x;
-    if !b.is_finite() || x_max <= 0.0 || g(x_max) >= 0.0 {
+    // At the speed times 1 + SPEED_MARGIN.
+    let b = b / (1.0 + SPEED_MARGIN);
+    if !b.is_finite() || x_max <= 0.0 {
         return x_max;
     }
-    // Newton from the left converges monotonically for a convex decreasing g;
-    // the root is at least x_next and at least (2 ds b)^(2/3).
-    let mut x = x_next.max((2.0 * ds * b).powf(2.0 / 3.0));
+    inv_sqrt_root(x_next, 2.0 * ds * b).min(x_max)
+}
+
+/// The largest x with x <= c0 + c1 / sqrt(x) (c0 >= 0, c1 >= 0), slightly
+/// inside so the full check accepts it. g(x) = c0 + c1 / sqrt(x) - x is
+/// decreasing and convex: Newton from the left converges monotonically; the
+/// root is at least c0 and at least c1^(2/3).
+fn inv_sqrt_root(c0: f64, c1: f64) -> f64 {
+    let g = |x: f64| c0 + c1 / x.sqrt() - x;
+    let mut x = c0.max(c1.powf(2.0 / 3.0));
+    if x.is_nan() || x <= 0.0 || x.is_infinite() {
+        return c0.max(0.0);
+    }
     for _ in 0..60 {
         let gx = g(x);
-        let dg = -ds * b / (x * x.sqrt()) - 1.0;
+        let dg = -0.5 * c1 / (x * x.sqrt()) - 1.0;
         let step = gx / dg;
         x -= step;
         if step.abs() <= 1e-14 * x {
             break;
         }
     }
-    // Slightly inside, so the full check accepts it.
-    (x * (1.0 - 1e-12)).min(x_max)
+    x * (1.0 - 1e-12)
 }
 
 /// Relative speed above the envelope at which the envelope's braking is
 /// still available (see `max_feasible_x`).
 const SPEED_MARGIN: f64 = 0.05;
+const MARGIN2: f64 = (1.0 + SPEED_MARGIN) * (1.0 + SPEED_MARGIN);
 
 /// The largest x = v² in [0, x_cap] at `node` from which some tangential
 /// acceleration within the per-axis bounds (at both ends of the interval: the
@@ -635,6 +646,11 @@ fn max_feasible_x<const D: usize>(
     };
     if ds > 0.0 {
         x_lin = coupling_braking_limit(node, next, x_lin, x_next, ds, limits);
+        // The braking-rate cap: x <= x_next + 2 ds (B_next + j ds / sqrt(x)).
+        x_lin = x_lin.min(inv_sqrt_root(
+            x_next + 2.0 * ds * next.braking_mm_s2,
+            2.0 * ds * ds * j_ramp,
+        ));
     }
     // Both ends are checked at this node's speed: the next node's own speed
     // limit caps it too; a point limit (a stop or a corner) holds at that
@@ -675,6 +691,16 @@ fn max_feasible_x<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn inv_sqrt_root_is_the_largest_feasible_x() {
+        for (c0, c1) in [(0.0, 1.0), (4.0, 0.0), (2.5, 30.0), (1e4, 1e-3), (1e-6, 1e6)] {
+            let x = inv_sqrt_root(c0, c1);
+            let g = |x: f64| c0 + c1 / x.sqrt() - x;
+            assert!(g(x) >= 0.0, "{c0} {c1}: inside");
+            assert!(g(x * (1.0 + 1e-9)) < 0.0, "{c0} {c1}: and no further");
+        }
+    }
 
     type P2 = Point<2>;
 
