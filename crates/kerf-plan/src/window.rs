@@ -694,7 +694,13 @@ mod tests {
 
     #[test]
     fn inv_sqrt_root_is_the_largest_feasible_x() {
-        for (c0, c1) in [(0.0, 1.0), (4.0, 0.0), (2.5, 30.0), (1e4, 1e-3), (1e-6, 1e6)] {
+        for (c0, c1) in [
+            (0.0, 1.0),
+            (4.0, 0.0),
+            (2.5, 30.0),
+            (1e4, 1e-3),
+            (1e-6, 1e6),
+        ] {
             let x = inv_sqrt_root(c0, c1);
             let g = |x: f64| c0 + c1 / x.sqrt() - x;
             assert!(g(x) >= 0.0, "{c0} {c1}: inside");
