@@ -17,7 +17,7 @@ fuzz_target!(|data: &[u8]| {
     let mut config = kerf_config::Config::builtin();
     config.realtime.fifo_priority = 0;
     config.realtime.lock_memory = false;
-    let machine = Machine::new(Options::new(config.clone())).unwrap();
+    let machine = Machine::new(Options::new(config)).unwrap();
     let (tx, mut rx) = mpsc::unbounded_channel();
     let outbox = Outbox { tx, queued: Arc::new(AtomicUsize::new(0)), close: Arc::new(Notify::new()) };
     machine.connect(1, outbox);
@@ -39,7 +39,7 @@ fuzz_target!(|data: &[u8]| {
             Input::Realtime(rt) => machine.realtime(rt),
             Input::Line { text, .. } => {
                 check(&machine);
-                let _ = jog_move(&config, &interp, &kerf_grbl::command::preparse(&text, 4096).unwrap_or_default());
+                let _ = jog_move(&interp, &kerf_grbl::command::preparse(&text, 4096).unwrap_or_default());
                 match machine.line(1, &text) {
                     Step::Done | Step::Retry => {}
                     // Check mode never waits, except $SLP and soft-limit states it refuses.

@@ -31,7 +31,7 @@ use crate::realtime::{Overrides, Realtime};
 use crate::response::{self, BANNER, Message, OK, Parameters, ParserState};
 use crate::settings::Settings;
 use crate::status::{MachineState, ReportOptions, Snapshot, StatusReporter};
-use crate::words::{Word, code_parts, words};
+use crate::words::{Jog, Word, code_parts, words};
 
 /// How the fake board is built.
 #[derive(Debug, Clone, PartialEq)]
@@ -809,44 +809,14 @@ impl FakeGrbl {
     }
 
     fn jog(&mut self, text: &str) -> Result<Segment, ErrorCode> {
-        let ws = words(text)?;
-        let mut inches = self.modal.inches;
-        let mut incremental = self.modal.incremental;
-        let mut machine = false;
-        let mut axes = [None; 3];
-        let mut feed = None;
-        for w in &ws {
-            match (w.letter, code_parts(w.value)) {
-                (b'G', (20, 0)) => inches = true,
-                (b'G', (21, 0)) => inches = false,
-                (b'G', (90, 0)) => incremental = false,
-                (b'G', (91, 0)) => incremental = true,
-                (b'G', (53, 0)) => machine = true,
-                (b'X', _) => axes[0] = Some(w.value),
-                (b'Y', _) => axes[1] = Some(w.value),
-                (b'Z', _) => axes[2] = Some(w.value),
-                (b'F', _) => feed = Some(w.value),
-                _ => return Err(ErrorCode::InvalidJogCommand),
-            }
-        }
-        let unit = if inches { MM_PER_INCH } else { 1.0 };
-        let feed = feed.ok_or(ErrorCode::UndefinedFeedRate)? * unit;
-        if axes.iter().all(Option::is_none) {
-            return Err(ErrorCode::NoAxisWords);
-        }
+        let jog = Jog::parse(text, self.modal.inches, self.modal.incremental)?;
         let start = self.parser_position;
-        let wco = self.wco();
-        let target: [f64; 3] = std::array::from_fn(|i| match axes[i] {
-            None => start[i],
-            Some(v) if incremental => start[i] + v * unit,
-            Some(v) if machine => v * unit,
-            Some(v) => v * unit + wco[i],
-        });
+        let target = jog.target(start, self.wco());
         if self.outside_limits(&target) {
             return Err(ErrorCode::TravelExceeded);
         }
         self.parser_position = target;
-        Ok(self.segment(start, target, feed, false, true, 0))
+        Ok(self.segment(start, target, jog.feed_mm_min, false, true, 0))
     }
 
     fn outside_limits(&self, t: &[f64; 3]) -> bool {

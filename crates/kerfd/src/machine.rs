@@ -30,6 +30,7 @@ use kerf_gcode::{Block, Interpreter, Linear, Move, MoveKind, PathControl, Positi
 use kerf_grbl::command::{Restore, SystemCommand};
 use kerf_grbl::response::{self, BANNER, BuildInfo, HELP, Message, OK, Parameters, ParserState};
 use kerf_grbl::status::{Accessories, ReportOptions, Snapshot};
+use kerf_grbl::words::Jog;
 use kerf_grbl::{
     AlarmCode, ErrorCode, LineKind, MachineState, Overrides, Realtime, Settings, StatusReporter,
     classify,
@@ -1049,7 +1050,7 @@ impl Machine {
     }
 
     fn jog(&self, g: &mut Inner, conn: ConnId, words: &str) -> Step {
-        let mv = match jog_move(&g.config, &g.interp, words) {
+        let mv = match jog_move(&g.interp, words) {
             Ok(m) => m,
             Err(e) => {
                 g.send(conn, &response::error(e));
@@ -1264,37 +1265,9 @@ fn parameters(interp: &Interpreter) -> Parameters {
 }
 
 /// `$J=` words as a move from the parser's position (grbl's jog rules).
-pub fn jog_move(config: &Config, interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
-    use kerf_grbl::words::{code_parts, words};
+pub fn jog_move(interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
     let s = interp.state();
-    let ws = words(text)?;
-    let mut inches = s.inches;
-    let mut incremental = !s.absolute;
-    let mut machine = false;
-    let mut axes = [None; 3];
-    let mut feed = None;
-    for w in &ws {
-        match (w.letter, code_parts(w.value)) {
-            (b'G', (20, 0)) => inches = true,
-            (b'G', (21, 0)) => inches = false,
-            (b'G', (90, 0)) => incremental = false,
-            (b'G', (91, 0)) => incremental = true,
-            (b'G', (53, 0)) => machine = true,
-            (b'X', _) => axes[0] = Some(w.value),
-            (b'Y', _) => axes[1] = Some(w.value),
-            (b'Z', _) => axes[2] = Some(w.value),
-            (b'F', _) => feed = Some(w.value),
-            _ => return Err(ErrorCode::InvalidJogCommand),
-        }
-    }
-    let unit = if inches { 25.4 } else { 1.0 };
-    let feed = feed.ok_or(ErrorCode::UndefinedFeedRate)?;
-    if feed.is_nan() || feed <= 0.0 {
-        return Err(ErrorCode::UndefinedFeedRate);
-    }
-    if axes.iter().all(Option::is_none) {
-        return Err(ErrorCode::NoAxisWords);
-    }
+    let jog = Jog::parse(text, s.inches, !s.absolute)?;
     let from = s.position;
     let offset = interp
         .config()
@@ -1302,25 +1275,17 @@ pub fn jog_move(config: &Config, interp: &Interpreter, text: &str) -> Result<Mov
         .get(s.work_offset)
         .copied()
         .unwrap_or_default();
+    let wco: [f64; 3] = std::array::from_fn(|i| {
+        offset.0[i] + s.g92_offset[i] + if i == 2 { s.tool_length_mm } else { 0.0 }
+    });
+    let target = jog.target([from.0[0], from.0[1], from.0[2]], wco);
     let mut to = from;
-    for (i, a) in axes.iter().enumerate() {
-        if let Some(v) = a {
-            let wco = offset.0[i] + s.g92_offset[i] + if i == 2 { s.tool_length_mm } else { 0.0 };
-            to.0[i] = if incremental {
-                from.0[i] + v * unit
-            } else if machine {
-                v * unit
-            } else {
-                v * unit + wco
-            };
-        }
-    }
-    let _ = config;
+    to.0[..3].copy_from_slice(&target);
     Ok(Move {
         line: 0,
         kind: MoveKind::Line {
             geometry: Linear { from, to },
-            feed_mm_s: feed * unit / 60.0,
+            feed_mm_s: jog.feed_mm_min / 60.0,
             path: PathControl::ExactStop,
         },
     })
