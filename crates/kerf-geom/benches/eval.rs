@@ -13,55 +13,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use curvo::prelude::NurbsCurve3D;
-use kerf_geom::{Cursor, Nurbs, Path, Point};
+use kerf_geom::{Cursor, Nurbs, Path};
 use nalgebra::Point4;
-
-/// The thesis' section 6.2 curve: degree 2, 7 control points, weights up to 25.
-fn thesis() -> Nurbs<3> {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts
-        .iter()
-        .map(|&(x, y)| Point::<3>::new(x, y, 0.0))
-        .collect();
-    let weights = vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
-    Nurbs::new(
-        2,
-        points,
-        weights,
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .unwrap()
-}
-
-/// A degree-3, 3-axis NURBS with 50 control points, non-uniform knots and
-/// weights from 0.5 to 2 (a wobbly rising spiral).
-fn spiral50() -> Nurbs<3> {
-    let n = 50;
-    let points = (0..n)
-        .map(|i| {
-            let t = i as f64 * 0.25;
-            Point::<3>::new(
-                100.0 * t.cos() + 10.0 * (3.0 * t).sin(),
-                100.0 * t.sin(),
-                5.0 * t,
-            )
-        })
-        .collect();
-    let weights = (0..n).map(|i| 0.5 + ((i * 37) % 11) as f64 / 7.0).collect();
-    let mut knots = vec![0.0; 4];
-    let m = n - 3;
-    knots.extend((1..m).map(|j| (j as f64 + 0.3 * (j as f64).sin()) / m as f64));
-    knots.extend([1.0; 4]);
-    Nurbs::new(3, points, weights, knots).unwrap()
-}
 
 fn to_curvo(c: &Nurbs<3>) -> NurbsCurve3D<f64> {
     let pts = c
@@ -75,7 +28,13 @@ fn to_curvo(c: &Nurbs<3>) -> NurbsCurve3D<f64> {
 
 fn bench(c: &mut Criterion) {
     const N: usize = 1000;
-    for (name, curve) in [("thesis", thesis()), ("spiral50", spiral50())] {
+    for (name, curve) in [
+        (
+            "thesis",
+            kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS),
+        ),
+        ("spiral50", kerf_geom::reference::spiral50()),
+    ] {
         let peer = to_curvo(&curve);
         let (lo, hi) = curve.domain();
         let us: Vec<f64> = (0..N)

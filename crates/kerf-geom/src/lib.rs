@@ -28,6 +28,8 @@
 //! - [`geometry`]: the [`Geometry`] enum.
 //! - [`chords`]: the polyline a CAM system would send, within a tolerance.
 //! - [`quad`]: adaptive Gauss-Legendre quadrature (arc length).
+//! - [`reference`]: the thesis curve and the benches' 50-point spiral, defined
+//!   once for benches, examples and tests.
 
 pub mod arc;
 pub mod chords;
@@ -35,6 +37,7 @@ pub mod geometry;
 pub mod line;
 pub mod nurbs;
 pub mod quad;
+pub mod reference;
 
 pub use arc::Arc;
 pub use geometry::Geometry;

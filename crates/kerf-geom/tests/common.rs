@@ -6,24 +6,10 @@ use kerf_geom::{Nurbs, Point};
 
 /// The thesis' section 6.2 curve (degree 2, 7 control points), in 3 axes.
 pub fn thesis(weights: [f64; 7]) -> Nurbs<3> {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts
-        .iter()
-        .map(|&(x, y)| Point::<3>::new(x, y, 0.0))
-        .collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
-    Nurbs::new(2, points, weights.to_vec(), knots).unwrap()
+    kerf_geom::reference::thesis(weights)
 }
 
-pub const THESIS_WEIGHTS: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
+pub use kerf_geom::reference::THESIS_WEIGHTS;
 
 /// Cox-de Boor: N_{i,p}(u), half-open spans, the last non-empty span closed at
 /// the domain end.

@@ -5,28 +5,11 @@
 
 use std::time::Instant;
 
-use kerf_geom::{Nurbs, Point};
+use kerf_geom::Nurbs;
 use kerf_grbl::convert::{chord_blocks, fit_nurbs};
 
 fn main() {
-    let points = [
-        (0.0, 0.0),
-        (-150.0, -150.0),
-        (-150.0, 150.0),
-        (0.0, 0.0),
-        (150.0, -150.0),
-        (150.0, 150.0),
-        (0.0, 0.0),
-    ]
-    .map(|(x, y)| Point::<3>::new(x, y, 0.0))
-    .to_vec();
-    let curve = Nurbs::new(
-        2,
-        points,
-        vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0],
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .expect("the thesis curve is valid");
+    let curve: Nurbs<3> = kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS);
     println!("thesis curve (degree 2, 7 control points), 4 printed decimals");
     println!(
         "| tolerance | G2/G3 | G1 | blocks | checked max deviation | chord approximation G1 | ratio | fit time |"

@@ -16,24 +16,7 @@ use kerf_grbl::convert::{
 type P3 = [f64; 3];
 
 fn thesis_curve() -> Nurbs<3> {
-    let points = [
-        (0.0, 0.0),
-        (-150.0, -150.0),
-        (-150.0, 150.0),
-        (0.0, 0.0),
-        (150.0, -150.0),
-        (150.0, 150.0),
-        (0.0, 0.0),
-    ]
-    .map(|(x, y)| Point::<3>::new(x, y, 0.0))
-    .to_vec();
-    Nurbs::new(
-        2,
-        points,
-        vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0],
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .unwrap()
+    kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS)
 }
 
 /// Points of the true curve no more than `step` apart.

@@ -13,56 +13,11 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use kerf_config::Interpolator as Kind;
-use kerf_geom::{Geometry, Nurbs, Path, Point};
+use kerf_geom::{Geometry, Nurbs, Path};
 use kerf_interp::{
     Advance, AnyInterpolator, ConstantFeed, Exact, FirstOrder, Interpolator, Motion, Sampler,
     SecondOrder, Segment, SegmentKind, SpeedControlled, State,
 };
-
-fn thesis() -> Nurbs<3> {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts
-        .iter()
-        .map(|&(x, y)| Point::<3>::new(x, y, 0.0))
-        .collect();
-    let weights = vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
-    Nurbs::new(
-        2,
-        points,
-        weights,
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .unwrap()
-}
-
-/// The same curve as kerf-geom's eval bench: degree 3, 50 control points.
-fn spiral50() -> Nurbs<3> {
-    let n = 50;
-    let points = (0..n)
-        .map(|i| {
-            let t = i as f64 * 0.25;
-            Point::<3>::new(
-                100.0 * t.cos() + 10.0 * (3.0 * t).sin(),
-                100.0 * t.sin(),
-                5.0 * t,
-            )
-        })
-        .collect();
-    let weights = (0..n).map(|i| 0.5 + ((i * 37) % 11) as f64 / 7.0).collect();
-    let mut knots = vec![0.0; 4];
-    let m = n - 3;
-    knots.extend((1..m).map(|j| (j as f64 + 0.3 * (j as f64).sin()) / m as f64));
-    knots.extend([1.0; 4]);
-    Nurbs::new(3, points, weights, knots).unwrap()
-}
 
 /// Steps along the whole curve; returns the number of steps.
 fn walk<T: Interpolator>(curve: &Nurbs<3>, mut interp: T, step_mm: f64) -> u64 {
@@ -79,8 +34,12 @@ fn walk<T: Interpolator>(curve: &Nurbs<3>, mut interp: T, step_mm: f64) -> u64 {
 
 fn bench(c: &mut Criterion) {
     for (name, curve, step_mm) in [
-        ("thesis", thesis(), 200.0 * 0.002),
-        ("spiral50", spiral50(), 200.0 * 0.001),
+        (
+            "thesis",
+            kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS),
+            200.0 * 0.002,
+        ),
+        ("spiral50", kerf_geom::reference::spiral50(), 200.0 * 0.001),
     ] {
         let steps = walk(&curve, Exact::default(), step_mm);
         let mut g = c.benchmark_group(format!("ns_per_sample/{name}"));

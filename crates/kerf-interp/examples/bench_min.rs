@@ -9,54 +9,9 @@
 use std::hint::black_box;
 
 use curvo::prelude::NurbsCurve3D;
-use kerf_geom::{Cursor, Nurbs, Path, Point};
+use kerf_geom::{Cursor, Nurbs, Path};
 use kerf_interp::{Advance, Exact, FirstOrder, Interpolator, SecondOrder, SpeedControlled, State};
 use nalgebra::Point4;
-
-type P3 = Point<3>;
-
-fn thesis() -> Nurbs<3> {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts.iter().map(|&(x, y)| P3::new(x, y, 0.0)).collect();
-    let weights = vec![1., 25., 25., 1., 25., 25., 1.];
-    Nurbs::new(
-        2,
-        points,
-        weights,
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .unwrap()
-}
-
-/// Degree 3, 50 control points, non-uniform knots, weights 0.5 .. 2 (the
-/// benches' curve).
-fn spiral50() -> Nurbs<3> {
-    let n = 50;
-    let points = (0..n)
-        .map(|i| {
-            let t = i as f64 * 0.25;
-            P3::new(
-                100.0 * t.cos() + 10.0 * (3.0 * t).sin(),
-                100.0 * t.sin(),
-                5.0 * t,
-            )
-        })
-        .collect();
-    let weights = (0..n).map(|i| 0.5 + ((i * 37) % 11) as f64 / 7.0).collect();
-    let mut knots = vec![0.0; 4];
-    let m = n - 3;
-    knots.extend((1..m).map(|j| (j as f64 + 0.3 * (j as f64).sin()) / m as f64));
-    knots.extend([1.0; 4]);
-    Nurbs::new(3, points, weights, knots).unwrap()
-}
 
 fn to_curvo(c: &Nurbs<3>) -> NurbsCurve3D<f64> {
     let pts = c
@@ -97,7 +52,14 @@ fn main() {
         "| curve | kerf C,C',C'' walking | curvo walking | ratio | kerf search | curvo search | ratio |"
     );
     println!("|---|---|---|---|---|---|---|");
-    let curves = [("thesis", thesis(), 0.4), ("spiral50", spiral50(), 0.2)];
+    let curves = [
+        (
+            "thesis",
+            kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS),
+            0.4,
+        ),
+        ("spiral50", kerf_geom::reference::spiral50(), 0.2),
+    ];
     for (name, c, _) in &curves {
         let peer = to_curvo(c);
         let us: Vec<f64> = (0..1000).map(|i| (i as f64 + 0.5) / 1000.0).collect();

@@ -19,23 +19,7 @@ use kerf_interp::{
 type P3 = Point<3>;
 
 pub fn thesis(weights: [f64; 7]) -> Nurbs<3> {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts.iter().map(|&(x, y)| P3::new(x, y, 0.0)).collect();
-    Nurbs::new(
-        2,
-        points,
-        weights.to_vec(),
-        vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0],
-    )
-    .unwrap()
+    kerf_geom::reference::thesis(weights)
 }
 
 pub const WEIGHTS: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];

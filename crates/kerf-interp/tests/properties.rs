@@ -360,18 +360,7 @@ impl FeedSource<3> for Recorder {
 /// sums against the curve's length.
 #[test]
 fn step_arc_estimate_tracks_the_true_arc_length() {
-    let pts = [
-        (0., 0.),
-        (-150., -150.),
-        (-150., 150.),
-        (0., 0.),
-        (150., -150.),
-        (150., 150.),
-        (0., 0.),
-    ];
-    let points = pts.iter().map(|&(x, y)| P3::new(x, y, 0.0)).collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
-    let curve = Nurbs::new(2, points, vec![1., 25., 25., 1., 25., 25., 1.], knots).unwrap();
+    let curve: Nurbs<3> = kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS);
     let path: Geometry<3> = curve.into();
     let segment = Segment {
         line: 1,

@@ -7,6 +7,8 @@
 //! [`Injector`]s on a simulated clock: deterministic, and much faster than
 //! real time.
 
+use kerf_geom::reference::{THESIS_WEIGHTS, thesis};
+use kerf_geom::{Cursor, Nurbs, Path};
 use kerf_rt::{MAX_AXES, Sample};
 
 use crate::board::{Board, BoardSpec, Executed};
@@ -57,72 +59,22 @@ pub fn circle(
         .collect()
 }
 
-const THESIS_CTRL: [[f64; 2]; 7] = [
-    [0.0, 0.0],
-    [-150.0, -150.0],
-    [-150.0, 150.0],
-    [0.0, 0.0],
-    [150.0, -150.0],
-    [150.0, 150.0],
-    [0.0, 0.0],
-];
-const THESIS_W: [f64; 7] = [1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0];
-const THESIS_KNOTS: [f64; 10] = [0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
-
-/// The thesis' section 6.2 curve (degree 2, 7 weighted control points) at `u`.
-pub fn thesis_point(u: f64) -> [f64; 2] {
-    let u = u.clamp(0.0, 1.0);
-    let k = THESIS_KNOTS;
-    // The span k[i] <= u < k[i + 1], the last one for u = 1.
-    let mut i = 2;
-    while i < 6 && u >= k[i + 1] {
-        i += 1;
-    }
-    let mut n = [0.0f64; 3];
-    n[0] = 1.0;
-    let (mut left, mut right) = ([0.0f64; 3], [0.0f64; 3]);
-    for j in 1..=2 {
-        left[j] = u - k[i + 1 - j];
-        right[j] = k[i + j] - u;
-        let mut saved = 0.0;
-        for r in 0..j {
-            let denom = right[r + 1] + left[j - r];
-            let temp = if denom != 0.0 { n[r] / denom } else { 0.0 };
-            n[r] = saved + right[r + 1] * temp;
-            saved = left[j - r] * temp;
-        }
-        n[j] = saved;
-    }
-    let (mut x, mut y, mut w) = (0.0, 0.0, 0.0);
-    for (j, nj) in n.iter().enumerate() {
-        let c = i - 2 + j;
-        let wn = nj * THESIS_W[c];
-        x += wn * THESIS_CTRL[c][0];
-        y += wn * THESIS_CTRL[c][1];
-        w += wn;
-    }
-    [x / w, y / w]
-}
-
-/// The thesis curve at constant feed by the first-order interpolator
-/// (u += F T / |C'(u)|, the derivative by central difference), z = 0, ending
-/// exactly at u = 1.
+/// The thesis curve (`kerf_geom::reference::thesis`) at constant feed by the
+/// first-order interpolator (u += F T / |C'(u)|), z = 0, ending exactly at
+/// u = 1.
 pub fn thesis_curve(feed_mm_s: f64, period_s: f64) -> Vec<Sample> {
+    let curve: Nurbs<2> = thesis(THESIS_WEIGHTS);
+    let mut cursor = Cursor::default();
     let mut out = Vec::new();
     let mut u = 0.0f64;
-    let h = 1e-7;
     let mut k = 0usize;
     loop {
-        let p = thesis_point(u);
+        let [p, d1] = curve.derivs::<2>(u, &mut cursor);
         out.push(Sample::new(k as f64 * period_s, &[p[0], p[1], 0.0]));
         if u >= 1.0 {
             break;
         }
-        let a = thesis_point((u - h).max(0.0));
-        let b = thesis_point((u + h).min(1.0));
-        let du = ((u + h).min(1.0) - (u - h).max(0.0)).max(1e-12);
-        let speed = ((b[0] - a[0]).hypot(b[1] - a[1]) / du).max(1e-6);
-        u = (u + feed_mm_s * period_s / speed).min(1.0);
+        u = (u + feed_mm_s * period_s / d1.norm().max(1e-6)).min(1.0);
         k += 1;
     }
     out

@@ -31,20 +31,7 @@ fn cam_lines(n: usize) -> Vec<PlanMove<3>> {
 }
 
 fn thesis_nurbs(n: usize) -> Vec<PlanMove<3>> {
-    let pts: Vec<P3> = [
-        (0.0, 0.0),
-        (-150.0, -150.0),
-        (-150.0, 150.0),
-        (0.0, 0.0),
-        (150.0, -150.0),
-        (150.0, 150.0),
-        (0.0, 0.0),
-    ]
-    .iter()
-    .map(|&(x, y)| P3::new(x, y, 0.0))
-    .collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
-    let curve = Nurbs::new(2, pts, vec![1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0], knots).unwrap();
+    let curve: Nurbs<3> = kerf_geom::reference::thesis(kerf_geom::reference::THESIS_WEIGHTS);
     (0..n)
         .map(|i| PlanMove {
             line: i as u32,

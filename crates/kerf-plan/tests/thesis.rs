@@ -1,7 +1,7 @@
 //! The planner on the thesis curve: cycle time against the time-optimal bound,
 //! and every axis' limits by finite differences of the sample positions.
 
-use kerf_geom::{Cursor, Geometry, Nurbs, Path, Point};
+use kerf_geom::{Cursor, Geometry, Path, Point};
 mod common;
 use common::fd_ratios;
 use kerf_plan::{Limits, Output, PlanMove, Planner};
@@ -9,20 +9,7 @@ use kerf_plan::{Limits, Output, PlanMove, Planner};
 type P3 = Point<3>;
 
 fn thesis(weights: [f64; 7]) -> Geometry<3> {
-    let pts = [
-        (0.0, 0.0),
-        (-150.0, -150.0),
-        (-150.0, 150.0),
-        (0.0, 0.0),
-        (150.0, -150.0),
-        (150.0, 150.0),
-        (0.0, 0.0),
-    ]
-    .iter()
-    .map(|&(x, y)| P3::new(x, y, 0.0))
-    .collect();
-    let knots = vec![0.0, 0.0, 0.0, 0.25, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0];
-    Geometry::Nurbs(Nurbs::new(2, pts, weights.to_vec(), knots).unwrap())
+    Geometry::Nurbs(kerf_geom::reference::thesis(weights))
 }
 
 /// Runs one move through the planner; returns the positions of every sample.
@@ -57,7 +44,7 @@ fn thesis_curve_within_three_percent_of_the_time_optimal_bound() {
         let mut limits = Limits::<3>::uniform(0.001, v, a, 1e7);
         limits.chord_tolerance_mm = 0.001;
         let (p, planner) = run(
-            thesis([1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0]),
+            thesis(kerf_geom::reference::THESIS_WEIGHTS),
             v,
             limits.clone(),
         );
@@ -82,7 +69,7 @@ fn thesis_curve_with_a_realistic_jerk_keeps_every_limit() {
     for (v, a) in [(200.0, 2000.0), (500.0, 5000.0)] {
         let limits = Limits::<3>::uniform(0.001, v, a, 50_000.0);
         let (p, planner) = run(
-            thesis([1.0, 25.0, 25.0, 1.0, 25.0, 25.0, 1.0]),
+            thesis(kerf_geom::reference::THESIS_WEIGHTS),
             v,
             limits.clone(),
         );
