@@ -757,6 +757,13 @@ impl Machine {
         while let Some(action) = work.actions.pop_front() {
             match action {
                 Action::Push(mv, kind) => {
+                    if kind == JobKind::Program && self.in_alarm(g) {
+                        // An alarm came while the line waited (the job it
+                        // waited for failed): refused as grbl refuses G-code
+                        // in alarm, never started as a new job.
+                        g.send(conn, &response::error(ErrorCode::SystemGcLock));
+                        return Step::Done;
+                    }
                     if let Err(mv) = self.push(g, mv, kind) {
                         work.actions.push_front(Action::Push(*mv, kind));
                         return Step::Wait(work);

@@ -85,7 +85,16 @@ fn a_board_that_is_not_there_raises_an_alarm_and_nothing_moves() {
     let d = Background::start(board_options("/nonexistent/kerf-board")).expect("kerfd starts");
     let mut c = Client::connect(d.addr);
     c.send(b"G1 X5 F1200\n");
-    assert_eq!(c.line(), "ok");
+    // The job thread finds no board at once: the line is answered "ok" if it
+    // was queued before the job failed, "error:9" (locked by the alarm)
+    // otherwise; either way exactly once.
+    let answer = loop {
+        let l = c.line();
+        if l == "ok" || l.starts_with("error:") {
+            break l;
+        }
+    };
+    assert!(answer == "ok" || answer == "error:9", "{answer}");
     let r = c.wait_state(MachineState::Alarm);
     assert_eq!(mpos(&r), [0.0, 0.0, 0.0]);
     assert!(
@@ -93,6 +102,59 @@ fn a_board_that_is_not_there_raises_an_alarm_and_nothing_moves() {
         "the reason names the port: {:?}",
         c.log
     );
+}
+
+/// A board that vanishes mid-program while lines wait behind a full planner
+/// queue: the job ends in alarm, and the waiting line is refused (error:9)
+/// instead of starting a job of its own; one alarm, one answer per line.
+#[test]
+fn lines_waiting_when_the_board_vanishes_are_refused_not_run() {
+    let mut pty = Pty::open().unwrap();
+    let path = pty.path.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = Arc::clone(&stop);
+    let spec = BoardSpec::from_config(&kerf_config::Config::builtin());
+    let board = std::thread::spawn(move || {
+        let mut board = Board::new(spec);
+        let mut rec = MemoryRecorder::default();
+        let opts = ServeOptions {
+            speed: 1.0,
+            vanish_after: Some(200),
+            ..ServeOptions::default()
+        };
+        serve(&mut pty.master, &mut board, &opts, &mut rec, &s)
+    });
+    let mut o = board_options(&path);
+    o.config.lookahead_moves = 2;
+    let d = Background::start(o).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    let lines: Vec<String> = (1..=6).map(|i| format!("G1 X{} F600", 2 * i)).collect();
+    for l in &lines {
+        c.send(format!("{l}\n").as_bytes());
+    }
+    let mut answers = Vec::new();
+    while answers.len() < lines.len() {
+        let l = c.line();
+        if l == "ok" || l.starts_with("error:") {
+            answers.push(l);
+        }
+    }
+    // The queue holds two moves: the rest waited, and were refused once the
+    // board had gone.
+    assert!(answers.iter().any(|a| a == "error:9"), "{:?}", c.log);
+    let first_refused = answers.iter().position(|a| a != "ok").unwrap();
+    assert!(
+        answers[first_refused..].iter().all(|a| a == "error:9"),
+        "{answers:?}"
+    );
+    let r = c.wait_state(MachineState::Alarm);
+    assert!(mpos(&r)[0] < 12.0, "the program did not run on: {r:?}");
+    std::thread::sleep(Duration::from_millis(200));
+    c.status();
+    let alarms = c.log.iter().filter(|l| l.starts_with("ALARM:")).count();
+    assert_eq!(alarms, 1, "one failed job, one alarm: {:?}", c.log);
+    stop.store(true, Ordering::Relaxed);
+    let _ = board.join();
 }
 
 #[test]
