@@ -1,25 +1,35 @@
 //! The modal interpreter: blocks in, canonical moves out (RS274NGC semantics).
 //!
 //! A state machine fed one [`Block`] at a time. A block is all or nothing: if
-//! it fails, the modal state is as before it and nothing it would have emitted
-//! is left in the output. Multi-block NURBS definitions are buffered inside the
-//! interpreter until their last block; [`Interpreter::finish`] reports a curve
-//! left open at the end of the program.
+//! it fails, the modal and machine state are as before it and nothing it would
+//! have emitted is left in the output. Multi-block NURBS definitions are
+//! buffered inside the interpreter until their last block;
+//! [`Interpreter::finish`] reports a curve left open at the end of the program.
 //!
-//! Within a block, the order of execution is RS274NGC's: feed mode, F, S, T,
-//! M6, spindle, coolant, dwell, plane, units, cutter compensation, tool length,
-//! work offset, path control, distance mode, G92, motion, stop.
+//! The shape is LinuxCNC's (`src/emc/rs274ngc/interp_execute.cc` and
+//! `interp_convert.cc`): G and M codes are named constants ([`codes`]), and a
+//! block runs as the RS274NGC standard's order of execution, one function per
+//! step ([`Exec::run`]): feed mode, F, S, T, M6, spindle, coolant, dwell,
+//! plane, units, cutter compensation, tool length, work offset, path control,
+//! distance mode, G92, motion, stop.
+//!
+//! What outlives a program (work offsets, G92, G28/G30, tools, probe) is the
+//! [`MachineState`]; the rest of the modal state is [`ModalState`].
 
-use std::collections::BTreeMap;
+pub mod codes;
+pub mod machine;
+mod nurbs;
 
-use kerf_geom::nurbs::MAX_DEGREE;
-use kerf_geom::{Nurbs, NurbsError, Path as _, Point};
+use std::borrow::Cow;
 
 use crate::block::Block;
-use crate::canonical::{
-    ArcMove, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl, Plane, Position, Spindle,
-};
+use crate::canonical::{ArcMove, Linear, Move, MoveKind, PathControl, Plane, Position, Spindle};
 use crate::error::{Error, ErrorKind, Warning, WarningKind};
+
+use codes::*;
+use machine::MachineState;
+use nurbs::NurbsBuild;
+pub use nurbs::linuxcnc_g52_knots;
 
 const MM_PER_INCH: f64 = 25.4;
 
@@ -28,10 +38,9 @@ const MM_PER_INCH: f64 = 25.4;
 pub struct Config {
     /// Machine position when the program starts.
     pub initial_position: Position,
-    /// Machine coordinates of the program origin of G54..G59 (mm, degrees).
-    pub work_offsets: [Position; 6],
-    /// Tool lengths (mm) by tool number, for G43 H.
-    pub tool_lengths_mm: BTreeMap<u32, f64>,
+    /// The machine state when the program starts: work offsets, G92, stored
+    /// positions, tool table, tool in the spindle (from the state file).
+    pub machine: MachineState,
     /// The block delete switch: when true, blocks starting with `/` are skipped.
     pub skip_deleted_blocks: bool,
     /// Largest difference between the start and end radius of a centre-format
@@ -51,8 +60,7 @@ impl Default for Config {
     fn default() -> Self {
         Self {
             initial_position: Position::default(),
-            work_offsets: [Position::default(); 6],
-            tool_lengths_mm: BTreeMap::new(),
+            machine: MachineState::default(),
             skip_deleted_blocks: false,
             arc_radius_tolerance_mm: 0.02 * std::f64::consts::SQRT_2,
             arc_short_radius_tolerance_mm: 0.00005 * MM_PER_INCH,
@@ -89,6 +97,19 @@ impl Motion {
             Motion::NurbsG52 => "G5.2",
         }
     }
+
+    /// The G code of the mode.
+    pub fn code(self) -> GCode {
+        match self {
+            Motion::None => G_80,
+            Motion::Rapid => G_0,
+            Motion::Linear => G_1,
+            Motion::ArcCw => G_2,
+            Motion::ArcCcw => G_3,
+            Motion::NurbsG62 => G_6_2,
+            Motion::NurbsG52 => G_5_2,
+        }
+    }
 }
 
 /// The modal state after the last accepted block.
@@ -114,266 +135,9 @@ pub struct ModalState {
     pub spindle: Spindle,
     pub mist: bool,
     pub flood: bool,
-    /// T: selected for the next M6.
-    pub selected_tool: u32,
-    /// The tool in the spindle.
-    pub tool: u32,
-    /// G54..G59 as 0..5.
-    pub work_offset: usize,
-    /// G92 offsets (mm, degrees), added to the work offset.
-    pub g92_offset: [f64; 6],
-    /// Active tool length (G43), added to Z.
-    pub tool_length_mm: f64,
     pub path: PathControl,
     /// Set by M2, M30 or a closing `%`.
     pub ended: Option<&'static str>,
-}
-
-/// A NURBS being defined, block by block.
-#[derive(Debug, Clone)]
-struct NurbsBuild {
-    dialect: NurbsDialect,
-    start_line: u32,
-    start_column: u32,
-    /// Order (degree + 1): G06.2 P, G5.2 L.
-    order: usize,
-    points: Vec<Point<3>>,
-    weights: Vec<f64>,
-    knots: Vec<f64>,
-    /// (line, column) of each point's block and each knot's K (G6.2).
-    point_sites: Vec<(u32, u32)>,
-    knot_sites: Vec<(u32, u32)>,
-    knot_only_blocks: usize,
-    /// G93: the F of the first block (1/minutes).
-    feed_inverse_time: Option<f64>,
-    feed_mm_s: f64,
-    from: Position,
-    path: PathControl,
-}
-
-/// Words of one block, sorted by what reads them.
-struct Codes {
-    /// Per G modal group: (code x 10, column).
-    g: [Option<(u16, u32)>; G_GROUPS],
-    /// Per M group: (code, column); coolant keeps M7 and M8 apart.
-    m: [Option<(u16, u32)>; M_GROUPS],
-    mist_on: Option<u32>,
-    flood_on: Option<u32>,
-    /// Value words by letter A..Z: (value, column).
-    v: [Option<(f64, u32)>; 26],
-}
-
-const G_GROUPS: usize = 11;
-const G_NONMODAL: usize = 0;
-const G_MOTION: usize = 1;
-const G_PLANE: usize = 2;
-const G_DISTANCE: usize = 3;
-const G_ARC_DISTANCE: usize = 4;
-const G_FEED_MODE: usize = 5;
-const G_UNITS: usize = 6;
-const G_CUTTER: usize = 7;
-const G_TOOL_LENGTH: usize = 8;
-const G_WORK: usize = 9;
-const G_PATH: usize = 10;
-const G_GROUP_NAMES: [&str; G_GROUPS] = [
-    "non-modal: G4 G53 G92 G92.1",
-    "motion",
-    "plane",
-    "distance mode",
-    "arc distance mode",
-    "feed rate mode",
-    "units",
-    "cutter compensation",
-    "tool length offset",
-    "work offset",
-    "path control",
-];
-
-const M_GROUPS: usize = 4;
-const M_STOP: usize = 0;
-const M_TOOL: usize = 1;
-const M_SPINDLE: usize = 2;
-const M_COOLANT: usize = 3;
-const M_GROUP_NAMES: [&str; M_GROUPS] = ["stopping", "tool change", "spindle", "coolant"];
-
-fn g_name(code: u16) -> String {
-    if code.is_multiple_of(10) {
-        format!("G{}", code / 10)
-    } else {
-        format!("G{}.{}", code / 10, code % 10)
-    }
-}
-
-fn idx(letter: char) -> usize {
-    (letter as u8 - b'A') as usize
-}
-
-/// The G code's modal group, or why it is refused.
-fn g_group(code: u16) -> Result<usize, ErrorKind> {
-    let unsupported = |what: &str| {
-        Err(ErrorKind::Unsupported {
-            what: format!("{} ({what})", g_name(code)),
-        })
-    };
-    match code {
-        0 | 10 | 20 | 30 | 52 | 53 | 62 | 800 => Ok(G_MOTION),
-        40 | 530 | 920 | 921 => Ok(G_NONMODAL),
-        170 | 180 | 190 => Ok(G_PLANE),
-        900 | 910 => Ok(G_DISTANCE),
-        901 | 911 => Ok(G_ARC_DISTANCE),
-        930 | 940 => Ok(G_FEED_MODE),
-        200 | 210 => Ok(G_UNITS),
-        400 => Ok(G_CUTTER),
-        430 | 490 => Ok(G_TOOL_LENGTH),
-        540 | 550 | 560 | 570 | 580 | 590 => Ok(G_WORK),
-        610 | 611 | 640 => Ok(G_PATH),
-        410 | 420 | 411 | 421 => unsupported("cutter radius compensation"),
-        50 | 51 => unsupported("cubic and quadratic splines; use G5.2 or G6.2"),
-        61 | 63 => unsupported("only G6.2 of the G6 family"),
-        70 | 80 => unsupported("lathe diameter mode"),
-        100 => unsupported("setting offsets from the program"),
-        280 | 281 | 300 | 301 => unsupported("reference positions"),
-        330 | 331 | 760 => unsupported("spindle-synchronised motion"),
-        382..=385 => unsupported("probing"),
-        730 | 810..=890 => unsupported("canned cycles"),
-        431 | 432 => unsupported("dynamic tool length"),
-        591..=593 => unsupported("work offsets beyond G59"),
-        922 | 923 => unsupported("saving and restoring G92 offsets"),
-        950 | 960 | 970 | 980 | 990 => {
-            unsupported("feed per revolution, constant surface speed and retract modes")
-        }
-        150 | 160 | 500 | 510 | 520 | 680 | 690 => unsupported("coordinate transformations"),
-        _ => Err(ErrorKind::UnknownGCode {
-            code: g_name(code).trim_start_matches('G').to_string(),
-        }),
-    }
-}
-
-fn m_group(code: u16) -> Result<usize, ErrorKind> {
-    match code {
-        0 | 1 | 2 | 30 => Ok(M_STOP),
-        6 => Ok(M_TOOL),
-        3..=5 => Ok(M_SPINDLE),
-        7..=9 => Ok(M_COOLANT),
-        48..=53 | 60 | 61 | 62..=68 | 70..=73 | 100..=199 => Err(ErrorKind::Unsupported {
-            what: format!("M{code}"),
-        }),
-        _ => Err(ErrorKind::UnknownMCode {
-            code: code.to_string(),
-        }),
-    }
-}
-
-/// Reads a block's words into [`Codes`], refusing repeats, unknown codes and
-/// two codes of one modal group.
-fn sort_words(block: &Block) -> Result<Codes, Error> {
-    let line = block.line;
-    let mut c = Codes {
-        g: [None; G_GROUPS],
-        m: [None; M_GROUPS],
-        mist_on: None,
-        flood_on: None,
-        v: [None; 26],
-    };
-    for w in &block.words {
-        let here = |kind| Error::new(line, w.column, kind);
-        match w.letter {
-            'G' => {
-                let code = code_x10(w.value).ok_or_else(|| {
-                    here(ErrorKind::UnknownGCode {
-                        code: w.value.to_string(),
-                    })
-                })?;
-                let group = g_group(code).map_err(here)?;
-                if let Some((first, _)) = c.g[group] {
-                    return Err(here(ErrorKind::ModalGroupConflict {
-                        group: G_GROUP_NAMES[group],
-                        first: g_name(first),
-                        second: g_name(code),
-                    }));
-                }
-                c.g[group] = Some((code, w.column));
-            }
-            'M' => {
-                let code = match code_x10(w.value) {
-                    Some(x) if x % 10 == 0 => x / 10,
-                    _ => {
-                        return Err(here(ErrorKind::UnknownMCode {
-                            code: w.value.to_string(),
-                        }));
-                    }
-                };
-                let group = m_group(code).map_err(here)?;
-                if group == M_COOLANT {
-                    // M7 and M8 may share a block; M9 shares it with neither.
-                    if let Some((prev, _)) = c.m[M_COOLANT] {
-                        let clash = prev == 9
-                            || code == 9
-                            || (code == 7 && c.mist_on.is_some())
-                            || (code == 8 && c.flood_on.is_some());
-                        if clash {
-                            return Err(here(ErrorKind::ModalGroupConflict {
-                                group: "coolant",
-                                first: format!("M{prev}"),
-                                second: format!("M{code}"),
-                            }));
-                        }
-                    }
-                    match code {
-                        7 => c.mist_on = Some(w.column),
-                        8 => c.flood_on = Some(w.column),
-                        _ => {}
-                    }
-                    c.m[M_COOLANT] = Some((code, w.column));
-                    continue;
-                }
-                if let Some((first, _)) = c.m[group] {
-                    return Err(here(ErrorKind::ModalGroupConflict {
-                        group: M_GROUP_NAMES[group],
-                        first: format!("M{first}"),
-                        second: format!("M{code}"),
-                    }));
-                }
-                c.m[group] = Some((code, w.column));
-            }
-            letter => {
-                let i = idx(letter);
-                if c.v[i].is_some() {
-                    return Err(here(ErrorKind::RepeatedWord { letter }));
-                }
-                c.v[i] = Some((w.value, w.column));
-            }
-        }
-    }
-    Ok(c)
-}
-
-/// `value * 10` as an integer when `value` has at most one decimal.
-fn code_x10(value: f64) -> Option<u16> {
-    let x = value * 10.0;
-    let r = x.round();
-    ((x - r).abs() < 1e-6 && (0.0..=65535.0).contains(&r)).then_some(r as u16)
-}
-
-impl Codes {
-    fn get(&self, letter: char) -> Option<(f64, u32)> {
-        self.v[idx(letter)]
-    }
-    fn has(&self, letter: char) -> bool {
-        self.v[idx(letter)].is_some()
-    }
-    fn g(&self, group: usize) -> Option<u16> {
-        self.g[group].map(|(c, _)| c)
-    }
-    fn has_axis(&self) -> bool {
-        ['X', 'Y', 'Z', 'A', 'B', 'C'].iter().any(|&l| self.has(l))
-    }
-    fn first_axis_column(&self) -> Option<u32> {
-        ['X', 'Y', 'Z', 'A', 'B', 'C']
-            .iter()
-            .filter_map(|&l| self.get(l).map(|(_, c)| c))
-            .min()
-    }
 }
 
 /// The interpreter. See the module documentation.
@@ -381,14 +145,13 @@ impl Codes {
 pub struct Interpreter {
     config: Config,
     state: ModalState,
+    machine: MachineState,
     nurbs: Option<NurbsBuild>,
     warnings: Vec<Warning>,
     /// A `%` or a word block has been seen (a `%` after it closes the program).
     started: bool,
     warned_after_end: bool,
 }
-
-const AXES: [char; 6] = ['X', 'Y', 'Z', 'A', 'B', 'C'];
 
 impl Default for Interpreter {
     fn default() -> Self {
@@ -411,15 +174,11 @@ impl Interpreter {
             spindle: Spindle::Off,
             mist: false,
             flood: false,
-            selected_tool: 0,
-            tool: 0,
-            work_offset: 0,
-            g92_offset: [0.0; 6],
-            tool_length_mm: 0.0,
             path: PathControl::default(),
             ended: None,
         };
         Self {
+            machine: config.machine.clone(),
             config,
             state,
             nurbs: None,
@@ -436,6 +195,40 @@ impl Interpreter {
     /// The modal state after the last accepted block.
     pub fn state(&self) -> &ModalState {
         &self.state
+    }
+
+    /// The machine state after the last accepted block: work offsets, G92,
+    /// stored positions, tools, probe result. Compare it with what was loaded
+    /// to know whether the state file needs writing.
+    pub fn machine(&self) -> &MachineState {
+        &self.machine
+    }
+
+    /// The machine state, to change from outside the program (a sender's
+    /// settings, a parameter assignment). Takes effect from the next block.
+    pub fn machine_mut(&mut self) -> &mut MachineState {
+        &mut self.machine
+    }
+
+    /// A numbered parameter (LinuxCNC's numbers) that the interpreter holds:
+    /// the machine state's ([`MachineState::parameter`]) and `#5420`-`#5428`,
+    /// the current position in the work coordinates and the program's units.
+    pub fn parameter(&self, number: u32) -> Option<f64> {
+        match number {
+            5420..=5428 => {
+                let k = (number - 5420) as usize;
+                if k >= 6 {
+                    return Some(0.0);
+                }
+                let v = self.state.position.0[k] - self.machine.offset(k);
+                Some(if k < 3 && self.state.inches {
+                    v / MM_PER_INCH
+                } else {
+                    v
+                })
+            }
+            _ => self.machine.parameter(number),
+        }
     }
 
     /// Machine position after the last accepted block (a NURBS being defined
@@ -507,7 +300,7 @@ impl Interpreter {
     pub fn finish(&mut self) -> Result<(), Error> {
         match self.nurbs.take() {
             Some(b) => {
-                let missing = missing_text(&b);
+                let missing = b.missing_text();
                 self.state.motion = Motion::None;
                 Err(Error::new(
                     b.start_line,
@@ -519,37 +312,127 @@ impl Interpreter {
         }
     }
 
+    /// One block: its words sorted, then the steps of [`Exec::run`] on a copy
+    /// of the state, committed only if every step succeeds.
     fn execute(&mut self, block: &Block, out: &mut Vec<Move>) -> Result<(), Error> {
         let codes = sort_words(block)?;
         if self.nurbs.is_some() {
             return self.nurbs_continue(block, &codes, out);
         }
-        let line = block.line;
-        let at = |col: u32, kind: ErrorKind| Error::new(line, col, kind);
-        let first_col = block.words.first().map_or(1, |w| w.column);
-        let mut s = self.state;
-
-        // Which code reads the axis words and the other value words.
-        let nonmodal = codes.g(G_NONMODAL);
-        let explicit_motion = codes.g(G_MOTION);
-        let motion_after = match explicit_motion {
-            Some(0) => Motion::Rapid,
-            Some(10) => Motion::Linear,
-            Some(20) => Motion::ArcCw,
-            Some(30) => Motion::ArcCcw,
-            Some(62) => Motion::NurbsG62,
-            Some(52) => Motion::NurbsG52,
-            Some(53) => {
-                let col = codes.g[G_MOTION].map_or(first_col, |(_, c)| c);
-                return Err(at(col, ErrorKind::NurbsG53WithoutG52));
-            }
-            Some(800) => Motion::None,
-            _ => s.motion,
+        let mut x = Exec {
+            config: &self.config,
+            codes: &codes,
+            line: block.line,
+            first_col: block.words.first().map_or(1, |w| w.column),
+            s: self.state,
+            m: Cow::Borrowed(&self.machine),
+            out,
+            warnings: &mut self.warnings,
+            nurbs: None,
+            motion_after: Motion::None,
+            moves: false,
+            unit: 1.0,
+            speed_changed: false,
         };
-        let g92 = nonmodal == Some(920);
+        x.run()?;
+        let Exec { s, m, nurbs, .. } = x;
+        let machine = match m {
+            Cow::Owned(m) => Some(m),
+            Cow::Borrowed(_) => None,
+        };
+        self.state = s;
+        if let Some(m) = machine {
+            self.machine = m;
+        }
+        if nurbs.is_some() {
+            self.nurbs = nurbs;
+        }
+        Ok(())
+    }
+}
+
+/// One block being executed: the working copies of the state, and what the
+/// block asks for. Each step of the order of execution is one method.
+pub(crate) struct Exec<'a> {
+    config: &'a Config,
+    codes: &'a Codes,
+    line: u32,
+    /// Column of the block's first word (for errors of the block as a whole).
+    first_col: u32,
+    /// The modal state as this block leaves it.
+    s: ModalState,
+    /// The machine state, copied on the first change.
+    m: Cow<'a, MachineState>,
+    out: &'a mut Vec<Move>,
+    warnings: &'a mut Vec<Warning>,
+    /// A NURBS definition this block starts.
+    nurbs: Option<NurbsBuild>,
+    /// The motion mode after this block's motion code.
+    motion_after: Motion,
+    /// The block moves the machine (axis words, or an arc/NURBS code).
+    moves: bool,
+    /// mm per program unit, after the units step.
+    unit: f64,
+    /// S changed the speed.
+    speed_changed: bool,
+}
+
+impl Exec<'_> {
+    fn at(&self, col: u32, kind: ErrorKind) -> Error {
+        Error::new(self.line, col, kind)
+    }
+
+    /// The order of execution (RS274NGC 3, section 3.8; LinuxCNC's
+    /// `execute_block`, `convert_m` and `convert_g`).
+    fn run(&mut self) -> Result<(), Error> {
+        self.check_words()?;
+        self.feed_mode();
+        self.feed_rate()?;
+        self.spindle_speed()?;
+        self.tool_select()?;
+        self.tool_change();
+        self.spindle();
+        self.coolant();
+        self.dwell()?;
+        self.set_plane();
+        self.length_units();
+        self.cutter_compensation();
+        self.tool_length_offset()?;
+        self.coordinate_system();
+        self.control_mode()?;
+        self.distance_mode();
+        self.modal_0()?;
+        self.motion()?;
+        self.stop();
+        Ok(())
+    }
+
+    /// Before any step: which code reads the axis words and each value word.
+    /// Every value word must have a reader, P only one.
+    fn check_words(&mut self) -> Result<(), Error> {
+        let codes = self.codes;
+        let first_col = self.first_col;
+        let nonmodal = codes.g(group::MODAL_0);
+        let explicit_motion = codes.g(group::MOTION);
+        self.motion_after = match explicit_motion {
+            Some(G_0) => Motion::Rapid,
+            Some(G_1) => Motion::Linear,
+            Some(G_2) => Motion::ArcCw,
+            Some(G_3) => Motion::ArcCcw,
+            Some(G_6_2) => Motion::NurbsG62,
+            Some(G_5_2) => Motion::NurbsG52,
+            Some(G_5_3) => {
+                let col = codes.g_column(group::MOTION, first_col);
+                return Err(self.at(col, ErrorKind::NurbsG53WithoutG52));
+            }
+            Some(G_80) => Motion::None,
+            _ => self.s.motion,
+        };
+        let motion_after = self.motion_after;
+        let g92 = nonmodal == Some(G_92);
         if g92 && explicit_motion.is_some() && codes.has_axis() {
             let col = codes.first_axis_column().unwrap_or(first_col);
-            return Err(at(
+            return Err(self.at(
                 col,
                 ErrorKind::WordClaimedTwice {
                     letter: 'X',
@@ -560,28 +443,31 @@ impl Interpreter {
         }
         for letter in ['U', 'V', 'W'] {
             if let Some((_, col)) = codes.get(letter) {
-                return Err(at(col, ErrorKind::UnsupportedAxis { letter }));
+                return Err(self.at(col, ErrorKind::UnsupportedAxis { letter }));
             }
         }
-        let moves = !g92
+        self.moves = !g92
             && (codes.has_axis()
-                || matches!(explicit_motion, Some(20) | Some(30) | Some(62) | Some(52)));
+                || matches!(
+                    explicit_motion,
+                    Some(G_2) | Some(G_3) | Some(G_6_2) | Some(G_5_2)
+                ));
         if codes.has_axis() && !g92 && motion_after == Motion::None {
             let col = codes.first_axis_column().unwrap_or(first_col);
-            return Err(at(
+            return Err(self.at(
                 col,
                 ErrorKind::AxisWordsWithoutMotion {
                     mode: Motion::None.name(),
                 },
             ));
         }
+        let moves = self.moves;
         let arc = moves && matches!(motion_after, Motion::ArcCw | Motion::ArcCcw);
         let g62 = moves && motion_after == Motion::NurbsG62;
         let g52 = moves && motion_after == Motion::NurbsG52;
-        let dwell = nonmodal == Some(40);
-        let g64 = codes.g(G_PATH) == Some(640);
+        let dwell = nonmodal == Some(G_4);
+        let g64 = codes.g(group::CONTROL_MODE) == Some(G_64);
 
-        // Every value word must have a reader; P may have only one.
         let mut p_readers: Vec<&'static str> = Vec::new();
         if dwell {
             p_readers.push("G4");
@@ -601,7 +487,7 @@ impl Interpreter {
         if let Some((_, col)) = codes.get('P') {
             match p_readers.len() {
                 0 => {
-                    return Err(at(
+                    return Err(self.at(
                         col,
                         ErrorKind::UnusedWord {
                             letter: 'P',
@@ -611,7 +497,7 @@ impl Interpreter {
                 }
                 1 => {}
                 _ => {
-                    return Err(at(
+                    return Err(self.at(
                         col,
                         ErrorKind::WordClaimedTwice {
                             letter: 'P',
@@ -624,7 +510,7 @@ impl Interpreter {
         }
         let unused = |letter: char, hint: &'static str| -> Result<(), Error> {
             match codes.get(letter) {
-                Some((_, col)) => Err(at(col, ErrorKind::UnusedWord { letter, hint })),
+                Some((_, col)) => Err(self.at(col, ErrorKind::UnusedWord { letter, hint })),
                 None => Ok(()),
             }
         };
@@ -642,7 +528,7 @@ impl Interpreter {
         if !g52 {
             unused('L', " (L is the G5.2 order)")?;
         }
-        if codes.g(G_TOOL_LENGTH) != Some(430) {
+        if codes.g(group::TOOL_LENGTH) != Some(G_43) {
             unused('H', " (H is read by G43)")?;
         }
         unused(
@@ -650,19 +536,25 @@ impl Interpreter {
             " (D is a cutter compensation number; cutter compensation is not supported)",
         )?;
         unused('E', "")?;
+        Ok(())
+    }
 
-        // 1. feed mode
-        if let Some(code) = codes.g(G_FEED_MODE) {
-            let inverse = code == 930;
-            if inverse != s.inverse_time {
-                s.inverse_time = inverse;
-                s.feed = None;
+    /// Step: feed rate mode (G93, G94). A change clears F.
+    fn feed_mode(&mut self) {
+        if let Some(code) = self.codes.g(group::FEED_MODE) {
+            let inverse = code == G_93;
+            if inverse != self.s.inverse_time {
+                self.s.inverse_time = inverse;
+                self.s.feed = None;
             }
         }
-        // 2. F
-        if let Some((f, col)) = codes.get('F') {
+    }
+
+    /// Step: set feed rate (F).
+    fn feed_rate(&mut self) -> Result<(), Error> {
+        if let Some((f, col)) = self.codes.get('F') {
             if f < 0.0 {
-                return Err(at(
+                return Err(self.at(
                     col,
                     ErrorKind::NegativeValue {
                         letter: 'F',
@@ -670,13 +562,16 @@ impl Interpreter {
                     },
                 ));
             }
-            s.feed = Some(f);
+            self.s.feed = Some(f);
         }
-        // 3. S
-        let mut speed_changed = false;
-        if let Some((rpm, col)) = codes.get('S') {
+        Ok(())
+    }
+
+    /// Step: set spindle speed (S).
+    fn spindle_speed(&mut self) -> Result<(), Error> {
+        if let Some((rpm, col)) = self.codes.get('S') {
             if rpm < 0.0 {
-                return Err(at(
+                return Err(self.at(
                     col,
                     ErrorKind::NegativeValue {
                         letter: 'S',
@@ -684,13 +579,17 @@ impl Interpreter {
                     },
                 ));
             }
-            speed_changed = rpm != s.speed_rpm;
-            s.speed_rpm = rpm;
+            self.speed_changed = rpm != self.s.speed_rpm;
+            self.s.speed_rpm = rpm;
         }
-        // 4. T
-        if let Some((t, col)) = codes.get('T') {
-            s.selected_tool = whole(t).ok_or_else(|| {
-                at(
+        Ok(())
+    }
+
+    /// Step: select tool (T).
+    fn tool_select(&mut self) -> Result<(), Error> {
+        if let Some((t, col)) = self.codes.get('T') {
+            let tool = whole(t).ok_or_else(|| {
+                self.at(
                     col,
                     ErrorKind::BadInteger {
                         letter: 'T',
@@ -699,21 +598,34 @@ impl Interpreter {
                     },
                 )
             })?;
+            self.m.to_mut().selected_tool = tool;
         }
-        // 5. M6
-        if codes.m[M_TOOL].is_some() {
-            s.tool = s.selected_tool;
-            out.push(Move {
-                line,
-                kind: MoveKind::ToolChange { tool: s.tool },
+        Ok(())
+    }
+
+    /// Step: change tool (M6): the selected tool goes in the spindle.
+    fn tool_change(&mut self) {
+        if self.codes.m(m_group::TOOL_CHANGE) == Some(M_6) {
+            let m = self.m.to_mut();
+            m.tool_in_spindle = m.selected_tool;
+            let tool = m.tool_in_spindle;
+            self.out.push(Move {
+                line: self.line,
+                kind: MoveKind::ToolChange { tool },
             });
         }
-        // 6. spindle
-        match codes.m[M_SPINDLE].map(|(c, _)| c) {
-            Some(3) => s.spindle = Spindle::Clockwise { rpm: s.speed_rpm },
-            Some(4) => s.spindle = Spindle::CounterClockwise { rpm: s.speed_rpm },
+    }
+
+    /// Step: spindle on or off (M3, M4, M5); a new S while it turns emits the
+    /// new speed.
+    fn spindle(&mut self) {
+        let s = &mut self.s;
+        let code = self.codes.m(m_group::SPINDLE);
+        match code {
+            Some(M_3) => s.spindle = Spindle::Clockwise { rpm: s.speed_rpm },
+            Some(M_4) => s.spindle = Spindle::CounterClockwise { rpm: s.speed_rpm },
             Some(_) => s.spindle = Spindle::Off,
-            None if speed_changed => {
+            None if self.speed_changed => {
                 s.spindle = match s.spindle {
                     Spindle::Clockwise { .. } => Spindle::Clockwise { rpm: s.speed_rpm },
                     Spindle::CounterClockwise { .. } => {
@@ -724,72 +636,95 @@ impl Interpreter {
             }
             None => {}
         }
-        if codes.m[M_SPINDLE].is_some() || (speed_changed && s.spindle != Spindle::Off) {
-            out.push(Move {
-                line,
+        if code.is_some() || (self.speed_changed && s.spindle != Spindle::Off) {
+            self.out.push(Move {
+                line: self.line,
                 kind: MoveKind::Spindle(s.spindle),
             });
         }
-        // 7. coolant
-        if let Some((code, _)) = codes.m[M_COOLANT] {
-            if code == 9 {
+    }
+
+    /// Step: coolant (M7, M8, M9).
+    fn coolant(&mut self) {
+        if let Some(code) = self.codes.m(m_group::COOLANT) {
+            let s = &mut self.s;
+            if code == M_9 {
                 s.mist = false;
                 s.flood = false;
             }
-            s.mist |= codes.mist_on.is_some();
-            s.flood |= codes.flood_on.is_some();
-            out.push(Move {
-                line,
+            s.mist |= self.codes.mist_on.is_some();
+            s.flood |= self.codes.flood_on.is_some();
+            self.out.push(Move {
+                line: self.line,
                 kind: MoveKind::Coolant {
                     mist: s.mist,
                     flood: s.flood,
                 },
             });
         }
-        // 8. dwell
-        if dwell {
-            let col = codes.g[G_NONMODAL].map_or(first_col, |(_, c)| c);
-            let (p, pcol) = codes
-                .get('P')
-                .ok_or_else(|| at(col, ErrorKind::DwellNoTime))?;
-            if p < 0.0 {
-                return Err(at(
-                    pcol,
-                    ErrorKind::NegativeValue {
-                        letter: 'P',
-                        value: p,
-                    },
-                ));
-            }
-            out.push(Move {
-                line,
-                kind: MoveKind::Dwell { seconds: p },
-            });
+    }
+
+    /// Step: dwell (G4 P seconds).
+    fn dwell(&mut self) -> Result<(), Error> {
+        if self.codes.g(group::MODAL_0) != Some(G_4) {
+            return Ok(());
         }
-        // 9. plane
-        if let Some(code) = codes.g(G_PLANE) {
-            s.plane = match code {
-                170 => Plane::XY,
-                180 => Plane::ZX,
+        let col = self.codes.g_column(group::MODAL_0, self.first_col);
+        let (p, pcol) = self
+            .codes
+            .get('P')
+            .ok_or_else(|| self.at(col, ErrorKind::DwellNoTime))?;
+        if p < 0.0 {
+            return Err(self.at(
+                pcol,
+                ErrorKind::NegativeValue {
+                    letter: 'P',
+                    value: p,
+                },
+            ));
+        }
+        self.out.push(Move {
+            line: self.line,
+            kind: MoveKind::Dwell { seconds: p },
+        });
+        Ok(())
+    }
+
+    /// Step: set active plane (G17, G18, G19).
+    fn set_plane(&mut self) {
+        if let Some(code) = self.codes.g(group::PLANE) {
+            self.s.plane = match code {
+                G_17 => Plane::XY,
+                G_18 => Plane::ZX,
                 _ => Plane::YZ,
             };
         }
-        // 10. units
-        if let Some(code) = codes.g(G_UNITS) {
-            let inches = code == 200;
-            if inches != s.inches && !codes.has('F') {
-                s.feed = None;
+    }
+
+    /// Step: length units (G20, G21). A change of units clears F unless the
+    /// block sets it.
+    fn length_units(&mut self) {
+        if let Some(code) = self.codes.g(group::UNITS) {
+            let inches = code == G_20;
+            if inches != self.s.inches && !self.codes.has('F') {
+                self.s.feed = None;
             }
-            s.inches = inches;
+            self.s.inches = inches;
         }
-        let unit = if s.inches { MM_PER_INCH } else { 1.0 };
-        // 11. cutter compensation: G40 is the only mode (G41/G42 were refused).
-        // 12. tool length
-        match codes.g(G_TOOL_LENGTH) {
-            Some(430) => {
-                let h = match codes.get('H') {
+        self.unit = if self.s.inches { MM_PER_INCH } else { 1.0 };
+    }
+
+    /// Step: cutter radius compensation (G40 is the only mode; G41/G42 were
+    /// refused when the words were sorted).
+    fn cutter_compensation(&mut self) {}
+
+    /// Step: tool length offset (G43 [H], G49).
+    fn tool_length_offset(&mut self) -> Result<(), Error> {
+        match self.codes.g(group::TOOL_LENGTH) {
+            Some(G_43) => {
+                let h = match self.codes.get('H') {
                     Some((h, col)) => whole(h).ok_or_else(|| {
-                        at(
+                        self.at(
                             col,
                             ErrorKind::BadInteger {
                                 letter: 'H',
@@ -798,17 +733,17 @@ impl Interpreter {
                             },
                         )
                     })?,
-                    None => s.tool,
+                    None => self.m.tool_in_spindle,
                 };
-                let col = codes.get('H').map_or_else(
-                    || codes.g[G_TOOL_LENGTH].map_or(first_col, |(_, c)| c),
+                let col = self.codes.get('H').map_or_else(
+                    || self.codes.g_column(group::TOOL_LENGTH, self.first_col),
                     |(_, c)| c,
                 );
-                s.tool_length_mm = if h == 0 {
+                let length = if h == 0 {
                     0.0
                 } else {
-                    *self.config.tool_lengths_mm.get(&h).ok_or_else(|| {
-                        at(
+                    self.m.tools.length_mm(h).ok_or_else(|| {
+                        self.at(
                             col,
                             ErrorKind::UnknownTool {
                                 reason: format!("G43: tool {h} has no length in the tool table"),
@@ -816,21 +751,36 @@ impl Interpreter {
                         )
                     })?
                 };
+                let m = self.m.to_mut();
+                m.tool_offset = Position::default();
+                m.tool_offset.0[2] = length;
             }
-            Some(_) => s.tool_length_mm = 0.0,
-            None => {}
+            Some(_) if self.m.tool_offset != Position::default() => {
+                self.m.to_mut().tool_offset = Position::default();
+            }
+            _ => {}
         }
-        // 13. work offset
-        if let Some(code) = codes.g(G_WORK) {
-            s.work_offset = usize::from((code - 540) / 10);
+        Ok(())
+    }
+
+    /// Step: coordinate system selection (G54 ... G59).
+    fn coordinate_system(&mut self) {
+        if let Some(code) = self.codes.g(group::COORD_SYSTEM) {
+            let system = usize::from((code.x10() - G_54.x10()) / 10);
+            if system != self.m.coordinate_system {
+                self.m.to_mut().coordinate_system = system;
+            }
         }
-        // 14. path control
-        match codes.g(G_PATH) {
-            Some(610) | Some(611) => s.path = PathControl::ExactStop,
+    }
+
+    /// Step: path control mode (G61, G61.1, G64 [P] [Q]).
+    fn control_mode(&mut self) -> Result<(), Error> {
+        match self.codes.g(group::CONTROL_MODE) {
+            Some(G_61) | Some(G_61_1) => self.s.path = PathControl::ExactStop,
             Some(_) => {
-                let tolerance_mm = match codes.get('P') {
+                let tolerance_mm = match self.codes.get('P') {
                     Some((p, col)) if p < 0.0 => {
-                        return Err(at(
+                        return Err(self.at(
                             col,
                             ErrorKind::NegativeValue {
                                 letter: 'P',
@@ -838,13 +788,13 @@ impl Interpreter {
                             },
                         ));
                     }
-                    Some((p, _)) => Some(p * unit),
+                    Some((p, _)) => Some(p * self.unit),
                     None => None,
                 };
-                s.path = PathControl::Blend { tolerance_mm };
-                if let Some((q, col)) = codes.get('Q') {
+                self.s.path = PathControl::Blend { tolerance_mm };
+                if let Some((q, col)) = self.codes.get('Q') {
                     self.warnings.push(Warning {
-                        line,
+                        line: self.line,
                         column: col,
                         kind: WarningKind::G64QIgnored { value: q },
                     });
@@ -852,139 +802,152 @@ impl Interpreter {
             }
             None => {}
         }
-        // 15. distance modes
-        if let Some(code) = codes.g(G_DISTANCE) {
-            s.absolute = code == 900;
-        }
-        if let Some(code) = codes.g(G_ARC_DISTANCE) {
-            s.arc_absolute = code == 901;
-        }
-        // 16. G92
-        match nonmodal {
-            Some(920) => {
-                if !codes.has_axis() {
-                    let col = codes.g[G_NONMODAL].map_or(first_col, |(_, c)| c);
-                    return Err(at(col, ErrorKind::G92NoAxes));
-                }
-                for (axis, &letter) in AXES.iter().enumerate() {
-                    if let Some((v, _)) = codes.get(letter) {
-                        let v = if axis < 3 { v * unit } else { v };
-                        s.g92_offset[axis] = 0.0;
-                        s.g92_offset[axis] = s.position.0[axis] - self.offset(&s, axis) - v;
-                    }
-                }
-            }
-            Some(921) => s.g92_offset = [0.0; 6],
-            _ => {}
-        }
-        // 17. motion
-        if explicit_motion.is_some() {
-            s.motion = motion_after;
-        }
-        let g53 = nonmodal == Some(530);
-        if g53 && !(moves && matches!(s.motion, Motion::Rapid | Motion::Linear)) {
-            let col = codes.g[G_NONMODAL].map_or(first_col, |(_, c)| c);
-            return Err(at(col, ErrorKind::G53WithoutLinear));
-        }
-        if moves {
-            let motion_col = codes.g[G_MOTION].map_or(first_col, |(_, c)| c);
-            match s.motion {
-                Motion::Rapid | Motion::Linear => {
-                    let to = self.target(&s, &codes, unit, g53);
-                    let geometry = Linear {
-                        from: s.position,
-                        to,
-                    };
-                    if s.motion == Motion::Rapid {
-                        out.push(Move {
-                            line,
-                            kind: MoveKind::Rapid(geometry),
-                        });
-                    } else {
-                        let length = line_length(&s.position, &to);
-                        let feed_mm_s =
-                            self.feed(&mut s, &codes, unit, length, "G1", motion_col, line)?;
-                        out.push(Move {
-                            line,
-                            kind: MoveKind::Line {
-                                geometry,
-                                feed_mm_s,
-                                path: s.path,
-                            },
-                        });
-                    }
-                    s.position = to;
-                }
-                Motion::ArcCw | Motion::ArcCcw => {
-                    let to = self.target(&s, &codes, unit, false);
-                    let (geometry, length) = self.arc(&s, &codes, unit, to, line, motion_col)?;
-                    let name = if s.motion == Motion::ArcCw {
-                        "G2"
-                    } else {
-                        "G3"
-                    };
-                    let feed_mm_s =
-                        self.feed(&mut s, &codes, unit, length, name, motion_col, line)?;
-                    out.push(Move {
-                        line,
-                        kind: MoveKind::Arc {
-                            geometry,
-                            feed_mm_s,
-                            path: s.path,
-                        },
-                    });
-                    s.position = to;
-                }
-                Motion::NurbsG62 | Motion::NurbsG52 => {
-                    self.nurbs_start(&mut s, block, &codes, unit, motion_col)?;
-                }
-                Motion::None => {}
-            }
-        }
-        // 18. stop
-        if let Some((code, _)) = codes.m[M_STOP] {
-            match code {
-                0 => out.push(Move {
-                    line,
-                    kind: MoveKind::Pause { optional: false },
-                }),
-                1 => out.push(Move {
-                    line,
-                    kind: MoveKind::Pause { optional: true },
-                }),
-                _ => {
-                    out.push(Move {
-                        line,
-                        kind: MoveKind::End,
-                    });
-                    s.ended = Some(if code == 2 { "M2" } else { "M30" });
-                }
-            }
-        }
-        self.state = s;
         Ok(())
     }
 
-    /// Program-to-machine offset of an axis: work offset, G92 and (Z) tool length.
-    fn offset(&self, s: &ModalState, axis: usize) -> f64 {
-        let work = self
-            .config
-            .work_offsets
-            .get(s.work_offset)
-            .map_or(0.0, |p| p.0[axis]);
-        work + s.g92_offset[axis] + if axis == 2 { s.tool_length_mm } else { 0.0 }
+    /// Step: distance modes (G90, G91; G90.1, G91.1).
+    fn distance_mode(&mut self) {
+        if let Some(code) = self.codes.g(group::DISTANCE) {
+            self.s.absolute = code == G_90;
+        }
+        if let Some(code) = self.codes.g(group::ARC_DISTANCE) {
+            self.s.arc_absolute = code == G_90_1;
+        }
     }
 
-    /// The machine position the axis words of this block ask for.
-    fn target(&self, s: &ModalState, codes: &Codes, unit: f64, machine: bool) -> Position {
-        let mut to = s.position;
+    /// Step: the non-modal codes that change offsets (G92, G92.1).
+    fn modal_0(&mut self) -> Result<(), Error> {
+        match self.codes.g(group::MODAL_0) {
+            Some(G_92) => self.set_axis_offsets(),
+            Some(G_92_1) => {
+                let m = self.m.to_mut();
+                m.g92_offset = Position::default();
+                m.g92_applied = false;
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// G92: offsets so that the current point has the axis words' coordinates.
+    fn set_axis_offsets(&mut self) -> Result<(), Error> {
+        if !self.codes.has_axis() {
+            let col = self.codes.g_column(group::MODAL_0, self.first_col);
+            return Err(self.at(col, ErrorKind::G92NoAxes));
+        }
+        let (unit, position, codes) = (self.unit, self.s.position, self.codes);
+        let m = self.m.to_mut();
+        let mut g92 = m.g92_in_effect();
+        let work = m.coordinate_systems[m.coordinate_system];
         for (axis, &letter) in AXES.iter().enumerate() {
             if let Some((v, _)) = codes.get(letter) {
                 let v = if axis < 3 { v * unit } else { v };
+                g92.0[axis] = position.0[axis] - work.0[axis] - m.tool_offset.0[axis] - v;
+            }
+        }
+        m.g92_offset = g92;
+        m.g92_applied = true;
+        Ok(())
+    }
+
+    /// Step: motion (G0 G1 G2 G3, the NURBS codes), as modified by G53.
+    fn motion(&mut self) -> Result<(), Error> {
+        if self.codes.g(group::MOTION).is_some() {
+            self.s.motion = self.motion_after;
+        }
+        let g53 = self.codes.g(group::MODAL_0) == Some(G_53);
+        if g53 && !(self.moves && matches!(self.s.motion, Motion::Rapid | Motion::Linear)) {
+            let col = self.codes.g_column(group::MODAL_0, self.first_col);
+            return Err(self.at(col, ErrorKind::G53WithoutLinear));
+        }
+        if !self.moves {
+            return Ok(());
+        }
+        let motion_col = self.codes.g_column(group::MOTION, self.first_col);
+        match self.s.motion {
+            Motion::Rapid | Motion::Linear => self.straight(g53, motion_col),
+            Motion::ArcCw | Motion::ArcCcw => self.arc_move(motion_col),
+            Motion::NurbsG62 | Motion::NurbsG52 => self.nurbs_start(motion_col),
+            Motion::None => Ok(()),
+        }
+    }
+
+    /// G0 / G1 to the axis words' point (machine coordinates with G53).
+    fn straight(&mut self, g53: bool, motion_col: u32) -> Result<(), Error> {
+        let from = self.s.position;
+        let to = self.target(g53);
+        let geometry = Linear { from, to };
+        let kind = if self.s.motion == Motion::Rapid {
+            MoveKind::Rapid(geometry)
+        } else {
+            let length = line_length(&from, &to);
+            let feed_mm_s = self.feed(length, "G1", motion_col)?;
+            MoveKind::Line {
+                geometry,
+                feed_mm_s,
+                path: self.s.path,
+            }
+        };
+        self.out.push(Move {
+            line: self.line,
+            kind,
+        });
+        self.s.position = to;
+        Ok(())
+    }
+
+    /// G2 / G3.
+    fn arc_move(&mut self, motion_col: u32) -> Result<(), Error> {
+        let to = self.target(false);
+        let (geometry, length) = self.arc(to, motion_col)?;
+        let name = if self.s.motion == Motion::ArcCw {
+            "G2"
+        } else {
+            "G3"
+        };
+        let feed_mm_s = self.feed(length, name, motion_col)?;
+        self.out.push(Move {
+            line: self.line,
+            kind: MoveKind::Arc {
+                geometry,
+                feed_mm_s,
+                path: self.s.path,
+            },
+        });
+        self.s.position = to;
+        Ok(())
+    }
+
+    /// Step: stop (M0, M1, M2, M30).
+    fn stop(&mut self) {
+        let Some(code) = self.codes.m(m_group::STOP) else {
+            return;
+        };
+        let kind = match code {
+            M_0 => MoveKind::Pause { optional: false },
+            M_1 => MoveKind::Pause { optional: true },
+            _ => {
+                self.s.ended = Some(if code == M_2 { "M2" } else { "M30" });
+                MoveKind::End
+            }
+        };
+        self.out.push(Move {
+            line: self.line,
+            kind,
+        });
+    }
+
+    /// The machine position the axis words of this block ask for.
+    fn target(&self, machine: bool) -> Position {
+        let s = &self.s;
+        let mut to = s.position;
+        for (axis, &letter) in AXES.iter().enumerate() {
+            if let Some((v, _)) = self.codes.get(letter) {
+                let v = if axis < 3 { v * self.unit } else { v };
                 to.0[axis] = if machine {
                     v
                 } else if s.absolute {
-                    v + self.offset(s, axis)
+                    v + self.m.offset(axis)
                 } else {
                     s.position.0[axis] + v
                 };
@@ -995,48 +958,32 @@ impl Interpreter {
 
     /// Feed (mm/s) of a feed move of `length` (mm, or degrees for a
     /// rotary-only move). In G93 the block's F gives the move's time.
-    #[allow(clippy::too_many_arguments)]
-    fn feed(
-        &self,
-        s: &mut ModalState,
-        codes: &Codes,
-        unit: f64,
-        length: f64,
-        motion: &'static str,
-        col: u32,
-        line: u32,
-    ) -> Result<f64, Error> {
-        if s.inverse_time {
-            let (f, fcol) = codes
+    fn feed(&mut self, length: f64, motion: &'static str, col: u32) -> Result<f64, Error> {
+        if self.s.inverse_time {
+            let (f, fcol) = self
+                .codes
                 .get('F')
-                .ok_or_else(|| Error::new(line, col, ErrorKind::InverseTimeNoF))?;
+                .ok_or_else(|| self.at(col, ErrorKind::InverseTimeNoF))?;
             if f == 0.0 {
-                return Err(Error::new(line, fcol, ErrorKind::ZeroFeedRate { motion }));
+                return Err(self.at(fcol, ErrorKind::ZeroFeedRate { motion }));
             }
-            s.feed = None;
+            self.s.feed = None;
             return Ok(length * f / 60.0);
         }
-        match s.feed {
-            None => Err(Error::new(line, col, ErrorKind::NoFeedRate { motion })),
+        match self.s.feed {
+            None => Err(self.at(col, ErrorKind::NoFeedRate { motion })),
             Some(0.0) => {
-                let col = codes.get('F').map_or(col, |(_, c)| c);
-                Err(Error::new(line, col, ErrorKind::ZeroFeedRate { motion }))
+                let col = self.codes.get('F').map_or(col, |(_, c)| c);
+                Err(self.at(col, ErrorKind::ZeroFeedRate { motion }))
             }
-            Some(f) => Ok(f * unit / 60.0),
+            Some(f) => Ok(f * self.unit / 60.0),
         }
     }
 
     /// A G2/G3 move to `to`, and its length (for G93).
-    fn arc(
-        &self,
-        s: &ModalState,
-        codes: &Codes,
-        unit: f64,
-        to: Position,
-        line: u32,
-        col: u32,
-    ) -> Result<(ArcMove, f64), Error> {
-        let at = |col: u32, kind: ErrorKind| Error::new(line, col, kind);
+    fn arc(&self, to: Position, col: u32) -> Result<(ArcMove, f64), Error> {
+        let (s, codes, unit) = (&self.s, self.codes, self.unit);
+        let at = |col: u32, kind: ErrorKind| self.at(col, kind);
         let (a, b, n) = s.plane.axes();
         let clockwise = s.motion == Motion::ArcCw;
         let (plane, axes_text, offsets_text, oa, ob, wrong) = match s.plane {
@@ -1101,7 +1048,7 @@ impl Interpreter {
                         },
                     ));
                 };
-                (ia + self.offset(s, a), ib + self.offset(s, b))
+                (ia + self.m.offset(a), ib + self.m.offset(b))
             } else {
                 (
                     from.0[a] + off(oa).unwrap_or(0.0),
@@ -1204,611 +1151,6 @@ impl Interpreter {
             length,
         ))
     }
-
-    /// The first block of a G06.2/G6.2 or G5.2 curve.
-    fn nurbs_start(
-        &mut self,
-        s: &mut ModalState,
-        block: &Block,
-        codes: &Codes,
-        unit: f64,
-        col: u32,
-    ) -> Result<(), Error> {
-        let line = block.line;
-        let at = |col: u32, kind: ErrorKind| Error::new(line, col, kind);
-        let g52 = s.motion == Motion::NurbsG52;
-        let dialect = if g52 {
-            NurbsDialect::LinuxCncG52
-        } else if codes.has('Q') {
-            NurbsDialect::LinuxCncG62
-        } else {
-            NurbsDialect::FanucG062
-        };
-        self.check_nurbs_axes(s, codes, dialect, line)?;
-        // In G93 the block's F gives the curve's time; its length is known once
-        // the curve is complete.
-        let feed_inverse_time = if s.inverse_time {
-            let (f, fcol) = codes
-                .get('F')
-                .ok_or_else(|| at(col, ErrorKind::InverseTimeNoF))?;
-            if f == 0.0 {
-                return Err(at(fcol, ErrorKind::ZeroFeedRate { motion: "a NURBS" }));
-            }
-            s.feed = None;
-            Some(f)
-        } else {
-            match s.feed {
-                None => return Err(at(col, ErrorKind::NoFeedRate { motion: "a NURBS" })),
-                Some(0.0) => {
-                    return Err(at(col, ErrorKind::ZeroFeedRate { motion: "a NURBS" }));
-                }
-                Some(_) => None,
-            }
-        };
-        let feed_mm_s = s.feed.map_or(0.0, |f| f * unit / 60.0);
-        let current = Point::<3>::new(s.position.0[0], s.position.0[1], s.position.0[2]);
-        let mut b = NurbsBuild {
-            dialect,
-            start_line: line,
-            start_column: col,
-            order: 3,
-            points: Vec::new(),
-            weights: Vec::new(),
-            knots: Vec::new(),
-            point_sites: Vec::new(),
-            knot_sites: Vec::new(),
-            knot_only_blocks: 0,
-            feed_inverse_time,
-            feed_mm_s,
-            from: s.position,
-            path: s.path,
-        };
-        if g52 {
-            // LinuxCNC: the current position is the first control point; P on
-            // a first block without coordinates is its weight.
-            let has_point = Self::g52_has_point(s, codes);
-            let w0 = match codes.get('P') {
-                Some((p, _)) if !has_point => p,
-                _ => 1.0,
-            };
-            if w0 <= 0.0 {
-                let pcol = codes.get('P').map_or(col, |(_, c)| c);
-                return Err(at(
-                    pcol,
-                    ErrorKind::NurbsWeightNotPositive {
-                        letter: 'P',
-                        value: w0,
-                    },
-                ));
-            }
-            b.points.push(current);
-            b.weights.push(w0);
-            b.point_sites.push((line, col));
-            self.g52_order(&mut b, codes, line)?;
-            if has_point {
-                let w = match codes.get('P') {
-                    Some((p, pcol)) if p <= 0.0 => {
-                        return Err(at(
-                            pcol,
-                            ErrorKind::NurbsWeightNotPositive {
-                                letter: 'P',
-                                value: p,
-                            },
-                        ));
-                    }
-                    Some((p, _)) => p,
-                    None => 1.0,
-                };
-                let p = self.nurbs_point(s, codes, unit, &b, current);
-                b.points.push(p);
-                b.weights.push(w);
-                b.point_sites
-                    .push((line, codes.first_axis_column().unwrap_or(col)));
-            }
-        } else {
-            b.order = match codes.get('P') {
-                Some((p, pcol)) => match whole(p) {
-                    Some(r) if (2..=MAX_DEGREE as u32 + 1).contains(&r) => r as usize,
-                    _ => {
-                        return Err(at(
-                            pcol,
-                            ErrorKind::NurbsBadOrder {
-                                letter: 'P',
-                                what: "rank, degree + 1",
-                                min: 2,
-                                max: MAX_DEGREE + 1,
-                                value: p,
-                            },
-                        ));
-                    }
-                },
-                None => 4,
-            };
-            if let Some((q, qcol)) = codes.get('Q') {
-                if !matches!(whole(q), Some(1..=3)) {
-                    return Err(at(qcol, ErrorKind::NurbsBadQ { value: q }));
-                }
-                self.warnings.push(Warning {
-                    line,
-                    column: qcol,
-                    kind: WarningKind::G62QIgnored { value: q },
-                });
-            }
-            let (k, kcol) = codes
-                .get('K')
-                .ok_or_else(|| at(col, ErrorKind::NurbsMissingKnot))?;
-            let w = g62_weight(codes, line)?;
-            let p = if codes.has_axis() {
-                self.nurbs_point(s, codes, unit, &b, current)
-            } else {
-                current
-            };
-            let distance = (p - current).norm();
-            if distance > self.config.nurbs_start_tolerance_mm {
-                let pcol = codes.first_axis_column().unwrap_or(col);
-                return Err(at(
-                    pcol,
-                    ErrorKind::NurbsStartNotCurrent {
-                        point: xyz_text(&p),
-                        current: xyz_text(&current),
-                    },
-                ));
-            }
-            b.points.push(current);
-            b.weights.push(w);
-            b.knots.push(k);
-            b.point_sites
-                .push((line, codes.first_axis_column().unwrap_or(col)));
-            b.knot_sites.push((line, kcol));
-        }
-        self.nurbs = Some(b);
-        Ok(())
-    }
-
-    /// A block while a NURBS definition is open.
-    fn nurbs_continue(
-        &mut self,
-        block: &Block,
-        codes: &Codes,
-        out: &mut Vec<Move>,
-    ) -> Result<(), Error> {
-        let line = block.line;
-        let at = |col: u32, kind: ErrorKind| Error::new(line, col, kind);
-        let first_col = block.words.first().map_or(1, |w| w.column);
-        let Some(mut b) = self.nurbs.clone() else {
-            return Ok(());
-        };
-        let s = self.state;
-        let g52 = b.dialect == NurbsDialect::LinuxCncG52;
-        let own_code: u16 = if g52 { 52 } else { 62 };
-        let allowed = if g52 {
-            "G5.2, G5.3 and X Y Z P L"
-        } else {
-            "G6.2 and X Y Z K R"
-        };
-        if let Some((code, col)) = codes.g[G_MOTION] {
-            let ends = g52 && code == 53;
-            if code != own_code && !ends {
-                return Err(at(
-                    col,
-                    ErrorKind::NurbsInterrupted {
-                        motion: g_name(code),
-                        start_line: b.start_line,
-                        missing: missing_text(&b),
-                    },
-                ));
-            }
-        }
-        for (group, g) in codes.g.iter().enumerate() {
-            if let Some((code, col)) = *g
-                && group != G_MOTION
-            {
-                return Err(at(
-                    col,
-                    ErrorKind::NurbsWordNotAllowed {
-                        what: g_name(code),
-                        allowed,
-                    },
-                ));
-            }
-        }
-        if let Some(m) = codes.m.iter().flatten().next() {
-            return Err(at(
-                m.1,
-                ErrorKind::NurbsWordNotAllowed {
-                    what: format!("M{}", m.0),
-                    allowed,
-                },
-            ));
-        }
-        let permitted: &[char] = if g52 {
-            &['X', 'Y', 'Z', 'A', 'B', 'C', 'P', 'L']
-        } else {
-            &['X', 'Y', 'Z', 'A', 'B', 'C', 'K', 'R']
-        };
-        for w in &block.words {
-            if matches!(w.letter, 'G' | 'M') || permitted.contains(&w.letter) {
-                continue;
-            }
-            let what = match w.letter {
-                'P' => "P (the rank) after the first block".to_string(),
-                'Q' => "Q after the first block".to_string(),
-                'F' => "F after the first block".to_string(),
-                l => format!("'{l}'"),
-            };
-            return Err(at(
-                w.column,
-                ErrorKind::NurbsWordNotAllowed { what, allowed },
-            ));
-        }
-        let unit = if s.inches { MM_PER_INCH } else { 1.0 };
-        self.check_nurbs_axes(&s, codes, b.dialect, line)?;
-        let start = Point::<3>::new(b.from.0[0], b.from.0[1], b.from.0[2]);
-        if g52 {
-            if codes.g(G_MOTION) == Some(53) {
-                if let Some(w) = block.words.iter().find(|w| w.letter != 'G') {
-                    return Err(at(
-                        w.column,
-                        ErrorKind::NurbsWordNotAllowed {
-                            what: format!("'{}' with G5.3", w.letter),
-                            allowed: "G5.3 alone",
-                        },
-                    ));
-                }
-                return self.nurbs_complete(b, line, first_col, out);
-            }
-            let has_point = Self::g52_has_point(&s, codes);
-            self.g52_order(&mut b, codes, line)?;
-            if has_point {
-                let w = match codes.get('P') {
-                    None => return Err(at(first_col, ErrorKind::NurbsMissingWeight)),
-                    Some((p, pcol)) if p <= 0.0 => {
-                        return Err(at(
-                            pcol,
-                            ErrorKind::NurbsWeightNotPositive {
-                                letter: 'P',
-                                value: p,
-                            },
-                        ));
-                    }
-                    Some((p, _)) => p,
-                };
-                self.push_point_checked(&mut b, line, first_col)?;
-                let p = self.nurbs_point(&s, codes, unit, &b, start);
-                b.points.push(p);
-                b.weights.push(w);
-                b.point_sites
-                    .push((line, codes.first_axis_column().unwrap_or(first_col)));
-            } else if let Some((_, pcol)) = codes.get('P') {
-                let (first, second, _) = s.plane.axes();
-                return Err(at(
-                    pcol,
-                    ErrorKind::NurbsWeightWithoutPoint {
-                        first: AXES[first],
-                        second: AXES[second],
-                    },
-                ));
-            }
-            self.nurbs = Some(b);
-            return Ok(());
-        }
-        // G06.2 / G6.2
-        if codes.has_axis() {
-            if b.knot_only_blocks > 0 {
-                let col = codes.first_axis_column().unwrap_or(first_col);
-                return Err(at(col, ErrorKind::NurbsPointAfterKnots { rank: b.order }));
-            }
-            let (k, kcol) = codes
-                .get('K')
-                .ok_or_else(|| at(first_col, ErrorKind::NurbsMissingKnot))?;
-            let w = g62_weight(codes, line)?;
-            self.push_point_checked(&mut b, line, first_col)?;
-            let base = if b.dialect == NurbsDialect::LinuxCncG62 {
-                start
-            } else {
-                *b.points.last().unwrap_or(&start)
-            };
-            let p = self.nurbs_point(&s, codes, unit, &b, base);
-            b.points.push(p);
-            b.weights.push(w);
-            b.knots.push(k);
-            b.point_sites
-                .push((line, codes.first_axis_column().unwrap_or(first_col)));
-            b.knot_sites.push((line, kcol));
-            self.nurbs = Some(b);
-            return Ok(());
-        }
-        let Some((k, kcol)) = codes.get('K') else {
-            if codes.g(G_MOTION).is_some() && block.words.len() == 1 {
-                // A bare G6.2 inside the definition: nothing to add.
-                return Ok(());
-            }
-            return Err(at(first_col, ErrorKind::NurbsMissingKnot));
-        };
-        if let Some((_, rcol)) = codes.get('R') {
-            return Err(at(
-                rcol,
-                ErrorKind::NurbsWordNotAllowed {
-                    what: "R (a weight) on a knot-only block".into(),
-                    allowed: "K",
-                },
-            ));
-        }
-        b.knots.push(k);
-        b.knot_sites.push((line, kcol));
-        b.knot_only_blocks += 1;
-        if b.knot_only_blocks == b.order {
-            return self.nurbs_complete(b, line, first_col, out);
-        }
-        self.nurbs = Some(b);
-        Ok(())
-    }
-
-    fn push_point_checked(&self, b: &mut NurbsBuild, line: u32, col: u32) -> Result<(), Error> {
-        if b.points.len() >= self.config.max_nurbs_points {
-            return Err(Error::new(
-                line,
-                col,
-                ErrorKind::NurbsTooLong {
-                    max: self.config.max_nurbs_points,
-                },
-            ));
-        }
-        Ok(())
-    }
-
-    /// The control point a block's axis words give, from `base` (the previous
-    /// point, or the curve's start for LinuxCNC) in incremental mode.
-    fn nurbs_point(
-        &self,
-        s: &ModalState,
-        codes: &Codes,
-        unit: f64,
-        b: &NurbsBuild,
-        base: Point<3>,
-    ) -> Point<3> {
-        let previous = b.points.last().copied().unwrap_or(base);
-        let mut p = previous;
-        for axis in 0..3 {
-            if let Some((v, _)) = codes.get(AXES[axis]) {
-                p[axis] = if s.absolute {
-                    v * unit + self.offset(s, axis)
-                } else {
-                    base[axis] + v * unit
-                };
-            }
-        }
-        p
-    }
-
-    /// Dialect rules on the axis words of a NURBS block: no rotary axes; the
-    /// LinuxCNC dialects are planar (both plane axes or neither, no normal axis).
-    fn check_nurbs_axes(
-        &self,
-        s: &ModalState,
-        codes: &Codes,
-        dialect: NurbsDialect,
-        line: u32,
-    ) -> Result<(), Error> {
-        let name = match dialect {
-            NurbsDialect::FanucG062 => "G06.2",
-            NurbsDialect::LinuxCncG62 => "LinuxCNC G6.2",
-            NurbsDialect::LinuxCncG52 => "G5.2",
-        };
-        for letter in ['A', 'B', 'C'] {
-            if let Some((_, col)) = codes.get(letter) {
-                return Err(Error::new(
-                    line,
-                    col,
-                    ErrorKind::NurbsAxisNotAllowed {
-                        letter,
-                        dialect: name,
-                        reason: "kerf's NURBS curves are over X Y Z",
-                    },
-                ));
-            }
-        }
-        if dialect == NurbsDialect::FanucG062 {
-            return Ok(());
-        }
-        let (a, b, n) = s.plane.axes();
-        if let Some((_, col)) = codes.get(AXES[n]) {
-            return Err(Error::new(
-                line,
-                col,
-                ErrorKind::NurbsAxisNotAllowed {
-                    letter: AXES[n],
-                    dialect: name,
-                    reason: "LinuxCNC curves lie in the selected plane (G17 XY, G18 ZX, G19 YZ)",
-                },
-            ));
-        }
-        match (codes.get(AXES[a]), codes.get(AXES[b])) {
-            (Some((_, col)), None) => Err(Error::new(
-                line,
-                col,
-                ErrorKind::NurbsPlaneAxes {
-                    first: AXES[a],
-                    second: AXES[b],
-                    given: AXES[a],
-                },
-            )),
-            (None, Some((_, col))) => Err(Error::new(
-                line,
-                col,
-                ErrorKind::NurbsPlaneAxes {
-                    first: AXES[a],
-                    second: AXES[b],
-                    given: AXES[b],
-                },
-            )),
-            _ => Ok(()),
-        }
-    }
-
-    fn g52_has_point(s: &ModalState, codes: &Codes) -> bool {
-        codes.has(AXES[s.plane.axes().0])
-    }
-
-    /// LinuxCNC's order rule: 3, unless some block of the curve has L above 3.
-    fn g52_order(&mut self, b: &mut NurbsBuild, codes: &Codes, line: u32) -> Result<(), Error> {
-        if let Some((l, col)) = codes.get('L') {
-            match whole(l) {
-                Some(o) if o as usize > MAX_DEGREE + 1 => {
-                    return Err(Error::new(
-                        line,
-                        col,
-                        ErrorKind::NurbsBadOrder {
-                            letter: 'L',
-                            what: "order, degree + 1",
-                            min: 3,
-                            max: MAX_DEGREE + 1,
-                            value: l,
-                        },
-                    ));
-                }
-                Some(o) if o > 3 => b.order = o as usize,
-                Some(3) => {}
-                Some(_) => self.warnings.push(Warning {
-                    line,
-                    column: col,
-                    kind: WarningKind::G52LowOrderIgnored { value: l },
-                }),
-                None => {
-                    return Err(Error::new(
-                        line,
-                        col,
-                        ErrorKind::NurbsBadOrder {
-                            letter: 'L',
-                            what: "order, degree + 1",
-                            min: 3,
-                            max: MAX_DEGREE + 1,
-                            value: l,
-                        },
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Builds and emits the curve; the definition closes whether or not it is valid.
-    fn nurbs_complete(
-        &mut self,
-        b: NurbsBuild,
-        line: u32,
-        col: u32,
-        out: &mut Vec<Move>,
-    ) -> Result<(), Error> {
-        self.nurbs = None;
-        self.state.motion = Motion::None;
-        let degree = b.order - 1;
-        let knots = if b.dialect == NurbsDialect::LinuxCncG52 {
-            linuxcnc_g52_knots(b.points.len(), b.order)
-        } else {
-            b.knots.clone()
-        };
-        let curve =
-            Nurbs::<3>::new(degree, b.points.clone(), b.weights.clone(), knots).map_err(|e| {
-                let site = match &e {
-                    NurbsError::KnotsDecreasing { index, .. }
-                    | NurbsError::NotClampedStart { index, .. }
-                    | NurbsError::NotClampedEnd { index, .. }
-                    | NurbsError::KnotMultiplicity { index, .. } => {
-                        b.knot_sites.get(*index).copied()
-                    }
-                    NurbsError::NonFinite {
-                        what: "knot",
-                        index,
-                    } => b.knot_sites.get(*index).copied(),
-                    NurbsError::WeightNotPositive { index, .. }
-                    | NurbsError::NonFinite { index, .. } => b.point_sites.get(*index).copied(),
-                    _ => None,
-                };
-                let (l, c) = site.unwrap_or((line, col));
-                Error::new(l, c, ErrorKind::Nurbs(e))
-            })?;
-        let mut to = b.from;
-        if let Some(last) = b.points.last() {
-            to.0[0] = last[0];
-            to.0[1] = last[1];
-            to.0[2] = last[2];
-        }
-        let feed_mm_s = match b.feed_inverse_time {
-            Some(f) => curve.length() * f / 60.0,
-            None => b.feed_mm_s,
-        };
-        out.push(Move {
-            line: b.start_line,
-            kind: MoveKind::Nurbs {
-                geometry: Box::new(NurbsMove {
-                    from: b.from,
-                    to,
-                    curve,
-                    dialect: b.dialect,
-                }),
-                feed_mm_s,
-                path: b.path,
-            },
-        });
-        self.state.position = to;
-        Ok(())
-    }
-}
-
-/// LinuxCNC's G5.2 knot vector (`nurbs_G5_knot_vector_creator` in
-/// src/emc/rs274ngc/nurbs_additional_functions.cc): for n + 1 control points
-/// and order k, knot i (0..=n+k) is 0 for i < k, i - k + 1 for k <= i <= n,
-/// and n - k + 2 after: uniform and clamped.
-pub fn linuxcnc_g52_knots(points: usize, order: usize) -> Vec<f64> {
-    let (n, k) = (points as i64 - 1, order as i64);
-    (0..=(n + k).max(-1))
-        .map(|i| {
-            if i < k {
-                0.0
-            } else if i <= n {
-                (i - k + 1) as f64
-            } else {
-                (n - k + 2) as f64
-            }
-        })
-        .collect()
-}
-
-fn g62_weight(codes: &Codes, line: u32) -> Result<f64, Error> {
-    match codes.get('R') {
-        Some((r, col)) if r <= 0.0 => Err(Error::new(
-            line,
-            col,
-            ErrorKind::NurbsWeightNotPositive {
-                letter: 'R',
-                value: r,
-            },
-        )),
-        Some((r, _)) => Ok(r),
-        None => Ok(1.0),
-    }
-}
-
-fn missing_text(b: &NurbsBuild) -> String {
-    if b.dialect == NurbsDialect::LinuxCncG52 {
-        "expected G5.3".into()
-    } else {
-        let left = b.order.saturating_sub(b.knot_only_blocks);
-        format!(
-            "expected {left} more K-only block{} of the {} ending the knot vector",
-            if left == 1 { "" } else { "s" },
-            b.order
-        )
-    }
-}
-
-fn xyz_text(p: &Point<3>) -> String {
-    format!("X{} Y{} Z{}", round6(p[0]), round6(p[1]), round6(p[2]))
-}
-
-fn round6(v: f64) -> f64 {
-    (v * 1e6).round() / 1e6 + 0.0
 }
 
 /// A non-negative whole number that fits u32.

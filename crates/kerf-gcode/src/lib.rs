@@ -11,7 +11,9 @@
 //!   (`Display`), which writes G-code that parses back to the same block.
 //! - [`parse`]: the nom parser, one line at a time or a whole program.
 //! - [`interp`]: the RS274NGC modal interpreter ([`Interpreter`], [`Config`]),
-//!   Fanuc G06.2, LinuxCNC G6.2 and G5.2/G5.3 NURBS included.
+//!   Fanuc G06.2, LinuxCNC G6.2 and G5.2/G5.3 NURBS included; its G and M
+//!   codes by name ([`interp::codes`]) and the machine state that outlives a
+//!   program ([`MachineState`]: work offsets, G92, G28/G30, tools, probe).
 //! - [`error`]: the one error type ([`Error`], [`ErrorKind`] with stable codes)
 //!   and the warnings.
 
@@ -27,5 +29,9 @@ pub use canonical::{
     Spindle,
 };
 pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
+pub use interp::codes::{GCode, MCode};
+pub use interp::machine::{
+    COORDINATE_SYSTEMS, MachineState, ParameterError, ProbeResult, Tool, ToolTable,
+};
 pub use interp::{Config, Interpreter, ModalState, Motion, linuxcnc_g52_knots};
 pub use parse::{MAX_LINE_BYTES, lines, parse, parse_line, parse_line_into};

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use kerf_gcode::{
-    Block, CommentKind, Config, Interpreter, Move, MoveKind, Position, lines, parse_line_into,
+    Block, CommentKind, Config, Interpreter, Move, MoveKind, Position, Tool, lines, parse_line_into,
 };
 
 fn fixtures(dir: &str) -> Vec<PathBuf> {
@@ -155,12 +155,13 @@ fn config(text: &[u8]) -> Config {
                 let i: usize = n.parse().unwrap();
                 for a in axes {
                     let k = "XYZABC".find(&a[..1]).unwrap();
-                    c.work_offsets[i - 1].0[k] = a[1..].parse().unwrap();
+                    c.machine.coordinate_systems[i - 1].0[k] = a[1..].parse().unwrap();
                 }
             }
             ["tool", n, len] => {
-                c.tool_lengths_mm
-                    .insert(n.parse().unwrap(), len.parse().unwrap());
+                let mut tool = Tool::default();
+                tool.offset.0[2] = len.parse().unwrap();
+                c.machine.tools.insert(n.parse().unwrap(), tool);
             }
             ["max_nurbs_points", n] => c.max_nurbs_points = n.parse().unwrap(),
             ["skip_deleted_blocks"] => c.skip_deleted_blocks = true,

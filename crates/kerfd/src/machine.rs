@@ -469,19 +469,8 @@ impl Machine {
     pub fn status_report(&self, reporter: &mut StatusReporter, rx_free: usize) -> String {
         let g = self.lock();
         let st = self.control.status();
-        let modal = g.interp.state();
-        let offset = g
-            .interp
-            .config()
-            .work_offsets
-            .get(modal.work_offset)
-            .copied()
-            .unwrap_or_default();
-        let mut wco = [0.0; 3];
-        for (i, w) in wco.iter_mut().enumerate() {
-            *w = offset.0[i] + modal.g92_offset[i];
-        }
-        wco[2] += modal.tool_length_mm;
+        let offsets = g.interp.machine().offsets();
+        let wco = [offsets.0[0], offsets.0[1], offsets.0[2]];
         let blocks_free = match &g.job {
             Some(j) => j.feed.capacity().saturating_sub(j.feed.queued()),
             None => g.capacity,
@@ -1237,7 +1226,7 @@ fn parser_state(interp: &Interpreter) -> ParserState {
             Motion::NurbsG62 => "6.2",
             Motion::NurbsG52 => "5.2",
         },
-        coord_system: 54 + s.work_offset.min(5) as u8,
+        coord_system: 54 + interp.machine().coordinate_system.min(5) as u8,
         plane: match s.plane {
             Plane::XY => 17,
             Plane::ZX => 18,
@@ -1254,20 +1243,20 @@ fn parser_state(interp: &Interpreter) -> ParserState {
         },
         mist: s.mist,
         flood: s.flood,
-        tool: s.tool,
+        tool: interp.machine().tool_in_spindle,
         feed_mm_min: s.feed.map_or(0.0, |f| if s.inches { f * 25.4 } else { f }),
         spindle_rpm: s.speed_rpm,
     }
 }
 
 fn parameters(interp: &Interpreter) -> Parameters {
-    let s = interp.state();
+    let m = interp.machine();
     let mut p = Parameters::default();
-    for (i, w) in interp.config().work_offsets.iter().take(6).enumerate() {
+    for (i, w) in m.coordinate_systems.iter().take(6).enumerate() {
         p.coord_systems[i] = w.xyz();
     }
-    p.g92 = [s.g92_offset[0], s.g92_offset[1], s.g92_offset[2]];
-    p.tlo = s.tool_length_mm;
+    p.g92 = m.g92_in_effect().xyz();
+    p.tlo = m.tool_offset.0[2];
     p
 }
 
@@ -1276,15 +1265,7 @@ pub fn jog_move(interp: &Interpreter, text: &str) -> Result<Move, ErrorCode> {
     let s = interp.state();
     let jog = Jog::parse(text, s.inches, !s.absolute)?;
     let from = s.position;
-    let offset = interp
-        .config()
-        .work_offsets
-        .get(s.work_offset)
-        .copied()
-        .unwrap_or_default();
-    let wco: [f64; 3] = std::array::from_fn(|i| {
-        offset.0[i] + s.g92_offset[i] + if i == 2 { s.tool_length_mm } else { 0.0 }
-    });
+    let wco = interp.machine().offsets().xyz();
     let target = jog.target([from.0[0], from.0[1], from.0[2]], wco);
     let mut to = from;
     to.0[..3].copy_from_slice(&target);
