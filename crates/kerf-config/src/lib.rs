@@ -17,9 +17,16 @@ pub enum ConfigError {
     /// names the key and the line and column.
     #[error("{0}")]
     Toml(#[from] toml::de::Error),
-    /// Well-formed but not a machine kerf can run.
-    #[error("{0}")]
-    Invalid(String),
+    /// Well-formed but not a machine kerf can run: a value outside its range
+    /// (`docs/config.md`), or values that contradict each other.
+    #[error("{}{key} = {message}", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    Invalid {
+        /// The key's path: `realtime.lead_s`, `axis[2].max_accel_mm_s2`.
+        key: String,
+        /// Its line in the document (None for a key left at its default).
+        line: Option<usize>,
+        message: String,
+    },
 }
 
 /// The whole machine configuration.
@@ -269,7 +276,7 @@ impl Config {
     /// Parses and validates a configuration document.
     pub fn parse(text: &str) -> Result<Self, ConfigError> {
         let config: Config = toml::from_str(text)?;
-        config.validate()?;
+        config.validate(text)?;
         Ok(config)
     }
 
@@ -291,81 +298,250 @@ impl Config {
             .collect()
     }
 
-    fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |m: String| Err(ConfigError::Invalid(m));
-        if !(self.period_s.is_finite() && self.period_s >= 1e-5 && self.period_s <= 0.1) {
-            return bad(format!(
-                "period_s = {} is outside 1e-5 .. 0.1 s",
-                self.period_s
-            ));
-        }
-        for (key, v) in [
-            ("chord_tolerance_mm", self.chord_tolerance_mm),
-            ("corner_tolerance_mm", self.corner_tolerance_mm),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{key} = {v} must be a positive number"));
-            }
-        }
-        if self.lookahead_moves < 2 {
-            return bad(format!(
-                "lookahead_moves = {} must be at least 2",
-                self.lookahead_moves
-            ));
-        }
+    /// Every value in its range (the table in `docs/config.md`), and the
+    /// relations between values. `text` is the document the configuration
+    /// came from, for the line of a refused key.
+    fn validate(&self, text: &str) -> Result<(), ConfigError> {
+        let c = Checker::new(text);
+        c.range(&["period_s"], self.period_s, 1e-5, 0.1)?;
+        c.range(&["chord_tolerance_mm"], self.chord_tolerance_mm, 1e-6, 10.0)?;
+        c.range(
+            &["corner_tolerance_mm"],
+            self.corner_tolerance_mm,
+            1e-6,
+            10.0,
+        )?;
+        c.range(&["lookahead_moves"], self.lookahead_moves, 2, 100_000)?;
         if self.axes.is_empty() {
-            return bad("no [[axis]] configured".into());
+            return Err(c.invalid(&["axis"], "no [[axis]] configured"));
         }
         for (i, a) in self.axes.iter().enumerate() {
+            let at = |key: &'static str| [Key::Name("axis"), Key::Index(i), Key::Name(key)];
             let Some(pos) = AXIS_NAMES.iter().position(|n| *n == a.name) else {
-                return bad(format!(
-                    "axis {}: name '{}' is not one of x y z a b c",
-                    i + 1,
-                    a.name
+                return Err(c.invalid_at(
+                    &at("name"),
+                    format!("'{}' is not one of x y z a b c", a.name),
                 ));
             };
             if self.axes[..i].iter().any(|b| b.name == a.name) {
-                return bad(format!("axis '{}' is configured twice", a.name));
-            }
-            if pos != i && i < 3 {
-                return bad(format!(
-                    "the first three axes must be x, y, z in that order; axis {} is '{}'",
-                    i + 1,
-                    a.name
+                return Err(c.invalid_at(
+                    &at("name"),
+                    format!("axis '{}' is configured twice", a.name),
                 ));
             }
-            for (key, v) in [
-                ("max_velocity_mm_s", a.max_velocity_mm_s),
-                ("max_accel_mm_s2", a.max_accel_mm_s2),
-                ("max_jerk_mm_s3", a.max_jerk_mm_s3),
-                ("steps_per_mm", a.steps_per_mm),
-                ("max_step_rate_hz", a.max_step_rate_hz),
-            ] {
-                if !(v.is_finite() && v > 0.0) {
-                    return bad(format!(
-                        "axis '{}': {key} = {v} must be a positive number",
+            if pos != i && i < 3 {
+                return Err(c.invalid_at(
+                    &at("name"),
+                    format!(
+                        "the first three axes must be x, y, z in that order; axis {} is '{}'",
+                        i + 1,
                         a.name
+                    ),
+                ));
+            }
+            c.range_at(&at("max_velocity_mm_s"), a.max_velocity_mm_s, 1e-3, 1e5)?;
+            c.range_at(&at("max_accel_mm_s2"), a.max_accel_mm_s2, 1e-2, 1e7)?;
+            c.range_at(&at("max_jerk_mm_s3"), a.max_jerk_mm_s3, 1e-1, 1e10)?;
+            c.range_at(&at("steps_per_mm"), a.steps_per_mm, 1e-3, 1e6)?;
+            c.range_at(&at("max_step_rate_hz"), a.max_step_rate_hz, 1.0, 1e8)?;
+            let [lo, hi] = a.travel_mm;
+            for v in [lo, hi] {
+                if !(v.is_finite() && v.abs() <= TRAVEL_LIMIT_MM) {
+                    return Err(c.invalid_at(
+                        &at("travel_mm"),
+                        format!(
+                            "[{lo}, {hi}]: each end must be within \u{b1}{TRAVEL_LIMIT_MM:e} mm"
+                        ),
                     ));
                 }
             }
-            let [lo, hi] = a.travel_mm;
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return bad(format!(
-                    "axis '{}': travel_mm = [{lo}, {hi}] must be [min, max] with min < max",
-                    a.name
+            if lo >= hi {
+                return Err(c.invalid_at(
+                    &at("travel_mm"),
+                    format!("[{lo}, {hi}] must be [min, max] with min < max"),
                 ));
             }
+            c.range_at(&at("home_mm"), a.home_mm, lo, hi)?;
         }
         if self.axes.len() < 3 {
-            return bad("kerf needs at least the x, y and z axes".into());
+            return Err(c.invalid(&["axis"], "kerf needs at least the x, y and z axes"));
         }
-        if !(self.realtime.lead_s.is_finite() && self.realtime.lead_s > 0.0) {
-            return bad(format!(
-                "realtime.lead_s = {} must be positive",
-                self.realtime.lead_s
+        let r = &self.realtime;
+        c.range(&["realtime", "lead_s"], r.lead_s, 1e-3, 2.0)?;
+        c.range(&["realtime", "fifo_priority"], r.fifo_priority, 0, 99)?;
+        let s = &self.stepdir;
+        c.range(&["stepdir", "min_pulse_s"], s.min_pulse_s, 1e-8, 1e-3)?;
+        c.range(&["stepdir", "dir_setup_s"], s.dir_setup_s, 0.0, 1e-3)?;
+        let d = &self.daemon;
+        c.range(&["daemon", "max_connections"], d.max_connections, 1, 4096)?;
+        c.one_of(
+            &["daemon", "backend"],
+            &d.backend,
+            &["sim", "board", "grbl"],
+        )?;
+        c.range(
+            &["daemon", "client_timeout_s"],
+            d.client_timeout_s,
+            1.0,
+            86_400.0,
+        )?;
+        let b = &self.board;
+        c.range(&["board", "baud"], b.baud, 300, 12_000_000)?;
+        c.range(&["board", "lead_s"], b.lead_s, 0.01, 5.0)?;
+        c.one_of(
+            &["board", "positions"],
+            &b.positions,
+            &["quantised", "exact"],
+        )?;
+        c.range(&["board", "quantum_bits"], b.quantum_bits, 0, 30)?;
+        c.range(&["board", "watchdog_s"], b.watchdog_s, 0.01, 10.0)?;
+        c.range(&["board", "timeout_s"], b.timeout_s, 0.05, 60.0)?;
+        if b.timeout_s <= b.watchdog_s {
+            return Err(c.invalid(
+                &["board", "timeout_s"],
+                format!(
+                    "{} must exceed board.watchdog_s = {} (the board holds before the host gives it up)",
+                    b.timeout_s, b.watchdog_s
+                ),
             ));
         }
+        let g = &self.grbl;
+        c.range(&["grbl", "baud"], g.baud, 300, 12_000_000)?;
+        c.range(&["grbl", "rx_buffer_bytes"], g.rx_buffer_bytes, 16, 65_536)?;
+        c.range(
+            &["grbl", "convert_tolerance_mm"],
+            g.convert_tolerance_mm,
+            1e-5,
+            1.0,
+        )?;
         Ok(())
+    }
+}
+
+/// Largest |travel| of an axis, mm (a kilometre).
+pub const TRAVEL_LIMIT_MM: f64 = 1e6;
+
+/// One step of a key's path in the document: a table key or an array index
+/// (`[[axis]]` tables).
+#[derive(Debug, Clone, Copy)]
+enum Key<'a> {
+    Name(&'a str),
+    Index(usize),
+}
+
+/// Checks values against their ranges and names a refused key with its line.
+///
+/// To give a new key a range, add one line to [`Config::validate`]:
+/// `c.range(&["table", "key"], self.table.key, MIN, MAX)?;` (both ends
+/// included; NaN is never in range), and the range to `docs/config.md`.
+struct Checker<'a> {
+    text: &'a str,
+    /// The document with spans (None if it does not parse again, which
+    /// cannot happen after serde read it).
+    doc: Option<toml::Spanned<toml::de::DeTable<'a>>>,
+}
+
+impl<'a> Checker<'a> {
+    fn new(text: &'a str) -> Self {
+        Self {
+            text,
+            doc: toml::de::DeTable::parse(text).ok(),
+        }
+    }
+
+    fn range<T>(&self, key: &[&str], value: T, min: T, max: T) -> Result<(), ConfigError>
+    where
+        T: PartialOrd + std::fmt::Display + Copy,
+    {
+        let path: Vec<Key<'_>> = key.iter().map(|k| Key::Name(k)).collect();
+        self.range_at(&path, value, min, max)
+    }
+
+    fn range_at<T>(&self, key: &[Key<'_>], value: T, min: T, max: T) -> Result<(), ConfigError>
+    where
+        T: PartialOrd + std::fmt::Display + Copy,
+    {
+        if min <= value && value <= max {
+            return Ok(());
+        }
+        Err(self.invalid_at(key, format!("{value} is outside {min} ..= {max}")))
+    }
+
+    fn one_of(&self, key: &[&str], value: &str, allowed: &[&str]) -> Result<(), ConfigError> {
+        if allowed.contains(&value) {
+            return Ok(());
+        }
+        Err(self.invalid(
+            key,
+            format!("{value:?} is not one of {}", allowed.join(", ")),
+        ))
+    }
+
+    fn invalid(&self, key: &[&str], message: impl Into<String>) -> ConfigError {
+        let path: Vec<Key<'_>> = key.iter().map(|k| Key::Name(k)).collect();
+        self.invalid_at(&path, message.into())
+    }
+
+    fn invalid_at(&self, key: &[Key<'_>], message: String) -> ConfigError {
+        ConfigError::Invalid {
+            key: self.describe(key),
+            line: self.line_of(key),
+            message,
+        }
+    }
+
+    /// `realtime.lead_s`, `axis[2].max_accel_mm_s2` (the second `[[axis]]`).
+    fn describe(&self, key: &[Key<'_>]) -> String {
+        let mut out = String::new();
+        for k in key {
+            match k {
+                Key::Name(n) => {
+                    if !out.is_empty() {
+                        out.push('.');
+                    }
+                    out.push_str(n);
+                }
+                Key::Index(i) => out.push_str(&format!("[{}]", i + 1)),
+            }
+        }
+        out
+    }
+
+    /// The line (from 1) of the key, or of the deepest table of its path
+    /// that the document has (a key left at its default has none of its own).
+    fn line_of(&self, key: &[Key<'_>]) -> Option<usize> {
+        let doc = self.doc.as_ref()?;
+        let mut span = None;
+        let mut table = Some(doc.get_ref());
+        let mut array: Option<&toml::de::DeArray<'_>> = None;
+        for k in key {
+            let value = match (k, table, array) {
+                (Key::Name(n), Some(t), _) => match t.get_key_value(*n) {
+                    Some((name, v)) => {
+                        span = Some(name.span());
+                        v
+                    }
+                    None => break,
+                },
+                (Key::Index(i), _, Some(a)) => match a.get(*i) {
+                    Some(v) => {
+                        span = Some(v.span());
+                        v
+                    }
+                    None => break,
+                },
+                _ => break,
+            };
+            table = value.get_ref().as_table();
+            array = value.get_ref().as_array();
+        }
+        let start = span?.start.min(self.text.len());
+        Some(
+            1 + self.text.as_bytes()[..start]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count(),
+        )
     }
 }
 
@@ -386,6 +562,115 @@ mod tests {
         let err = Config::parse(&text).unwrap_err().to_string();
         assert!(err.contains("periood_s"), "{err}");
         assert!(err.contains("line"), "{err}");
+    }
+
+    /// Each value out of range is refused with the key's path and its line.
+    #[test]
+    fn values_out_of_range_name_the_key_and_its_line() {
+        let shipped = include_str!("../../../config/kerf.toml");
+        let line_of =
+            |text: &str, needle: &str| 1 + text[..text.find(needle).unwrap()].matches('\n').count();
+        let cases: &[(&str, &str, &str)] = &[
+            ("lead_s = 0.05", "lead_s = 1e9", "realtime.lead_s"),
+            (
+                "lookahead_moves = 2000",
+                "lookahead_moves = 9223372036854775807",
+                "lookahead_moves",
+            ),
+            (
+                "lookahead_moves = 2000",
+                "lookahead_moves = 1",
+                "lookahead_moves",
+            ),
+            (
+                "fifo_priority = 80",
+                "fifo_priority = 200",
+                "realtime.fifo_priority",
+            ),
+            (
+                "fifo_priority = 80",
+                "fifo_priority = -1",
+                "realtime.fifo_priority",
+            ),
+            (
+                "max_connections = 32",
+                "max_connections = 0",
+                "daemon.max_connections",
+            ),
+            (
+                "client_timeout_s = 30.0",
+                "client_timeout_s = 0",
+                "daemon.client_timeout_s",
+            ),
+            (
+                "client_timeout_s = 30.0",
+                "client_timeout_s = nan",
+                "daemon.client_timeout_s",
+            ),
+            ("period_s = 0.001", "period_s = 0.5", "period_s"),
+            (
+                "max_accel_mm_s2 = 1000.0",
+                "max_accel_mm_s2 = -1.0",
+                "axis[3].max_accel_mm_s2",
+            ),
+            (
+                "max_jerk_mm_s3 = 50000.0",
+                "max_jerk_mm_s3 = inf",
+                "axis[1].max_jerk_mm_s3",
+            ),
+            ("home_mm = 0.0", "home_mm = 500.0", "axis[1].home_mm"),
+            (
+                "quantum_bits = 16",
+                "quantum_bits = 31",
+                "board.quantum_bits",
+            ),
+            (
+                "positions = \"quantised\"",
+                "positions = \"exactly\"",
+                "board.positions",
+            ),
+            ("timeout_s = 1.0", "timeout_s = 0.2", "board.timeout_s"),
+            (
+                "rx_buffer_bytes = 128",
+                "rx_buffer_bytes = 0",
+                "grbl.rx_buffer_bytes",
+            ),
+            (
+                "backend = \"sim\"",
+                "backend = \"simulator\"",
+                "daemon.backend",
+            ),
+        ];
+        for (from, to, key) in cases {
+            let text = shipped.replacen(from, to, 1);
+            assert_ne!(text, shipped, "{from} is in the shipped config");
+            let err = Config::parse(&text).expect_err(to);
+            let line = line_of(&text, to);
+            match &err {
+                ConfigError::Invalid {
+                    key: k, line: l, ..
+                } => {
+                    assert_eq!(k, key, "{to}: {err}");
+                    assert_eq!(*l, Some(line), "{to}: {err}");
+                }
+                ConfigError::Toml(_) => panic!("{to}: refused by TOML, not by range: {err}"),
+            }
+            let text = err.to_string();
+            assert!(
+                text.starts_with(&format!("line {line}: {key} = ")),
+                "{text}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_default_out_of_its_relation_names_the_table() {
+        // watchdog_s left at its default 0.25; timeout_s below it.
+        let text = format!("{}\n", include_str!("../../../config/kerf.toml"))
+            .replacen("timeout_s = 1.0", "", 1)
+            .replacen("watchdog_s = 0.25", "watchdog_s = 2.0", 1);
+        let err = Config::parse(&text).unwrap_err().to_string();
+        assert!(err.contains("board.timeout_s"), "{err}");
     }
 
     #[test]
