@@ -47,6 +47,8 @@ pub struct PlannedSampler<const D: usize, T> {
     cursor: Cursor,
     /// The planner's state at the last sample.
     last_plan: Option<kerf_plan::PlannedSample>,
+    /// Scratch of [`PlannedSampler::braking_tail`].
+    tail_plan: Vec<(u64, f64)>,
 }
 
 impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
@@ -70,6 +72,7 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
             started: false,
             cursor: Cursor::default(),
             last_plan: None,
+            tail_plan: Vec::new(),
         })
     }
 
@@ -219,6 +222,48 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
             position: self.position,
             line: self.line,
         }
+    }
+
+    /// The samples of a feed hold begun after the last sample, without
+    /// changing what comes next ([`Planner::brake_preview`] followed by the
+    /// interpolator on copies of its state): what the machine must do if the
+    /// samples after the last one never come (the realtime loop's braking
+    /// tail). Empty when at rest. False when the stop takes more than `max`
+    /// periods.
+    pub fn braking_tail(&mut self, max: usize, out: &mut Vec<Sample<D>>) -> bool
+    where
+        T: Clone,
+    {
+        out.clear();
+        if !self.started {
+            return true;
+        }
+        let mut plan = std::mem::take(&mut self.tail_plan);
+        let complete = self.planner.brake_preview(max, &mut plan);
+        let saved = (
+            self.piece,
+            self.state,
+            self.s_actual,
+            self.position,
+            self.cursor,
+            self.interp.clone(),
+            self.next_index,
+        );
+        for &(piece, s) in &plan {
+            self.follow(piece, s);
+            out.push(self.emit());
+        }
+        (
+            self.piece,
+            self.state,
+            self.s_actual,
+            self.position,
+            self.cursor,
+            self.interp,
+            self.next_index,
+        ) = saved;
+        self.tail_plan = plan;
+        complete
     }
 
     /// Moves the tool to arc length `s` of the program, on piece `piece`

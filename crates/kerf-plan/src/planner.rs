@@ -522,6 +522,34 @@ impl<const D: usize> Planner<D> {
         self.aborted
     }
 
+    /// The periods of a feed hold begun now, without changing the plan: the
+    /// stop the machine would make along the path within every limit if
+    /// nothing more were computed (the realtime loop's braking tail for an
+    /// underrun, `kerf_rt::job`). Into `out`, one `(piece, arc length)` per
+    /// period until at rest; empty when at rest already. False when the stop
+    /// takes more than `max` periods (`out` then holds the first `max`).
+    pub fn brake_preview(&mut self, max: usize, out: &mut Vec<(u64, f64)>) -> bool {
+        out.clear();
+        if self.dwell_periods > 0 || self.generator.is_at_rest() {
+            return true;
+        }
+        self.window.refresh(&self.limits);
+        let mut g = self.generator.clone();
+        g.set_hold(true);
+        let mut piece_at = self.piece_at;
+        while !g.is_at_rest() {
+            if out.len() >= max {
+                return false;
+            }
+            let m = g.step(&self.window, &self.limits);
+            while piece_at + 1 < self.pieces.len() && self.pieces[piece_at].s1_mm() < m.s_mm {
+                piece_at += 1;
+            }
+            out.push((self.first_piece + piece_at as u64, m.s_mm));
+        }
+        true
+    }
+
     /// Clears an abort once at rest, discarding the rest of the program.
     pub fn reset(&mut self) {
         let s = self.generator.motion().s_mm;

@@ -96,6 +96,8 @@ pub enum AlarmCause {
     Backend,
     /// The motion source failed (its error is in the job's report).
     Source,
+    /// The motion was not computed in time: the loop braked to rest.
+    Underrun,
 }
 
 impl AlarmCause {
@@ -106,6 +108,7 @@ impl AlarmCause {
             AlarmCause::Travel => 3,
             AlarmCause::Backend => 4,
             AlarmCause::Source => 5,
+            AlarmCause::Underrun => 6,
         }
     }
 
@@ -116,6 +119,7 @@ impl AlarmCause {
             3 => AlarmCause::Travel,
             4 => AlarmCause::Backend,
             5 => AlarmCause::Source,
+            6 => AlarmCause::Underrun,
             _ => return None,
         })
     }
@@ -129,6 +133,7 @@ impl std::fmt::Display for AlarmCause {
             AlarmCause::Travel => "travel limit",
             AlarmCause::Backend => "backend fault",
             AlarmCause::Source => "motion source fault",
+            AlarmCause::Underrun => "underrun (braked to rest)",
         })
     }
 }
@@ -142,8 +147,16 @@ pub struct Counters {
     pub deadline_misses: u64,
     /// Largest delay from a deadline to the loop's wake-up, seconds.
     pub worst_lateness_s: f64,
-    /// Periods in which the ring was empty: the machine held its position.
+    /// Periods in which the ring was empty: at rest the machine held its
+    /// position; moving, it braked on the source's tail.
     pub underruns: u64,
+    /// Times the ring ran dry with the machine moving and it braked along
+    /// the path on the braking tail (the job then ends, `Outcome::Underrun`).
+    pub underrun_brakes: u64,
+    /// Times the ring ran dry with the machine moving and no tail to brake
+    /// on (a source without `braking_tail`): the machine stopped at once,
+    /// beyond every limit. Should stay 0.
+    pub dead_stops: u64,
 }
 
 /// A snapshot of the machine.
@@ -275,6 +288,8 @@ pub(crate) struct Shared {
     pub(crate) samples: AtomicU64,
     pub(crate) deadline_misses: AtomicU64,
     pub(crate) underruns: AtomicU64,
+    pub(crate) underrun_brakes: AtomicU64,
+    pub(crate) dead_stops: AtomicU64,
     pub(crate) lateness: Histogram,
     pub(crate) compute: Histogram,
 }
@@ -317,6 +332,8 @@ impl Control {
                 samples: AtomicU64::new(0),
                 deadline_misses: AtomicU64::new(0),
                 underruns: AtomicU64::new(0),
+                underrun_brakes: AtomicU64::new(0),
+                dead_stops: AtomicU64::new(0),
                 lateness: Histogram::default(),
                 compute: Histogram::default(),
             }),
@@ -446,6 +463,8 @@ impl Control {
             deadline_misses: self.shared.deadline_misses.load(Relaxed),
             worst_lateness_s: self.shared.lateness.max_s(),
             underruns: self.shared.underruns.load(Relaxed),
+            underrun_brakes: self.shared.underrun_brakes.load(Relaxed),
+            dead_stops: self.shared.dead_stops.load(Relaxed),
         }
     }
 
@@ -491,6 +510,8 @@ impl Control {
         sh.samples.store(0, Relaxed);
         sh.deadline_misses.store(0, Relaxed);
         sh.underruns.store(0, Relaxed);
+        sh.underrun_brakes.store(0, Relaxed);
+        sh.dead_stops.store(0, Relaxed);
         sh.lateness.clear();
         sh.compute.clear();
         sh.snapshot.write(start);

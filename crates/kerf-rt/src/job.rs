@@ -48,6 +48,9 @@ pub struct LoopConfig {
     /// The loop sleeps until this long before each deadline, then spins on the
     /// clock: wake-up latency traded for CPU time. 0 sleeps all the way.
     pub spin_s: f64,
+    /// The producer asks for SCHED_FIFO one below the loop (when the loop has
+    /// a priority). Off only to measure what it buys (`underrun_bench`).
+    pub producer_fifo: bool,
 }
 
 impl LoopConfig {
@@ -58,6 +61,7 @@ impl LoopConfig {
             fifo_priority: c.realtime.fifo_priority,
             lock_memory: c.realtime.lock_memory,
             spin_s: 0.0,
+            producer_fifo: true,
         }
     }
 
@@ -80,13 +84,35 @@ pub enum Outcome {
     /// Stopped at once by [`Control::emergency_stop`]. Alarm.
     EmergencyStop,
     /// The backend or the source failed; the machine stopped at the last
-    /// executed sample. Alarm.
+    /// executed sample (braked along the path first when the source failed
+    /// at speed and could say how). Alarm.
     Fault(BackendError),
+    /// The producer fell behind and the ring ran dry with the machine moving
+    /// at `line`: the loop braked along the path on the source's braking
+    /// tail (or, for a source without one, stopped dead; see
+    /// [`Counters::dead_stops`]). Alarm.
+    Underrun { line: u32 },
 }
 
 impl Outcome {
     pub fn is_completed(&self) -> bool {
         matches!(self, Outcome::Completed)
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Completed => f.write_str("completed"),
+            Outcome::Aborted => f.write_str("aborted"),
+            Outcome::EmergencyStop => f.write_str("emergency stop"),
+            Outcome::Fault(e) => write!(f, "fault: {e}"),
+            Outcome::Underrun { line } => write!(
+                f,
+                "stopped: underrun at line {line} (the motion was not computed in time; \
+                 the machine braked to rest)"
+            ),
+        }
     }
 }
 
@@ -208,6 +234,7 @@ fn alarm_of(o: &Outcome) -> Option<AlarmCause> {
         Outcome::Fault(BackendError::Travel { .. }) => Some(AlarmCause::Travel),
         Outcome::Fault(BackendError::Source(_)) => Some(AlarmCause::Source),
         Outcome::Fault(_) => Some(AlarmCause::Backend),
+        Outcome::Underrun { .. } => Some(AlarmCause::Underrun),
     }
 }
 
@@ -349,7 +376,7 @@ where
     ex.end(outcome, Some(started), Vec::new())
 }
 
-/// What the two threads of a real-time job share besides the ring.
+/// What the two threads of a real-time job share besides the rings.
 struct JobShared {
     /// Source samples the loop has taken from the ring (the producer keeps
     /// `pushed - consumed` below the lead).
@@ -360,7 +387,28 @@ struct JobShared {
     producer_done: AtomicBool,
     /// The loop has stopped: the producer should stop too.
     loop_done: AtomicBool,
+    /// The source failed (set before `producer_done`): the stream may end
+    /// in motion, and the loop brakes on the tail.
+    source_failed: AtomicBool,
 }
+
+/// The stop the loop makes if the ring runs dry after source sample
+/// `after` (the count of source samples before it): the source's samples of
+/// a feed hold begun there ([`MotionSource::braking_tail`]).
+struct Tail {
+    after: u64,
+    /// False when the source could not tell (the loop then stops dead).
+    valid: bool,
+    samples: Vec<Sample>,
+}
+
+/// Tails in flight from the producer to the loop, and back for reuse (the
+/// loop frees nothing). The producer makes a new one only when none has come
+/// back, so at most `TAILS + 2` exist and the way back never fills.
+const TAILS: usize = 16;
+
+/// Longest braking tail, periods (the source says it cannot brake within it).
+const MAX_TAIL: usize = 200_000;
 
 /// How the producer ended.
 enum ProducerEnd {
@@ -387,38 +435,61 @@ where
 {
     let lead = cfg.lead_samples();
     let (producer, consumer) = RingBuffer::<Item>::new(lead as usize + EVENT_SLACK);
+    let (tails_tx, tails_rx) = RingBuffer::<Tail>::new(TAILS);
+    let (spent_tx, spent_rx) = RingBuffer::<Tail>::new(TAILS + 4);
     let shared = JobShared {
         consumed: AtomicU64::new(0),
         primed: AtomicBool::new(false),
         producer_done: AtomicBool::new(false),
         loop_done: AtomicBool::new(false),
+        source_failed: AtomicBool::new(false),
     };
-    // The producer naps between fills: a quarter of the lead, at most 10 ms.
+    // The producer naps between fills (a quarter of the lead, at most 10 ms)
+    // unless the loop wakes it because the ring runs low.
     let nap = Duration::from_secs_f64((cfg.lead_s / 4.0).clamp(cfg.period_s.min(0.001), 0.01));
+    let failed = |e: std::io::Error| End {
+        outcome: Outcome::Fault(BackendError::Io(e)),
+        last: None,
+        line: 0,
+        wall_time_s: 0.0,
+        warnings: Vec::new(),
+        backend_summary: String::new(),
+    };
     std::thread::scope(|scope| {
         let sh = &shared;
         let prod = std::thread::Builder::new()
             .name("kerf-producer".into())
             .spawn_scoped(scope, move || {
-                produce(source, producer, control, sh, lead, nap)
+                let mut p = Producer {
+                    ring: producer,
+                    tails: tails_tx,
+                    spent: spent_rx,
+                    control,
+                    sh,
+                    lead,
+                    nap,
+                    staged: Vec::with_capacity(lead as usize + EVENT_SLACK),
+                    carry: Vec::new(),
+                    pushed: 0,
+                };
+                let warnings = producer_priority(cfg);
+                (p.run(source), warnings)
             });
         let prod = match prod {
             Ok(p) => p,
-            Err(e) => {
-                return End {
-                    outcome: Outcome::Fault(BackendError::Io(e)),
-                    last: None,
-                    line: 0,
-                    wall_time_s: 0.0,
-                    warnings: Vec::new(),
-                    backend_summary: String::new(),
-                };
-            }
+            Err(e) => return failed(e),
         };
+        let wake = prod.thread().clone();
         let looped = std::thread::Builder::new()
             .name("kerf-rt".into())
             .spawn_scoped(scope, move || {
-                rt_loop(consumer, backend, setup, cfg, control, sh)
+                let rings = LoopRings {
+                    ring: consumer,
+                    tails: tails_rx,
+                    spent: spent_tx,
+                    wake,
+                };
+                rt_loop(rings, backend, setup, cfg, control, sh)
             });
         let mut end = match looped {
             Ok(h) => match h.join() {
@@ -427,20 +498,16 @@ where
             },
             Err(e) => {
                 shared.loop_done.store(true, Release);
-                End {
-                    outcome: Outcome::Fault(BackendError::Io(e)),
-                    last: None,
-                    line: 0,
-                    wall_time_s: 0.0,
-                    warnings: Vec::new(),
-                    backend_summary: String::new(),
-                }
+                prod.thread().unpark();
+                failed(e)
             }
         };
-        let produced = match prod.join() {
+        prod.thread().unpark();
+        let (produced, warnings) = match prod.join() {
             Ok(p) => p,
             Err(p) => std::panic::resume_unwind(p),
         };
+        end.warnings.extend(warnings);
         // The loop reports `Completed` when it drained the ring; the producer says why it ended.
         if end.outcome.is_completed() {
             end.outcome = match produced {
@@ -449,9 +516,30 @@ where
                 ProducerEnd::Finished { .. } | ProducerEnd::LoopStopped => Outcome::Completed,
                 ProducerEnd::SourceError(m) => Outcome::Fault(BackendError::Source(m)),
             };
+        } else if let (Outcome::Underrun { .. }, ProducerEnd::SourceError(m)) =
+            (&end.outcome, &produced)
+        {
+            // The source failed while moving; the loop braked on its tail.
+            end.outcome = Outcome::Fault(BackendError::Source(m.clone()));
         }
         end
     })
+}
+
+/// SCHED_FIFO for the producer one step below the loop, so that a busy
+/// machine (a build, other jobs) cannot starve it while the loop waits;
+/// nothing when the loop runs at normal priority.
+fn producer_priority(cfg: &LoopConfig) -> Vec<String> {
+    if cfg.fifo_priority <= 1 || !cfg.producer_fifo {
+        return Vec::new();
+    }
+    let priority = cfg.fifo_priority - 1;
+    match os::set_fifo(priority) {
+        Ok(()) => Vec::new(),
+        Err(e) => vec![format!(
+            "SCHED_FIFO at priority {priority} refused for the producer ({e}): under load it may fall behind the loop"
+        )],
+    }
 }
 
 /// Sets a flag however a thread ends (a panicking source or backend included).
@@ -463,53 +551,151 @@ impl Drop for Done<'_> {
     }
 }
 
-fn produce<S: MotionSource + ?Sized>(
-    source: &mut S,
-    mut ring: rtrb::Producer<Item>,
-    control: &Control,
-    sh: &JobShared,
+/// The producer thread: calls the source, and hands its items to the loop a
+/// chunk at a time, each chunk after the braking tail from its end.
+struct Producer<'a> {
+    ring: rtrb::Producer<Item>,
+    tails: rtrb::Producer<Tail>,
+    spent: rtrb::Consumer<Tail>,
+    control: &'a Control,
+    sh: &'a JobShared,
     lead: u64,
     nap: Duration,
-) -> ProducerEnd {
-    let _done = Done(&sh.producer_done);
-    let compute = &control.shared().compute;
-    let mut pushed: u64 = 0;
-    loop {
-        while pushed.saturating_sub(sh.consumed.load(Acquire)) < lead && !ring.is_full() {
-            if sh.loop_done.load(Acquire) {
+    /// The chunk being made.
+    staged: Vec<Item>,
+    /// Items staged after a chunk's last sample, for the next chunk.
+    carry: Vec<Item>,
+    /// Source samples pushed into the ring.
+    pushed: u64,
+}
+
+impl Producer<'_> {
+    fn run<S: MotionSource + ?Sized>(&mut self, source: &mut S) -> ProducerEnd {
+        let _done = Done(&self.sh.producer_done);
+        loop {
+            if self.sh.loop_done.load(Acquire) {
                 return ProducerEnd::LoopStopped;
             }
-            let cmd = control.commands();
+            let queued = self.pushed.saturating_sub(self.sh.consumed.load(Acquire));
+            let room = self.lead.saturating_sub(queued);
+            if room > 0 && !self.tails.is_full() {
+                let end = self.chunk(source, room);
+                if let Some(ProducerEnd::SourceError(_)) = end {
+                    self.sh.source_failed.store(true, Release);
+                }
+                self.commit();
+                if let Some(end) = end {
+                    return end;
+                }
+            }
+            self.sh.primed.store(true, Release);
+            if self.sh.loop_done.load(Acquire) {
+                return ProducerEnd::LoopStopped;
+            }
+            std::thread::park_timeout(self.nap);
+        }
+    }
+
+    /// Stages up to `room` samples (and the items between them), ending on a
+    /// sample, then publishes the braking tail from that sample; `Some` when
+    /// the source ended (what was staged before still goes to the loop).
+    fn chunk<S: MotionSource + ?Sized>(
+        &mut self,
+        source: &mut S,
+        room: u64,
+    ) -> Option<ProducerEnd> {
+        let compute = &self.control.shared().compute;
+        let slots = self.ring.slots();
+        self.staged.clear();
+        self.staged.append(&mut self.carry);
+        let mut samples = 0;
+        let mut end = None;
+        while samples < room && self.staged.len() < slots {
+            let cmd = self.control.commands();
             let t0 = os::now_ns();
             let item = source.next(&cmd);
             compute.record(os::now_ns().saturating_sub(t0));
             match item {
                 Ok(Some(item)) => {
                     if matches!(item, Item::Sample(_)) {
-                        pushed += 1;
+                        samples += 1;
                     }
-                    // Cannot fail: the ring is not full and this is its only producer.
-                    let _ = ring.push(item);
+                    self.staged.push(item);
                 }
                 Ok(None) => {
-                    return ProducerEnd::Finished {
+                    end = Some(ProducerEnd::Finished {
                         aborted: cmd.abort,
                         estop: cmd.emergency_stop,
-                    };
+                    });
+                    break;
                 }
-                Err(e) => return ProducerEnd::SourceError(e.to_string()),
+                Err(e) => {
+                    end = Some(ProducerEnd::SourceError(e.to_string()));
+                    break;
+                }
             }
         }
-        sh.primed.store(true, Release);
-        if sh.loop_done.load(Acquire) {
-            return ProducerEnd::LoopStopped;
+        // Items after the last sample wait for the next chunk (the ring ran
+        // out of slots for events): a chunk ends where its tail begins.
+        if end.is_none()
+            && let Some(k) = self
+                .staged
+                .iter()
+                .rposition(|i| matches!(i, Item::Sample(_)))
+        {
+            self.carry.extend(self.staged.drain(k + 1..));
         }
-        std::thread::sleep(nap);
+        if samples > 0 {
+            let mut tail = self.spent.pop().unwrap_or_else(|_| Tail {
+                after: 0,
+                valid: false,
+                samples: Vec::new(),
+            });
+            tail.after = self.pushed + samples;
+            tail.valid = source.braking_tail(MAX_TAIL, &mut tail.samples);
+            // Cannot fail: `run` checked there is room, and this is the only producer.
+            let _ = self.tails.push(tail);
+        }
+        end
+    }
+
+    /// Hands the staged items to the loop at once: the loop never sees part
+    /// of a chunk, so the ring only runs dry where a tail begins.
+    fn commit(&mut self) {
+        let n = self.staged.len();
+        if n == 0 {
+            return;
+        }
+        let samples = self
+            .staged
+            .iter()
+            .filter(|i| matches!(i, Item::Sample(_)))
+            .count() as u64;
+        match self.ring.write_chunk_uninit(n) {
+            Ok(chunk) => {
+                chunk.fill_from_iter(self.staged.drain(..));
+            }
+            // Cannot happen: the chunk was sized to the free slots.
+            Err(_) => {
+                for item in self.staged.drain(..) {
+                    let _ = self.ring.push(item);
+                }
+            }
+        }
+        self.pushed += samples;
     }
 }
 
+/// The loop's ends of the rings, and the producer to wake.
+struct LoopRings {
+    ring: rtrb::Consumer<Item>,
+    tails: rtrb::Consumer<Tail>,
+    spent: rtrb::Producer<Tail>,
+    wake: std::thread::Thread,
+}
+
 fn rt_loop<B: Backend + ?Sized>(
-    mut ring: rtrb::Consumer<Item>,
+    mut rings: LoopRings,
     backend: &mut B,
     setup: &Setup,
     cfg: &LoopConfig,
@@ -533,12 +719,20 @@ fn rt_loop<B: Backend + ?Sized>(
     let period_ns = cfg.period_ns();
     let period_s = period_ns as f64 * 1e-9;
     let spin_ns = ((cfg.spin_s.max(0.0) * 1e9) as u64).min(period_ns);
+    let lead = cfg.lead_samples();
     let started = Instant::now();
-    let start_ns = os::now_ns();
+    let mut start_ns = os::now_ns();
     // Underrun holds shift the source's timestamps so that time stays one period per sample.
     let mut t_shift_s = 0.0;
     let mut k: u64 = 0;
     let mut consumed: u64 = 0;
+    // The tail that begins after the last sample taken, if it has come.
+    let mut current: Option<Tail> = None;
+    // Playing a tail: (index of its next sample, the line of the underrun).
+    let mut braking: Option<(usize, u32)> = None;
+    // The position before the last executed sample: at rest when equal.
+    let mut before_last = ex.last.pos_mm;
+    let mut woken = false;
     let outcome = 'periods: loop {
         let deadline = start_ns + k * period_ns;
         let woke = if spin_ns > 0 {
@@ -556,40 +750,116 @@ fn rt_loop<B: Backend + ?Sized>(
         if control.estop_requested() {
             break Outcome::EmergencyStop;
         }
-        let sample = loop {
-            match ring.pop() {
-                Ok(Item::Sample(mut s)) => {
-                    consumed += 1;
-                    sh.consumed.store(consumed, Release);
-                    s.t_s += t_shift_s;
-                    break s;
-                }
-                Ok(Item::Event(e)) => {
-                    if let Err(err) = ex.event(&e) {
-                        break 'periods Outcome::Fault(err);
-                    }
-                }
-                Ok(Item::Held) => ex.held_mark(),
-                Err(_) if sh.producer_done.load(Acquire) => {
-                    // Everything pushed before `producer_done` is visible now.
-                    if ring.is_empty() {
-                        break 'periods Outcome::Completed;
-                    }
-                }
-                Err(_) => {
+        // Tails the loop has passed go back; the one beginning here stays.
+        while braking.is_none()
+            && let Ok(t) = rings.tails.peek()
+        {
+            if t.after > consumed {
+                break;
+            }
+            if let Ok(t) = rings.tails.pop()
+                && let Some(old) = current.replace(t)
+            {
+                // Cannot fail: the way back holds every tail there is.
+                let _ = rings.spent.push(old);
+            }
+        }
+        let sample = if let Some((i, line)) = braking {
+            match current.as_ref().and_then(|t| t.samples.get(i)) {
+                Some(s) => {
+                    braking = Some((i + 1, line));
                     shared.underruns.fetch_add(1, Relaxed);
-                    t_shift_s += period_s;
-                    break Sample {
-                        t_s: ex.last.t_s + period_s,
-                        pos_mm: ex.last.pos_mm,
-                    };
+                    Sample {
+                        t_s: s.t_s + t_shift_s,
+                        pos_mm: s.pos_mm,
+                    }
+                }
+                None => break 'periods Outcome::Underrun { line },
+            }
+        } else {
+            loop {
+                match rings.ring.pop() {
+                    Ok(Item::Sample(mut s)) => {
+                        consumed += 1;
+                        sh.consumed.store(consumed, Release);
+                        s.t_s += t_shift_s;
+                        break s;
+                    }
+                    Ok(Item::Event(e)) => {
+                        if let Err(err) = ex.event(&e) {
+                            break 'periods Outcome::Fault(err);
+                        }
+                    }
+                    Ok(Item::Held) => ex.held_mark(),
+                    Err(_) => {
+                        let done = sh.producer_done.load(Acquire);
+                        // Everything pushed before `producer_done` is visible now.
+                        if done && !rings.ring.is_empty() {
+                            continue;
+                        }
+                        let at_rest = ex.last.pos_mm == before_last;
+                        // A source that ended brought the machine to rest
+                        // (its contract); one that failed may not have.
+                        if done && (at_rest || !sh.source_failed.load(Acquire)) {
+                            break 'periods Outcome::Completed;
+                        }
+                        if !done && woke > deadline + period_ns {
+                            // The loop itself is late (the machine stalled it)
+                            // and caught up faster than the producer refills:
+                            // the schedule slips to now instead of running dry.
+                            start_ns = woke + period_ns - k * period_ns;
+                            rings.wake.unpark();
+                            continue 'periods;
+                        }
+                        shared.underruns.fetch_add(1, Relaxed);
+                        if at_rest && !done {
+                            // Holding still is no jump: wait for the producer.
+                            t_shift_s += period_s;
+                            break Sample {
+                                t_s: ex.last.t_s + period_s,
+                                pos_mm: ex.last.pos_mm,
+                            };
+                        }
+                        // Dry at speed: stop along the path on the tail from here.
+                        let line = ex.snap.line;
+                        let first = match current.as_ref() {
+                            Some(t) if t.valid && t.after == consumed => t.samples.first(),
+                            _ => {
+                                // No stop to make along the path: the machine
+                                // stops where it is, which no limit allows.
+                                shared.dead_stops.fetch_add(1, Relaxed);
+                                break 'periods Outcome::Underrun { line };
+                            }
+                        };
+                        shared.underrun_brakes.fetch_add(1, Relaxed);
+                        let Some(first) = first else {
+                            break 'periods Outcome::Underrun { line };
+                        };
+                        t_shift_s = ex.last.t_s + period_s - first.t_s;
+                        braking = Some((1, line));
+                        break Sample {
+                            t_s: first.t_s + t_shift_s,
+                            pos_mm: first.pos_mm,
+                        };
+                    }
                 }
             }
         };
+        before_last = ex.last.pos_mm;
         if let Err(err) = ex.sample(&sample) {
             break Outcome::Fault(err);
         }
         k += 1;
+        // The ring runs low: wake the producer rather than wait for its nap.
+        let queued = sh_queued(&rings.ring);
+        if (queued as u64) < lead / 2 {
+            if !woken {
+                woken = true;
+                rings.wake.unpark();
+            }
+        } else {
+            woken = false;
+        }
         let done = os::now_ns();
         shared.lateness.record(woke.saturating_sub(deadline));
         if done > deadline + period_ns {
@@ -597,4 +867,9 @@ fn rt_loop<B: Backend + ?Sized>(
         }
     };
     ex.end(outcome, Some(started), warnings)
+}
+
+/// Items waiting in the ring (samples and events: a bound, not a count of samples).
+fn sh_queued(ring: &rtrb::Consumer<Item>) -> usize {
+    ring.slots()
 }

@@ -64,7 +64,7 @@ pub(crate) fn make_realtime(fifo_priority: i32, lock_memory: bool) -> Vec<String
     warnings
 }
 
-fn set_fifo(priority: i32) -> Result<(), std::io::Error> {
+pub(crate) fn set_fifo(priority: i32) -> Result<(), std::io::Error> {
     // SAFETY: sched_get_priority_max takes a policy constant and has no other effect.
     let max = unsafe { libc::sched_get_priority_max(libc::SCHED_FIFO) };
     let param = libc::sched_param {

@@ -131,6 +131,8 @@ pub struct PlannedSource {
     period_s: f64,
     start_index: u64,
     pending: std::collections::VecDeque<Item>,
+    /// Scratch of `braking_tail`.
+    tail: Vec<kerf_interp::Sample<AXES>>,
 }
 
 /// A feeder and its source for a machine with `config`, at rest at `start_mm`.
@@ -168,6 +170,7 @@ pub fn channel(
             period_s: config.period_s,
             start_index: 0,
             pending: Default::default(),
+            tail: Vec::new(),
         },
     ))
 }
@@ -185,6 +188,13 @@ impl PlannedSource {
     fn drain(&mut self) -> Result<(), InterpError> {
         loop {
             match self.rx.try_recv() {
+                Ok(Feed::Move(mv)) if self.aborting => {
+                    // Sent before the feeder heard of the abort: never run,
+                    // and no error (the job ends as aborted, at rest).
+                    drop(mv);
+                    self.received += 1;
+                    self.shared.done.fetch_add(1, Ordering::AcqRel);
+                }
                 Ok(Feed::Move(mv)) => {
                     self.received += 1;
                     self.sampler.push(mv)?;
@@ -250,15 +260,32 @@ impl PlannedSource {
     }
 
     fn sample(&self, s: kerf_interp::Sample<AXES>) -> Item {
+        Item::Sample(self.to_sample(&s))
+    }
+
+    fn to_sample(&self, s: &kerf_interp::Sample<AXES>) -> Sample {
         let mut pos = [0.0; MAX_AXES];
         pos[..AXES].copy_from_slice(s.position.as_slice());
         let t_s = (s.index - self.start_index) as f64 * self.period_s;
-        Item::Sample(Sample { t_s, pos_mm: pos })
+        Sample { t_s, pos_mm: pos }
     }
 }
 
 impl MotionSource for PlannedSource {
     type Error = InterpError;
+
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        tail.clear();
+        if !self.pending.is_empty() {
+            // A sample is made but not yet yielded: the tail would begin after it.
+            return false;
+        }
+        let mut own = std::mem::take(&mut self.tail);
+        let complete = self.sampler.braking_tail(max, &mut own);
+        tail.extend(own.iter().map(|s| self.to_sample(s)));
+        self.tail = own;
+        complete
+    }
 
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, InterpError> {
         if let Some(item) = self.pending.pop_front() {

@@ -39,6 +39,24 @@ pub trait MotionSource: Send {
 
     /// The next item, obeying `cmd`; `Ok(None)` when the job is over.
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error>;
+
+    /// The stop the machine must make if nothing after the last sample
+    /// yielded ever comes: the samples of a feed hold begun there (along the
+    /// path, within every limit, one period apart, `t_s` continuing from the
+    /// last sample, ending at rest), into `tail` (cleared first); empty when
+    /// at rest. The realtime loop plays it if its ring runs dry while the
+    /// machine moves (the producer fell behind), then ends the job
+    /// (`Outcome::Underrun`). Must not change what `next` yields. Called on
+    /// the producer thread after each batch; it may allocate.
+    ///
+    /// False when the source cannot tell, or the stop takes more than `max`
+    /// periods: the loop then stops dead, which no limit allows (the
+    /// default, for test sources).
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        let _ = max;
+        tail.clear();
+        false
+    }
 }
 
 impl<S: MotionSource + ?Sized> MotionSource for &mut S {
@@ -46,11 +64,17 @@ impl<S: MotionSource + ?Sized> MotionSource for &mut S {
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error> {
         (**self).next(cmd)
     }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        (**self).braking_tail(max, tail)
+    }
 }
 
 impl<S: MotionSource + ?Sized> MotionSource for Box<S> {
     type Error = S::Error;
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error> {
         (**self).next(cmd)
+    }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        (**self).braking_tail(max, tail)
     }
 }

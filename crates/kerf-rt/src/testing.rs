@@ -338,4 +338,7 @@ impl<S: MotionSource> MotionSource for Scripted<S> {
         }
         Ok(item)
     }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        self.inner.braking_tail(max, tail)
+    }
 }

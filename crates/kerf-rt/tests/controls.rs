@@ -29,6 +29,7 @@ fn cfg() -> LoopConfig {
         fifo_priority: 0,
         lock_memory: false,
         spin_s: 0.0,
+        producer_fifo: true,
     }
 }
 

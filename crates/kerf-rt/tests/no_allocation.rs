@@ -84,6 +84,7 @@ fn check(backend: &mut dyn Backend) {
         fifo_priority: 0,
         lock_memory: false,
         spin_s: 0.0,
+        producer_fifo: true,
     };
     let control = Control::new();
     let before = ALLOCATIONS.load(Ordering::Relaxed);

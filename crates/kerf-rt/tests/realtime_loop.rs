@@ -15,6 +15,7 @@ fn cfg(period_s: f64) -> LoopConfig {
         fifo_priority: 80,
         lock_memory: false,
         spin_s: 0.0,
+        producer_fifo: true,
     }
 }
 
@@ -95,12 +96,13 @@ fn one_second_at_250_us_in_real_time_with_few_misses() {
 }
 
 #[test]
-fn an_underrun_holds_position_counts_and_keeps_time() {
+fn an_underrun_in_motion_without_a_tail_ends_the_job_never_completed() {
     let period_s = 0.001;
     let items = testing::smooth_line(&[0.0; 3], &[10.0, 0.0, 0.0], 0.4, period_s, 1);
     let mut it = items.into_iter();
     let mut yielded = 0;
-    // The producer stalls for 150 ms (three times the lead) after 200 samples.
+    // The producer stalls for 150 ms (three times the lead) after 200
+    // samples, mid-move; this source has no braking tail.
     let mut source = FnSource(move |_cmd: &kerf_rt::Commands| {
         let item = it.next();
         if let Some(Item::Sample(_)) = item {
@@ -115,26 +117,79 @@ fn an_underrun_holds_position_counts_and_keeps_time() {
     let mut rec = Recorder::new(Pacing::WallClock);
     let setup = testing::setup_xyz(period_s, [0.0; 3]);
     let report = run_job(&mut source, &mut rec, &setup, &cfg(period_s), &control).unwrap();
-    assert!(report.outcome.is_completed());
+    assert!(
+        matches!(report.outcome, kerf_rt::Outcome::Underrun { line: 1 }),
+        "{}",
+        report.outcome
+    );
+    assert_eq!(report.counters.dead_stops, 1, "{:?}", report.counters);
+    assert_eq!(control.status().alarm, Some(kerf_rt::AlarmCause::Underrun));
     let samples = rec.samples();
-    let under = report.counters.underruns;
-    assert!(under >= 50, "underruns {under}");
-    assert_eq!(samples.len() as u64, 401 + under);
-    // Time stays one period per sample; an underrun repeats the position.
-    for w in samples.windows(2) {
-        assert!((w[1].t_s - w[0].t_s - period_s).abs() < 1e-9);
-    }
-    let repeats = samples
-        .windows(2)
-        .filter(|w| w[0].pos_mm == w[1].pos_mm)
-        .count() as u64;
-    assert!(repeats >= under);
+    assert!(
+        (100..=200).contains(&samples.len()),
+        "the samples before the stall, no more: {}",
+        samples.len()
+    );
     let max_step = samples
         .windows(2)
         .map(|w| (w[1].pos_mm[0] - w[0].pos_mm[0]).abs())
         .fold(0.0, f64::max);
     assert!(max_step < 0.05, "never a jump: largest step {max_step} mm");
-    assert_eq!(samples.last().unwrap().pos_mm[0], 10.0);
+}
+
+#[test]
+fn an_underrun_at_rest_holds_position_counts_and_keeps_time() {
+    let period_s = 0.001;
+    let mut items = testing::smooth_line(&[0.0; 3], &[10.0, 0.0, 0.0], 0.2, period_s, 1);
+    let n_move = testing::samples(&items).len();
+    // Then 300 periods at rest, then back.
+    for k in 0..300 {
+        items.push(Item::Sample(Sample::new(
+            (n_move + k) as f64 * period_s,
+            &[10.0, 0.0, 0.0],
+        )));
+    }
+    // Then back (its first sample is where the rest stands).
+    let t0 = (n_move + 299) as f64 * period_s;
+    for it in testing::smooth_line(&[10.0, 0.0, 0.0], &[0.0; 3], 0.2, period_s, 2) {
+        match it {
+            Item::Sample(s) if s.t_s == 0.0 => {}
+            Item::Sample(mut s) => {
+                s.t_s += t0;
+                items.push(Item::Sample(s));
+            }
+            other => items.push(other),
+        }
+    }
+    let total = testing::samples(&items).len() as u64;
+    let mut it = items.into_iter();
+    let mut yielded = 0;
+    let stall_at = n_move + 150;
+    let mut source = FnSource(move |_cmd: &kerf_rt::Commands| {
+        let item = it.next();
+        if let Some(Item::Sample(_)) = item {
+            yielded += 1;
+            if yielded == stall_at {
+                std::thread::sleep(Duration::from_millis(150));
+            }
+        }
+        Ok(item)
+    });
+    let control = Control::new();
+    let mut rec = Recorder::new(Pacing::WallClock);
+    let setup = testing::setup_xyz(period_s, [0.0; 3]);
+    let report = run_job(&mut source, &mut rec, &setup, &cfg(period_s), &control).unwrap();
+    assert!(report.outcome.is_completed(), "{}", report.outcome);
+    let samples = rec.samples();
+    let under = report.counters.underruns;
+    assert!(under >= 50, "underruns {under}");
+    assert_eq!(report.counters.dead_stops, 0);
+    assert_eq!(samples.len() as u64, total + under);
+    // Time stays one period per sample; an underrun repeats the position.
+    for w in samples.windows(2) {
+        assert!((w[1].t_s - w[0].t_s - period_s).abs() < 1e-9, "{w:?}");
+    }
+    assert_eq!(samples.last().unwrap().pos_mm[0], 0.0);
 }
 
 #[test]

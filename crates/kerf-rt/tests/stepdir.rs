@@ -160,6 +160,7 @@ fn loop_cfg() -> LoopConfig {
         fifo_priority: 0,
         lock_memory: false,
         spin_s: 0.0,
+        producer_fifo: true,
     }
 }
 
