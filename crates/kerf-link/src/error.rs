@@ -44,6 +44,18 @@ pub enum LinkError {
         what: &'static str,
         after_s: f64,
     },
+    /// The board is there (damaged frames or other messages came from it),
+    /// but no answer to a handshake request arrived whole (a noisy line, or
+    /// the wrong baud rate).
+    #[error(
+        "the board on {port} is there, but no answer to {what} arrived whole within {after_s:.1} s ({damaged} damaged frames received): the line is too noisy (check the cable, the baud rate, the ground)"
+    )]
+    Noisy {
+        port: String,
+        what: &'static str,
+        damaged: u64,
+        after_s: f64,
+    },
     /// Host and board share no protocol version.
     #[error("the board speaks kerf-link version {board}, this host speaks {host_min}..={host_max}")]
     Version {

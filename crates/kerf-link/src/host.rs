@@ -28,6 +28,11 @@ use kerf_rt::MAX_AXES;
 /// Bytes of a DATA body before its residuals.
 const DATA_HEADER: usize = 9;
 
+/// A handshake request whose answers come back damaged is asked again for
+/// up to this many timeouts (a board is there; the line is noisy); a stream
+/// whose board answers but acknowledges nothing is given as long.
+const REQUEST_PATIENCE: f64 = 10.0;
+
 /// How the host drives the link.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkOptions {
@@ -213,6 +218,14 @@ pub struct HostLink {
     now_us: u64,
     last_rx_us: u64,
     last_tx_us: u64,
+    /// When a frame was last acknowledged (or nothing was waiting for an
+    /// acknowledgement): NAKs and duplicates prove the board is there, not
+    /// that the stream moves, so they do not count.
+    last_progress_us: u64,
+    /// When the pending request was first asked, and the damaged frames
+    /// received by then (damage during a request proves a board is there).
+    request_since_us: u64,
+    request_bad_frames: u64,
     srtt_us: Option<f64>,
     rttvar_us: f64,
     rto_us: f64,
@@ -268,6 +281,9 @@ impl HostLink {
             now_us: 0,
             last_rx_us: 0,
             last_tx_us: 0,
+            last_progress_us: 0,
+            request_since_us: 0,
+            request_bad_frames: 0,
             srtt_us: None,
             rttvar_us: 0.0,
             rto_us: opts.rto_initial_s * 1e6,
@@ -315,6 +331,8 @@ impl HostLink {
     fn ask(&mut self, r: Request, now_us: u64) {
         let deadline = now_us + (self.opts.timeout_s * 1e6) as u64;
         self.request = Some((r, None, deadline));
+        self.request_since_us = now_us;
+        self.request_bad_frames = self.stats.bad_frames_received;
         self.phase = Phase::Asking;
         self.now_us = now_us;
     }
@@ -578,6 +596,7 @@ impl HostLink {
         self.board.state = BoardState::Priming;
         self.board.fault = Fault::None;
         self.phase = Phase::Streaming;
+        self.last_progress_us = self.now_us;
     }
 
     fn on_status(&mut self, s: StatusMsg) {
@@ -657,6 +676,9 @@ impl HostLink {
         }
         if let Some(t) = newest {
             self.rtt_sample(now.saturating_sub(t) as f64);
+        }
+        if frames > 0 {
+            self.last_progress_us = now;
         }
         self.adapt_frames(frames, sends, bytes);
         self.on_board_state(&a);
@@ -1122,6 +1144,32 @@ impl HostLink {
                 ));
                 return;
             }
+            let waiting = self
+                .stream
+                .as_ref()
+                .is_some_and(|st| !st.outstanding.is_empty());
+            if !waiting {
+                self.last_progress_us = now_us;
+            }
+            let stalled_us = now_us.saturating_sub(self.last_progress_us);
+            // The board answers (silence is the check above), but nothing
+            // gets through: a noisy or slow line is given a bounded number of
+            // timeouts, however many NAKs keep coming.
+            let limit_us = REQUEST_PATIENCE * self.opts.timeout_s * 1e6;
+            if stalled_us as f64 > limit_us {
+                let sends = self
+                    .stream
+                    .as_ref()
+                    .and_then(|st| st.outstanding.front())
+                    .map_or(0, |o| o.sends);
+                self.lost(format!(
+                    "no frame acknowledged for {:.1} s although it answers ({} NAKs, {} damaged frames received so far; the oldest frame was sent {sends} times): the line loses what it carries",
+                    stalled_us as f64 * 1e-6,
+                    self.stats.naks,
+                    self.stats.bad_frames_received,
+                ));
+                return;
+            }
             self.poll_stream(now_us, out);
         }
         let heartbeat_us = (self.opts.watchdog_s * 1e6 / 4.0) as u64;
@@ -1144,10 +1192,32 @@ impl HostLink {
                 Request::Reset => "ABORT",
             };
             let port = self.port.clone();
-            self.fail(LinkError::NoAnswer {
-                port,
-                what,
-                after_s: self.opts.timeout_s,
+            let damaged = self.stats.bad_frames_received - self.request_bad_frames;
+            let asked_us = now_us.saturating_sub(self.request_since_us);
+            let timeout_us = self.opts.timeout_s * 1e6;
+            // A board is there: it answered before, or something (a damaged
+            // frame, a status) came from it since.
+            let alive = self.seen_board || damaged > 0 || self.last_rx_us > self.request_since_us;
+            if alive && (asked_us as f64) < REQUEST_PATIENCE * timeout_us {
+                // Damaged answers: a board is there on a noisy line. Ask on,
+                // a bounded number of timeouts.
+                self.request = Some((r, sent, now_us + timeout_us as u64));
+                return;
+            }
+            let after_s = asked_us as f64 * 1e-6;
+            self.fail(if alive {
+                LinkError::Noisy {
+                    port,
+                    what,
+                    damaged,
+                    after_s,
+                }
+            } else {
+                LinkError::NoAnswer {
+                    port,
+                    what,
+                    after_s: self.opts.timeout_s,
+                }
             });
             return;
         }
@@ -1209,6 +1279,7 @@ impl HostLink {
         let mut frames = 0u64;
         let mut retransmits = 0u64;
         let mut timed_out = false;
+        let mut damaged_often = false;
         for o in st.outstanding.iter_mut() {
             if o.sacked {
                 continue;
@@ -1217,6 +1288,7 @@ impl HostLink {
             let timeout = age >= rto;
             if timeout || (o.missing && age >= gap) {
                 timed_out |= timeout && !o.missing;
+                damaged_often |= o.sends >= 2;
                 out.extend_from_slice(&o.bytes);
                 sent_bytes += o.bytes.len() as u64;
                 frames += 1;
@@ -1276,6 +1348,12 @@ impl HostLink {
         if timed_out {
             self.stats.timeouts += 1;
             self.rto_us = (self.rto_us * 2.0).min(1e6);
+        }
+        if damaged_often {
+            // Frames need a third try: the frames made from now on are
+            // shorter at once (each byte is a chance to be damaged), not
+            // only after `adapt_frames` has counted 32 of them.
+            self.frame_budget = (self.frame_budget / 2).max(32);
         }
         if let Some(m) = control_msg {
             self.send_msg(&m, out);

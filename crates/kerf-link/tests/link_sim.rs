@@ -107,3 +107,119 @@ fn six_axes_of_random_walk_survive_dropped_and_delayed_bytes() {
     check(&s, 6, Units::Quantised { bits: 20 }, line, 4);
     check(&s, 6, Units::Exact, line, 5);
 }
+
+/// Issue 11, item 8: a line noisy enough that every frame needs many tries
+/// still completes while frames keep getting through (2 % of the bytes
+/// damaged both ways, exact positions: a full frame arrives whole about one
+/// time in 150).
+#[test]
+fn two_percent_damaged_bytes_with_exact_positions_completes() {
+    let s = circle(20.0, 100.0, 2000.0, 1.0, PERIOD_S);
+    let line = Faults {
+        corrupt: 0.02,
+        ..Faults::default()
+    };
+    check(&s, 3, Units::Exact, line, 11);
+}
+
+/// Issue 11, item 8: 5 % of the bytes held back 20 ms (a slow, bursty
+/// line): slower than real time, but it should complete. Known to fail: after
+/// 75 samples the board stops accepting the next frame and the host gives up
+/// after ten timeouts with "no frame acknowledged" (bounded and named, no
+/// longer forever); the stall itself is not found yet.
+#[test]
+#[ignore = "known failure, issue 11 item 8: the delayed line stalls after 75 samples"]
+fn five_percent_of_bytes_delayed_20_ms_completes() {
+    let s = circle(20.0, 100.0, 2000.0, 0.5, PERIOD_S);
+    let line = Faults {
+        delay: 0.05,
+        delay_s: 0.02,
+        ..Faults::default()
+    };
+    let opts = LinkOptions {
+        units: Units::Quantised { bits: 16 },
+        ..LinkOptions::default()
+    };
+    let mut sim = SimLink::new(spec(), opts, line, line, 12);
+    sim.connect(&setup_for(&s, 3, PERIOD_S)).unwrap();
+    // The line carries about a byte a millisecond, a quarter of what the
+    // stream needs: the board holds for underrun and resumes, many times.
+    sim.stream(&s, 3, 120.0).unwrap();
+    assert_eq!(sim.executed.len(), s.len());
+    for (e, want) in sim.executed.iter().zip(&s) {
+        assert_eq!(e.t_s.to_bits(), want.t_s.to_bits());
+    }
+}
+
+/// Issue 11, item 8: a board that answers every frame with a NAK (the line
+/// to it damages everything) is given up after the link timeout, with a
+/// reason that says so; its NAKs are not progress.
+#[test]
+fn naks_alone_do_not_keep_a_stream_alive() {
+    let s = circle(20.0, 100.0, 2000.0, 2.0, PERIOD_S);
+    let opts = LinkOptions {
+        units: Units::Quantised { bits: 16 },
+        ..LinkOptions::default()
+    };
+    let mut sim = SimLink::new(spec(), opts, Faults::default(), Faults::default(), 13);
+    sim.connect(&setup_for(&s, 3, PERIOD_S)).unwrap();
+    let mut next = 0;
+    sim.feed(&s, 3, &mut next, 300).unwrap();
+    sim.run_until(0.1, |_| false);
+    // From now on every byte to the board is damaged.
+    sim.fwd = kerf_link::inject::Injector::new(
+        Faults {
+            corrupt: 1.0,
+            ..Faults::default()
+        },
+        99,
+    );
+    let started = sim.now_us;
+    let err = sim.stream(&s, 3, 30.0).expect_err("the link fails");
+    let after_s = (sim.now_us - started) as f64 * 1e-6;
+    let text = err.to_string();
+    assert!(text.contains("no frame acknowledged"), "{text}");
+    assert!(
+        sim.host.stats.naks > 0,
+        "the board did answer: {:?}",
+        sim.host.stats
+    );
+    // Ten timeouts of 1 s: bounded, though the NAKs never stop.
+    assert!(
+        (9.0..=11.5).contains(&after_s),
+        "given up after {after_s} s (timeout 1 s)"
+    );
+}
+
+/// Issue 11, item 8: a handshake on a line that damages most frames is
+/// asked again (for a bounded time) and, if no answer ever arrives whole,
+/// says the line is noisy rather than "no answer".
+#[test]
+fn a_noisy_handshake_is_retried_and_named_as_noise() {
+    let s = circle(20.0, 100.0, 2000.0, 0.2, PERIOD_S);
+    let setup = setup_for(&s, 3, PERIOD_S);
+    // 5 %: many answers damaged, enough whole: it connects.
+    let line = Faults {
+        corrupt: 0.05,
+        ..Faults::default()
+    };
+    for seed in 20..24 {
+        let mut sim = SimLink::new(spec(), LinkOptions::default(), line, line, seed);
+        sim.connect(&setup)
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    }
+    // 20 %: hardly a frame of the answer's length arrives whole: "noisy",
+    // after the bounded patience, never "no answer".
+    let all = Faults {
+        corrupt: 0.2,
+        ..Faults::default()
+    };
+    let mut sim = SimLink::new(spec(), LinkOptions::default(), Faults::default(), all, 30);
+    sim.host.hello(sim.now_us);
+    let started = sim.now_us;
+    sim.run_until(60.0, |s| s.host.phase() == kerf_link::host::Phase::Failed);
+    let err = sim.host.take_failure().expect("fails").to_string();
+    assert!(err.contains("damaged") && err.contains("noisy"), "{err}");
+    let after_s = (sim.now_us - started) as f64 * 1e-6;
+    assert!((5.0..=12.0).contains(&after_s), "gave up after {after_s} s");
+}
