@@ -19,6 +19,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+use kerf_grbl::splitter::KERF_MAX_LINE_BYTES;
 use kerf_grbl::{Input, InputSplitter, LineError, Realtime, StatusReporter};
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::{Notify, mpsc, watch};
@@ -53,13 +54,69 @@ pub enum End {
     Dropped,
 }
 
+/// When a connection last completed an input, and how the server closes it
+/// to make room (see `server`: a full house drops its stalest idle client).
+#[derive(Debug)]
+pub struct Activity {
+    born: std::time::Instant,
+    /// Milliseconds from `born` to the last complete line or realtime byte.
+    last_ms: std::sync::atomic::AtomicU64,
+    pub evicted: Notify,
+}
+
+impl Default for Activity {
+    fn default() -> Self {
+        Self {
+            born: std::time::Instant::now(),
+            last_ms: std::sync::atomic::AtomicU64::new(0),
+            evicted: Notify::new(),
+        }
+    }
+}
+
+impl Activity {
+    fn touch(&self) {
+        let ms = self.born.elapsed().as_millis() as u64;
+        self.last_ms.store(ms, Ordering::Relaxed);
+    }
+
+    /// When the client last completed an input (or connected).
+    pub fn last(&self) -> Instant {
+        let ms = self.last_ms.load(Ordering::Relaxed);
+        Instant::from_std(self.born + Duration::from_millis(ms))
+    }
+
+    /// How long since the client last completed an input.
+    pub fn idle(&self) -> Duration {
+        let ms = self.last_ms.load(Ordering::Relaxed);
+        self.born
+            .elapsed()
+            .saturating_sub(Duration::from_millis(ms))
+    }
+}
+
 /// Serves one client until it goes. `timeout` is `daemon.client_timeout_s`.
 pub async fn serve<S>(
     stream: S,
     machine: Arc<Machine>,
     id: ConnId,
     timeout: Duration,
+    shutdown: watch::Receiver<bool>,
+) -> End
+where
+    S: AsyncRead + AsyncWrite + Send + 'static,
+{
+    serve_with(stream, machine, id, timeout, shutdown, Arc::default()).await
+}
+
+/// [`serve`], with the activity record the server keeps for the connection.
+pub async fn serve_with<S>(
+    stream: S,
+    machine: Arc<Machine>,
+    id: ConnId,
+    timeout: Duration,
     mut shutdown: watch::Receiver<bool>,
+    activity: Arc<Activity>,
 ) -> End
 where
     S: AsyncRead + AsyncWrite + Send + 'static,
@@ -115,12 +172,26 @@ where
     let mut last_byte = Instant::now();
     let end = loop {
         conn.advance();
+        let streaming = machine.is_streaming(id);
+        if eof && streaming {
+            // A sender killed mid-program closes its socket as cleanly as
+            // one that finished: the streamer is gone while its job runs.
+            break End::Lost("closed its connection while its program runs".into());
+        }
         if eof && conn.pending.is_empty() && conn.work.is_none() {
             break End::Closed;
         }
         let waiting = conn.work.is_some() || conn.retry;
-        let streaming = machine.is_streaming(id);
-        let can_read = !eof && conn.rx_used + conn.splitter.partial_line_bytes() < READ_LIMIT_BYTES;
+        // An over-long line keeps only its length in the splitter: it
+        // counts as one line's worth, never as its megabytes.
+        let partial = conn
+            .splitter
+            .partial_line_bytes()
+            .min(KERF_MAX_LINE_BYTES + 1);
+        let can_read = !eof && conn.rx_used + partial < READ_LIMIT_BYTES;
+        // A line begun and not finished within the client timeout is a
+        // client holding its slot without talking (slowloris).
+        let dawdling = partial > 0 && !eof;
         tokio::select! {
             r = reader.read(&mut buf), if can_read => match r {
                 Ok(0) => {
@@ -129,7 +200,9 @@ where
                 }
                 Ok(n) => {
                     last_byte = Instant::now();
-                    conn.received(&buf[..n]);
+                    if conn.received(&buf[..n]) {
+                        activity.touch();
+                    }
                 }
                 Err(e) => break End::Lost(e.to_string()),
             },
@@ -137,10 +210,17 @@ where
             _ = tokio::time::sleep_until(last_byte + timeout), if streaming && !eof => {
                 break End::Lost(format!("no byte for {:.1} s", timeout.as_secs_f64()));
             }
+            _ = tokio::time::sleep_until(activity.last() + timeout), if dawdling && !streaming => {
+                break End::Dropped;
+            }
             _ = close.notified() => break End::Dropped,
+            _ = activity.evicted.notified() => break End::Dropped,
             _ = shutdown.changed() => break End::Dropped,
         }
     };
+    if let Some((work, _)) = conn.work.take() {
+        machine.abandon(id, work);
+    }
     match &end {
         End::Lost(why) => {
             warn!(conn = id, "connection lost: {why}");
@@ -157,7 +237,10 @@ where
     }
     // The outbox senders are gone with the machine's registry entry and `conn`.
     drop(conn);
-    let _ = tokio::time::timeout(Duration::from_secs(2), writer_task).await;
+    // The slot is free now; the writer flushes what is left on its own.
+    tokio::spawn(async move {
+        let _ = tokio::time::timeout(Duration::from_secs(2), writer_task).await;
+    });
     end
 }
 
@@ -183,7 +266,9 @@ impl Connection {
         RX_BUFFER_BYTES.saturating_sub(self.rx_used + self.splitter.partial_line_bytes())
     }
 
-    fn received(&mut self, bytes: &[u8]) {
+    /// Takes in received bytes; true when they completed an input (a line
+    /// or a realtime command).
+    fn received(&mut self, bytes: &[u8]) -> bool {
         self.inputs.clear();
         self.splitter.feed(bytes, &mut self.inputs);
         let inputs = std::mem::take(&mut self.inputs);
@@ -205,7 +290,9 @@ impl Connection {
                 Input::BadLine { error, wire_bytes } => self.queue(Err(error.clone()), *wire_bytes),
             }
         }
+        let any = !inputs.is_empty();
         self.inputs = inputs;
+        any
     }
 
     fn queue(&mut self, line: Result<String, LineError>, wire_bytes: usize) {
@@ -280,4 +367,57 @@ impl Connection {
         let busy = self.work.is_some() || !self.pending.is_empty();
         self.machine.activity(self.id, feeding, busy);
     }
+}
+
+/// How long a connection beyond the limit is served realtime commands.
+pub const OVERFLOW_LIFETIME: Duration = Duration::from_secs(2);
+
+/// A connection beyond `daemon.max_connections`: the banner, a message that
+/// says so, then for [`OVERFLOW_LIFETIME`] its realtime commands (`?` is
+/// answered; `!`, `~`, a reset, overrides act on the machine: a feed hold
+/// reaches the machine from any client, however many there are); its lines
+/// are not served. Then it is closed.
+pub async fn serve_overflow(mut socket: tokio::net::TcpStream, machine: Arc<Machine>, max: usize) {
+    let mut hello = kerf_grbl::response::BANNER.to_string();
+    if let Some(m) = kerf_grbl::response::custom_message(&format!(
+        "kerfd serves at most {max} connections: this one takes realtime commands only, for {} s",
+        OVERFLOW_LIFETIME.as_secs()
+    )) {
+        hello.push_str(&m);
+    }
+    if socket.write_all(hello.as_bytes()).await.is_err() {
+        return;
+    }
+    let deadline = Instant::now() + OVERFLOW_LIFETIME;
+    let mut splitter = InputSplitter::default();
+    let mut reporter = StatusReporter::new();
+    let mut inputs = Vec::new();
+    let mut buf = [0u8; 1024];
+    loop {
+        tokio::select! {
+            r = socket.read(&mut buf) => match r {
+                Ok(0) | Err(_) => break,
+                Ok(n) => {
+                    inputs.clear();
+                    splitter.feed(&buf[..n], &mut inputs);
+                    // Lines are not served here: only their length is kept.
+                    splitter.clear();
+                    for input in &inputs {
+                        match input {
+                            Input::Realtime(Realtime::StatusReport) => {
+                                let report = machine.status_report(&mut reporter, 0);
+                                if socket.write_all(report.as_bytes()).await.is_err() {
+                                    return;
+                                }
+                            }
+                            Input::Realtime(rt) => machine.realtime(*rt),
+                            _ => {}
+                        }
+                    }
+                }
+            },
+            _ = tokio::time::sleep_until(deadline) => break,
+        }
+    }
+    let _ = socket.shutdown().await;
 }

@@ -116,6 +116,11 @@ pub struct Work {
     actions: VecDeque<Action>,
     /// Appended to the answer (`ok`) when the actions are done.
     answer: String,
+    /// Where the interpreter stands once the moves queued so far have run:
+    /// the line's start before any is queued. A line dropped with its
+    /// connection puts the interpreter back there (it never runs ahead of
+    /// the queue). None for lines that move nothing.
+    queued_to: Option<Position>,
 }
 
 impl Work {
@@ -216,6 +221,10 @@ struct Inner {
     clients: BTreeMap<ConnId, Outbox>,
     build_user: String,
     startup_lines: [String; 2],
+    /// kerfd is shutting down: no line is taken in any more.
+    stopping: bool,
+    /// How the last job ended, and its counters (logs, tests).
+    last_job: Option<(String, kerf_rt::Counters)>,
 }
 
 /// The machine. See the module documentation.
@@ -265,10 +274,44 @@ impl Inner {
     }
 
     fn message(&self, conn: ConnId, text: &str) {
-        if let Some(m) = response::custom_message(text) {
+        if let Some(m) = response::custom_message(&message_text(text)) {
             self.send(conn, &m);
         }
     }
+
+    fn broadcast_message(&self, text: &str) {
+        if let Some(m) = response::custom_message(&message_text(text)) {
+            self.broadcast(&m);
+        }
+    }
+}
+
+/// kerf's text as a `[MSG:]` a sender cannot mistake for a response: the
+/// words senders scan for (`error`, `ok`, `ALARM`, `Grbl`) said otherwise.
+fn message_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut word = String::new();
+    let flush = |word: &mut String, out: &mut String| {
+        out.push_str(match word.as_str() {
+            "error" => "fault",
+            "errors" => "faults",
+            "ok" => "OK",
+            "ALARM" => "alarm",
+            "Grbl" => "grbl",
+            w => w,
+        });
+        word.clear();
+    };
+    for c in text.chars() {
+        if c.is_alphanumeric() {
+            word.push(c);
+        } else {
+            flush(&mut word, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut word, &mut out);
+    out
 }
 
 impl Machine {
@@ -319,6 +362,8 @@ impl Machine {
             clients: BTreeMap::new(),
             build_user: String::new(),
             startup_lines: [String::new(), String::new()],
+            stopping: false,
+            last_job: None,
         };
         Ok(Self {
             inner: Mutex::new(inner),
@@ -392,8 +437,37 @@ impl Machine {
                     self.control.hold();
                 }
                 warn!(conn, "streaming client lost ({why}): feed hold");
+                g.broadcast_message(&format!(
+                    "the streaming client was lost ({why}): feed hold, cycle start resumes"
+                ));
             }
         }
+    }
+
+    /// A line that waited is dropped with its connection: whatever it had
+    /// not queued never runs, and the interpreter goes back to where the
+    /// queue ends (its modal changes stay: they were the line's first
+    /// effect, as in grbl).
+    pub fn abandon(&self, conn: ConnId, work: Work) {
+        let mut g = self.lock();
+        let unqueued = work.actions.iter().any(|a| matches!(a, Action::Push(..)));
+        if unqueued && let Some(p) = work.queued_to {
+            warn!(
+                conn,
+                "a line waiting for the queue was dropped with its connection"
+            );
+            g.interp.set_position(p);
+        }
+    }
+
+    /// How the last job ended and its loop's counters.
+    pub fn last_job(&self) -> Option<(String, kerf_rt::Counters)> {
+        self.lock().last_job.clone()
+    }
+
+    /// The connection that streams, if any.
+    pub fn streamer(&self) -> Option<ConnId> {
+        self.lock().streamer
     }
 
     /// True while `conn` streams and the machine runs its motion.
@@ -613,10 +687,14 @@ impl Machine {
     /// the connection's lines, for logs.
     pub fn line(&self, conn: ConnId, text: &str) -> Step {
         let mut g = self.lock();
+        if g.stopping {
+            return Step::Retry;
+        }
         if g.critical || g.mode == Mode::Sleep {
             return Step::Wait(Work {
                 actions: VecDeque::from([Action::Forever]),
                 answer: String::new(),
+                queued_to: None,
             });
         }
         match classify(text) {
@@ -671,6 +749,22 @@ impl Machine {
         }
         // grbl's `Ln:` is the block's N number.
         block.line = block.line_number.unwrap_or(0);
+        if g.mode != Mode::Check
+            && g.job.as_ref().is_some_and(|j| {
+                j.finishing
+                    || j.aborting.is_some()
+                    || j.kind != JobKind::Program
+                    || j.feed.queued() >= j.feed.capacity()
+            })
+        {
+            // No room for its moves now: the line is not taken in (not
+            // interpreted) until there is, so a line is interpreted only
+            // when its moves can be queued at once. The stream still feeds
+            // the job (no pause, no stop at the queue's end).
+            g.fed_at = Instant::now();
+            return Step::Retry;
+        }
+        let queued_to = g.interp.state().position;
         let mut moves = Vec::new();
         if let Err(e) = g.interp.block(&block, &mut moves) {
             g.send(conn, &response::error(grbl_error(&e.kind)));
@@ -692,6 +786,7 @@ impl Machine {
             return Step::Wait(Work {
                 actions: VecDeque::from([Action::Forever]),
                 answer: String::new(),
+                queued_to: None,
             });
         }
         g.streamer = Some(conn);
@@ -712,6 +807,7 @@ impl Machine {
             Work {
                 actions,
                 answer: OK.into(),
+                queued_to: Some(queued_to),
             },
         )
     }
@@ -753,9 +849,13 @@ impl Machine {
                         g.send(conn, &response::error(ErrorCode::SystemGcLock));
                         return Step::Done;
                     }
+                    let end = move_end(&mv);
                     if let Err(mv) = self.push(g, mv, kind) {
                         work.actions.push_front(Action::Push(*mv, kind));
                         return Step::Wait(work);
+                    }
+                    if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
+                        *q = end;
                     }
                 }
                 Action::Dwell(seconds) => {
@@ -807,7 +907,7 @@ impl Machine {
     fn push(&self, g: &mut Inner, mv: Move, kind: JobKind) -> Result<(), Box<Move>> {
         if g.job
             .as_ref()
-            .is_some_and(|j| j.finishing || j.kind != kind)
+            .is_some_and(|j| j.finishing || j.kind != kind || j.aborting.is_some())
         {
             return Err(Box::new(mv));
         }
@@ -816,9 +916,7 @@ impl Machine {
                 Ok(job) => g.job = Some(job),
                 Err(e) => {
                     error!("job not started: {e}");
-                    if let Some(m) = response::custom_message(&format!("job not started: {e}")) {
-                        g.broadcast(&m);
-                    }
+                    g.broadcast_message(&format!("job not started: {e}"));
                     return Err(Box::new(mv));
                 }
             }
@@ -1041,6 +1139,7 @@ impl Machine {
             Work {
                 actions: VecDeque::from([Action::Push(mv, JobKind::Home), Action::AwaitJobEnd]),
                 answer: OK.into(),
+                queued_to: Some(from),
             },
         )
     }
@@ -1057,6 +1156,7 @@ impl Machine {
             g.send(conn, &response::error(ErrorCode::TravelExceeded));
             return Step::Done;
         }
+        let from = g.interp.state().position;
         if let MoveKind::Line { geometry, .. } = &mv.kind {
             g.interp.set_position(geometry.to);
         }
@@ -1067,6 +1167,7 @@ impl Machine {
             Work {
                 actions: VecDeque::from([Action::Push(mv, JobKind::Jog)]),
                 answer: OK.into(),
+                queued_to: Some(from),
             },
         )
     }
@@ -1121,9 +1222,7 @@ impl Machine {
                 error!("job refused: {e}");
                 g.alarm.get_or_insert(AlarmCode::HardLimit);
                 g.broadcast(&response::alarm(AlarmCode::HardLimit));
-                if let Some(m) = response::custom_message(&format!("job refused: {e}")) {
-                    g.broadcast(&m);
-                }
+                g.broadcast_message(&format!("job refused: {e}"));
                 g.interp.set_position(position_of(&g.config, &end));
                 return;
             }
@@ -1139,6 +1238,14 @@ impl Machine {
             warn!(
                 misses = report.counters.deadline_misses,
                 "job ended with deadline misses"
+            );
+        }
+        g.last_job = Some((report.outcome.to_string(), report.counters));
+        if report.counters.underrun_brakes > 0 || report.counters.dead_stops > 0 {
+            warn!(
+                brakes = report.counters.underrun_brakes,
+                dead_stops = report.counters.dead_stops,
+                "the loop ran dry in motion"
             );
         }
         let completed = report.outcome.is_completed();
@@ -1157,12 +1264,15 @@ impl Machine {
                     Outcome::Aborted => AlarmCode::AbortCycle,
                     _ => AlarmCode::HardLimit,
                 };
-                error!("job stopped: {outcome:?}: ALARM:{}", code.number());
+                error!("job stopped: {outcome}: ALARM:{}", code.number());
                 g.alarm.get_or_insert(code);
                 g.broadcast(&response::alarm(code));
-                if let Some(m) = response::custom_message(&format!("{outcome:?}")) {
-                    g.broadcast(&m);
-                }
+                let line = if report.line > 0 {
+                    format!(" at line {}", report.line)
+                } else {
+                    String::new()
+                };
+                g.broadcast_message(&format!("job stopped{line}: {outcome}"));
             }
         }
     }
@@ -1170,6 +1280,7 @@ impl Machine {
     /// kerfd stops: the job is brought to rest within the limits.
     pub fn stop(&self) {
         let mut g = self.lock();
+        g.stopping = true;
         if let Some(job) = &mut g.job
             && job.aborting.is_none()
         {
@@ -1186,6 +1297,16 @@ impl Machine {
     /// No job on the machine.
     pub fn is_idle(&self) -> bool {
         self.lock().job.is_none()
+    }
+}
+
+/// Where a move leaves the tool (None for moves that do not move it).
+fn move_end(m: &Move) -> Option<Position> {
+    match &m.kind {
+        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => Some(g.to),
+        MoveKind::Arc { geometry, .. } => Some(geometry.to),
+        MoveKind::Nurbs { geometry, .. } => Some(geometry.to),
+        _ => None,
     }
 }
 

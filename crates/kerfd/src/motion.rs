@@ -10,7 +10,7 @@
 use kerf_config::Config;
 use kerf_gcode::Move;
 use kerf_rt::planned::{self, Feeder, Full, PlannedSource};
-use kerf_rt::{Commands, Item, MAX_AXES, MotionSource};
+use kerf_rt::{Commands, Item, MAX_AXES, MotionSource, Sample};
 
 /// The daemon's side of a job's motion queue. Never blocks.
 pub trait Feed: Send {
@@ -54,6 +54,9 @@ impl MotionSource for Planned {
     type Error = String;
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, String> {
         self.0.next(cmd).map_err(|e| e.to_string())
+    }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        self.0.braking_tail(max, tail)
     }
 }
 

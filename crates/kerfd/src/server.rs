@@ -168,6 +168,8 @@ async fn accept_loop(
 ) -> Result<(), Error> {
     let mut next_id: u64 = 1;
     let mut backoff = Duration::from_millis(10);
+    let registry: Registry = Arc::default();
+    let overflow = Arc::new(Semaphore::new(max.saturating_mul(OVERFLOW_FACTOR).max(64)));
     loop {
         let (socket, peer) = match listener.accept().await {
             Ok(s) => {
@@ -184,34 +186,110 @@ async fn accept_loop(
         };
         // Reap finished connection tasks so the set does not grow.
         while tasks.try_join_next().is_some() {}
-        let permit = match limit.clone().try_acquire_owned() {
-            Ok(p) => p,
-            Err(_) => {
-                warn!(%peer, "refused: {max} connections already");
-                let mut socket = socket;
-                tokio::spawn(async move {
-                    if let Some(m) = kerf_grbl::response::custom_message(&format!(
-                        "kerfd serves at most {max} connections"
-                    )) {
-                        let _ = socket.write_all(m.as_bytes()).await;
-                    }
-                    let _ = socket.shutdown().await;
-                });
-                continue;
-            }
-        };
         let id = next_id;
         next_id += 1;
+        let admission = match limit.clone().try_acquire_owned() {
+            Ok(p) => Admission::Now(p),
+            Err(_) => match evict_stalest(&registry, machine) {
+                // The evicted client's slot comes free within milliseconds.
+                Some(victim) => {
+                    info!(conn = victim, "closed to make room: idle for the longest");
+                    Admission::AfterEviction
+                }
+                None => match overflow.clone().try_acquire_owned() {
+                    Ok(slot) => Admission::Overflow(slot),
+                    Err(_) => Admission::Refused,
+                },
+            },
+        };
         prepare(&socket, timeout);
-        info!(conn = id, %peer, "connected");
         let machine = machine.clone();
         let stop = stop.clone();
+        let registry = registry.clone();
+        let limit = limit.clone();
         tasks.spawn(async move {
-            let end = connection::serve(socket, machine, id, timeout, stop).await;
+            let permit = match admission {
+                Admission::Now(p) => p,
+                Admission::AfterEviction => {
+                    match tokio::time::timeout(EVICTION_WAIT, limit.acquire_owned()).await {
+                        Ok(Ok(p)) => p,
+                        _ => return refuse(socket, max, peer).await,
+                    }
+                }
+                Admission::Overflow(slot) => {
+                    info!(%peer, "over the limit: realtime commands only");
+                    connection::serve_overflow(socket, machine, max).await;
+                    drop(slot);
+                    return;
+                }
+                Admission::Refused => return refuse(socket, max, peer).await,
+            };
+            info!(conn = id, %peer, "connected");
+            let activity = Arc::new(connection::Activity::default());
+            lock(&registry).insert(id, activity.clone());
+            let end = connection::serve_with(socket, machine, id, timeout, stop, activity).await;
+            lock(&registry).remove(&id);
             drop(permit);
             let _ = end;
         });
     }
+}
+
+async fn refuse(mut socket: TcpStream, max: usize, peer: SocketAddr) {
+    warn!(%peer, "refused: {max} connections already");
+    if let Some(m) =
+        kerf_grbl::response::custom_message(&format!("kerfd serves at most {max} connections"))
+    {
+        let _ = socket.write_all(m.as_bytes()).await;
+    }
+    let _ = socket.shutdown().await;
+}
+
+/// How a new connection gets in.
+enum Admission {
+    Now(tokio::sync::OwnedSemaphorePermit),
+    /// Once the stalest idle client has gone.
+    AfterEviction,
+    /// Beyond the limit: realtime commands only, for a while.
+    Overflow(tokio::sync::OwnedSemaphorePermit),
+    Refused,
+}
+
+/// Connections served, by id.
+type Registry = Arc<std::sync::Mutex<std::collections::HashMap<u64, Arc<connection::Activity>>>>;
+
+fn lock(
+    r: &Registry,
+) -> std::sync::MutexGuard<'_, std::collections::HashMap<u64, Arc<connection::Activity>>> {
+    r.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A client that has completed no input for this long may be closed to let
+/// a new one in when every slot is taken (never the streaming client).
+pub const EVICT_IDLE: Duration = Duration::from_secs(2);
+
+/// How long a new connection waits for the slot of the client it evicted.
+const EVICTION_WAIT: Duration = Duration::from_millis(500);
+
+/// Connections beyond the limit served realtime commands at once, at most
+/// this many times the limit (the rest are refused at once).
+const OVERFLOW_FACTOR: usize = 4;
+
+/// Tells the stalest idle client (not the streamer) to close; its id.
+fn evict_stalest(registry: &Registry, machine: &Machine) -> Option<u64> {
+    let streamer = machine.streamer();
+    let reg = lock(registry);
+    let (id, activity) = reg
+        .iter()
+        .filter(|(id, _)| Some(**id) != streamer)
+        .map(|(id, a)| (*id, a, a.idle()))
+        .filter(|(_, _, idle)| *idle >= EVICT_IDLE)
+        .max_by_key(|(_, _, idle)| *idle)
+        .map(|(id, a, _)| (id, a.clone()))?;
+    drop(reg);
+    lock(registry).remove(&id);
+    activity.evicted.notify_one();
+    Some(id)
 }
 
 /// No Nagle delay (every `ok` goes out at once) and TCP keepalive probes,

@@ -365,8 +365,14 @@ fn connections_beyond_the_limit_are_told_and_closed() {
     let _b = Client::connect(d.addr);
     let mut s = std::net::TcpStream::connect(d.addr).unwrap();
     let mut text = String::new();
+    // Beyond the limit: the banner, the message, realtime commands for a
+    // while (see tests/robustness.rs), then closed.
     std::io::Read::read_to_string(&mut s, &mut text).unwrap();
-    assert_eq!(text, "[MSG:kerfd serves at most 2 connections]\r\n");
+    assert!(text.starts_with(&format!("\r\n{BANNER}\r\n")), "{text:?}");
+    assert!(
+        text.contains("[MSG:kerfd serves at most 2 connections: "),
+        "{text:?}"
+    );
 }
 
 #[test]
