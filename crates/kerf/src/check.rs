@@ -6,12 +6,14 @@
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, Read, Write as _};
+use std::io::{self, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use kerf_gcode::{Block, Config, Interpreter, MAX_LINE_BYTES, Move, MoveKind, parse_line_into};
 use serde::Serialize;
+
+use crate::lines::{Line, LineReader};
 
 /// Errors reported per file before the rest are only counted.
 const MAX_ERRORS_PER_FILE: usize = 100;
@@ -122,8 +124,10 @@ pub fn run(args: &Args) -> ExitCode {
         if report.io_error.is_some() {
             usage_error = true;
         }
-        if !args.json {
-            print_report(&report);
+        if !args.json
+            && let Err(e) = print_report(&report)
+        {
+            return output_failed(&e);
         }
         reports.push(report);
     }
@@ -131,14 +135,21 @@ pub fn run(args: &Args) -> ExitCode {
     if args.json {
         let report = Report { ok, files: reports };
         let mut out = io::stdout().lock();
-        let _ = serde_json::to_writer_pretty(&mut out, &report);
-        let _ = writeln!(out);
+        let written = serde_json::to_writer_pretty(&mut out, &report)
+            .map_err(io::Error::from)
+            .and_then(|()| writeln!(out))
+            .and_then(|()| out.flush());
+        if let Err(e) = written {
+            return output_failed(&e);
+        }
     } else {
         for r in reports
             .iter()
             .filter(|r| r.io_error.is_some() && r.lines == 0)
         {
-            print_report(r);
+            if let Err(e) = print_report(r) {
+                return output_failed(&e);
+            }
         }
     }
     if usage_error {
@@ -177,58 +188,6 @@ fn collect(path: &Path, files: &mut Vec<PathBuf>) -> io::Result<usize> {
     Ok(n)
 }
 
-/// Reads lines of at most MAX_LINE_BYTES into a reused buffer; a longer line
-/// is skipped to its end and reported as too long, so memory stays bounded.
-struct LineReader<R> {
-    inner: BufReader<R>,
-    line: u32,
-}
-
-enum Line {
-    Text,
-    TooLong,
-    Eof,
-}
-
-impl<R: Read> LineReader<R> {
-    fn next(&mut self, buf: &mut Vec<u8>) -> io::Result<Line> {
-        buf.clear();
-        let mut too_long = false;
-        let mut any = false;
-        loop {
-            let chunk = self.inner.fill_buf()?;
-            if chunk.is_empty() {
-                break;
-            }
-            any = true;
-            let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
-                Some(k) => (k, true),
-                None => (chunk.len(), false),
-            };
-            if !too_long {
-                if buf.len() + take > MAX_LINE_BYTES + 1 {
-                    too_long = true;
-                    buf.clear();
-                } else {
-                    buf.extend_from_slice(&chunk[..take]);
-                }
-            }
-            self.inner.consume(if done { take + 1 } else { take });
-            if done {
-                break;
-            }
-        }
-        if !any {
-            return Ok(Line::Eof);
-        }
-        self.line = self.line.saturating_add(1);
-        if buf.last() == Some(&b'\r') {
-            buf.pop();
-        }
-        Ok(if too_long { Line::TooLong } else { Line::Text })
-    }
-}
-
 fn check_file(path: &Path) -> FileReport {
     let mut report = FileReport {
         path: path.display().to_string(),
@@ -241,10 +200,7 @@ fn check_file(path: &Path) -> FileReport {
             return report;
         }
     };
-    let mut reader = LineReader {
-        inner: BufReader::with_capacity(64 * 1024, file),
-        line: 0,
-    };
+    let mut reader = LineReader::with_capacity(64 * 1024, file);
     let mut interp = Interpreter::new(Config::default());
     let mut block = Block::default();
     let mut moves: Vec<Move> = Vec::new();
@@ -372,10 +328,7 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
     wanted.sort_unstable();
     wanted.dedup();
     let Ok(file) = File::open(path) else { return };
-    let mut reader = LineReader {
-        inner: BufReader::new(file),
-        line: 0,
-    };
+    let mut reader = LineReader::new(file);
     let mut text = Vec::new();
     let mut found = Vec::new();
     let last = wanted.last().copied().unwrap_or(0);
@@ -499,7 +452,14 @@ impl Extent {
     }
 }
 
-fn print_report(r: &FileReport) {
+/// Standard output failed (a closed pipe, a full disk): said on standard
+/// error, exit status 2, never a panic.
+fn output_failed(e: &io::Error) -> ExitCode {
+    crate::report!("kerf check: writing to standard output: {e}");
+    ExitCode::from(2)
+}
+
+fn print_report(r: &FileReport) -> io::Result<()> {
     let mut err = io::stderr().lock();
     for d in r.errors.iter().chain(&r.warnings) {
         let _ = err.write_all(render(&r.path, d).as_bytes());
@@ -515,16 +475,19 @@ fn print_report(r: &FileReport) {
         let _ = writeln!(err, "{}: error: {e}", r.path);
     }
     drop(err);
+    let mut out = io::stdout().lock();
     if r.ok {
-        println!("{}", summary(r));
+        writeln!(out, "{}", summary(r))?;
     } else if r.io_error.is_none() {
         let n = r.errors.len() as u64 + r.errors_not_shown;
-        println!(
+        writeln!(
+            out,
             "{}: FAILED: {n} error{}",
             r.path,
             if n == 1 { "" } else { "s" }
-        );
+        )?;
     }
+    out.flush()
 }
 
 /// `file:line:col: error[E....]: message`, the line, a caret under the column.

@@ -75,8 +75,8 @@ pub fn run(args: &Args) -> ExitCode {
     let converted = match convert_program(&text, &name, kerf_gcode::Config::default(), &options) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("{e}");
-            eprintln!("kerf convert: the program has errors; nothing was written");
+            crate::report!("{e}");
+            crate::report!("kerf convert: the program has errors; nothing was written");
             return ExitCode::from(1);
         }
     };
@@ -100,7 +100,7 @@ pub fn run(args: &Args) -> ExitCode {
         return usage(&e);
     }
     let s = &converted.stats;
-    eprintln!(
+    crate::report!(
         "kerf convert: {} blocks; {} NURBS as {} G2/G3 + {} G1, largest checked deviation {:.3} um (tolerance {:.3} um)",
         converted.lines.len(),
         s.nurbs_curves,
@@ -113,6 +113,6 @@ pub fn run(args: &Args) -> ExitCode {
 }
 
 fn usage(message: &str) -> ExitCode {
-    eprintln!("kerf convert: {message}");
+    crate::report!("kerf convert: {message}");
     ExitCode::from(2)
 }

@@ -321,7 +321,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let control = Control::new();
 
     if io::stdin().is_terminal() {
-        eprintln!(
+        crate::report!(
             "kerf run: keys: space hold/resume, + / - override by 10 %, 0 override 100 %, q abort, e emergency stop"
         );
     }
@@ -331,7 +331,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     drop(source);
     let report = result.map_err(|e| Failure::Usage(format!("{program}: {e}")))?;
     for w in &report.warnings {
-        eprintln!("kerf run: warning: {w}");
+        crate::report!("kerf run: warning: {w}");
     }
     let mut out = io::stdout().lock();
     let text = format!(
@@ -369,6 +369,9 @@ impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for Counted<S> {
             self.pulled.fetch_add(1, Ordering::Relaxed);
         }
         Ok(item)
+    }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<kerf_rt::Sample>) -> bool {
+        self.inner.braking_tail(max, tail)
     }
 }
 
@@ -462,15 +465,25 @@ pub fn summary(r: &Report) -> String {
             "stopped by a fault at line {}: {e}; stopped at {stop}",
             r.line
         ),
+        Outcome::Underrun { line } => format!(
+            "stopped: underrun at line {line}: the motion was not computed in time, the machine braked to rest at {stop}{}; the machine is in alarm",
+            if r.counters.dead_stops > 0 {
+                " (stopped dead: no braking tail)"
+            } else {
+                " along the path"
+            }
+        ),
     };
     format!(
-        "{how}\nprogram time {:.3} s, wall time {:.3} s, samples {}, deadline misses {}, worst lateness {:.1} us, underruns {}\n",
+        "{how}\nprogram time {:.3} s, wall time {:.3} s, samples {}, deadline misses {}, worst lateness {:.1} us, underruns {} (braked {}, dead stops {})\n",
         r.program_time_s,
         r.wall_time_s,
         r.counters.samples,
         r.counters.deadline_misses,
         r.counters.worst_lateness_s * 1e6,
-        r.counters.underruns
+        r.counters.underruns,
+        r.counters.underrun_brakes,
+        r.counters.dead_stops
     )
 }
 

@@ -5,8 +5,21 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// `eprintln!` that never panics: a message for standard error, dropped if
+/// standard error cannot take it (`2>/dev/full`), as nothing else could
+/// tell the user.
+#[macro_export]
+macro_rules! report {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut err = std::io::stderr().lock();
+        let _ = writeln!(err, $($arg)*);
+    }};
+}
+
 mod check;
 mod convert;
+mod lines;
 mod machine;
 mod plot;
 mod remote;

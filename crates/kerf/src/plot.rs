@@ -519,7 +519,7 @@ enum Picture {
 pub fn run(args: &Args) -> ExitCode {
     match plot(args) {
         Ok(summary) => {
-            eprintln!(
+            crate::report!(
                 "kerf plot: {} samples drawn into {}",
                 summary.samples,
                 args.output.display()

@@ -39,7 +39,13 @@ pub enum Action {
 pub fn run(args: &Args, action: Action) -> ExitCode {
     match talk(args, action) {
         Ok(report) => {
-            println!("{}", report.format(false).trim_end());
+            let mut out = std::io::stdout().lock();
+            if let Err(e) =
+                writeln!(out, "{}", report.format(false).trim_end()).and_then(|()| out.flush())
+            {
+                crate::report!("kerf: writing to standard output: {e}");
+                return ExitCode::from(2);
+            }
             let alarm = report.state == MachineState::Alarm;
             if alarm && matches!(action, Action::Reset | Action::Resume) {
                 ExitCode::from(1)
@@ -48,7 +54,7 @@ pub fn run(args: &Args, action: Action) -> ExitCode {
             }
         }
         Err(e) => {
-            eprintln!("kerf: {}: {e}", args.to);
+            crate::report!("kerf: {}: {e}", args.to);
             ExitCode::from(2)
         }
     }

@@ -18,10 +18,11 @@
 //! Exit status: 0 done, 1 the program failed validation, 2 a usage or IO error.
 
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use crate::lines::{Line, LineReader};
 use kerf_config::{Config, Interpolator as InterpKind};
 use kerf_gcode::canonical::Position;
 use kerf_gcode::{Block, Interpreter, MAX_LINE_BYTES, Move, parse_line_into};
@@ -131,14 +132,14 @@ impl Failure {
     pub fn report(self, command: &str) -> ExitCode {
         match self {
             Failure::Usage(m) => {
-                eprintln!("kerf {command}: {m}");
+                crate::report!("kerf {command}: {m}");
                 ExitCode::from(2)
             }
             Failure::Invalid(messages) => {
                 for m in &messages {
-                    eprintln!("{m}");
+                    crate::report!("{m}");
                 }
-                eprintln!("kerf {command}: the program has errors; nothing was run");
+                crate::report!("kerf {command}: the program has errors; nothing was run");
                 ExitCode::from(1)
             }
             Failure::BrokenPipe => ExitCode::SUCCESS,
@@ -212,58 +213,6 @@ impl Setup {
     }
 }
 
-/// Reads lines of at most MAX_LINE_BYTES into a reused buffer; a longer line
-/// is skipped to its end and reported as too long, so memory stays bounded.
-struct LineReader<R> {
-    inner: BufReader<R>,
-    line: u32,
-}
-
-enum Line {
-    Text,
-    TooLong,
-    Eof,
-}
-
-impl<R: Read> LineReader<R> {
-    fn next(&mut self, buf: &mut Vec<u8>) -> io::Result<Line> {
-        buf.clear();
-        let mut too_long = false;
-        let mut any = false;
-        loop {
-            let chunk = self.inner.fill_buf()?;
-            if chunk.is_empty() {
-                break;
-            }
-            any = true;
-            let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
-                Some(k) => (k, true),
-                None => (chunk.len(), false),
-            };
-            if !too_long {
-                if buf.len() + take > MAX_LINE_BYTES + 1 {
-                    too_long = true;
-                    buf.clear();
-                } else {
-                    buf.extend_from_slice(&chunk[..take]);
-                }
-            }
-            self.inner.consume(if done { take + 1 } else { take });
-            if done {
-                break;
-            }
-        }
-        if !any {
-            return Ok(Line::Eof);
-        }
-        self.line = self.line.saturating_add(1);
-        if buf.last() == Some(&b'\r') {
-            buf.pop();
-        }
-        Ok(if too_long { Line::TooLong } else { Line::Text })
-    }
-}
-
 /// The canonical moves of a program, streamed: parse, interpret, one block
 /// at a time. Errors come out as items, with file:line:col.
 struct Moves {
@@ -287,10 +236,7 @@ impl Moves {
         };
         Ok(Self {
             path: path.display().to_string(),
-            reader: LineReader {
-                inner: BufReader::with_capacity(64 * 1024, file),
-                line: 0,
-            },
+            reader: LineReader::with_capacity(64 * 1024, file),
             interp: Interpreter::new(config),
             block: Block::default(),
             text: Vec::with_capacity(256),
@@ -435,7 +381,7 @@ fn validate<const D: usize>(setup: &Setup, converter: &MoveConverter<D>) -> Resu
             }
         }
         for w in moves.warnings() {
-            eprintln!("{w}");
+            crate::report!("{w}");
         }
     }
     if more > 0 {
@@ -751,7 +697,7 @@ fn run_inner(args: &Args) -> Result<(), Failure> {
     let summary = sample_program(&setup, &mut sink, None)?;
     sink.finish()
         .map_err(|e| io_failure("writing the samples", e))?;
-    eprintln!("{}", describe(&setup, &summary));
+    crate::report!("{}", describe(&setup, &summary));
     Ok(())
 }
 

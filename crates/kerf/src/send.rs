@@ -69,16 +69,16 @@ pub fn run(args: &Args) -> ExitCode {
     match send(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Usage(m)) => {
-            eprintln!("kerf send: {m}");
+            crate::report!("kerf send: {m}");
             ExitCode::from(2)
         }
         Err(Failure::Invalid(m)) => {
-            eprintln!("{m}");
-            eprintln!("kerf send: the program has errors; nothing was sent");
+            crate::report!("{m}");
+            crate::report!("kerf send: the program has errors; nothing was sent");
             ExitCode::from(1)
         }
         Err(Failure::Job(e)) => {
-            eprintln!("kerf send: {e}");
+            crate::report!("kerf send: {e}");
             ExitCode::from(match e {
                 Error::Io(_)
                 | Error::Port { .. }
@@ -165,16 +165,16 @@ pub fn run_backend(program: &Path, config: &Config, port: &str) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Usage(m)) => {
-            eprintln!("kerf run: {m}");
+            crate::report!("kerf run: {m}");
             ExitCode::from(2)
         }
         Err(Failure::Invalid(m)) => {
-            eprintln!("{m}");
-            eprintln!("kerf run: the program has errors; nothing was run");
+            crate::report!("{m}");
+            crate::report!("kerf run: the program has errors; nothing was run");
             ExitCode::from(1)
         }
         Err(Failure::Job(e)) => {
-            eprintln!("kerf run: {e}");
+            crate::report!("kerf run: {e}");
             ExitCode::from(1)
         }
     }
@@ -196,7 +196,7 @@ fn read_program(path: &Path) -> Result<String, Failure> {
 /// take for realtime commands.
 fn raw_lines(text: &str, name: &str) -> Result<Vec<ProgramLine>, Failure> {
     let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
+    for (i, line) in crate::lines::split(text).enumerate() {
         let n = i as u32 + 1;
         for (col, ch) in line.char_indices() {
             let c = ch as u32;
@@ -208,7 +208,7 @@ fn raw_lines(text: &str, name: &str) -> Result<Vec<ProgramLine>, Failure> {
             }
         }
         out.push(ProgramLine {
-            text: line.trim_end_matches('\r').to_string(),
+            text: line.to_string(),
             source_line: n,
         });
     }
@@ -238,7 +238,7 @@ fn stream_lines<P: std::io::Read + std::io::Write>(
         let _ = link.command("$C", Duration::from_secs(5));
         let _ = link.wait_for_banner();
         checked?;
-        eprintln!("kerf send: check mode accepted all {} lines", lines.len());
+        crate::report!("kerf send: check mode accepted all {} lines", lines.len());
     }
     run_job(&mut link, lines, &controls, "sending")
 }
@@ -273,7 +273,7 @@ fn run_job<P: std::io::Read + std::io::Write>(
         }
         Event::Message(m) => match &bar {
             Some(b) => b.println(format!("[{m}]")),
-            None => eprintln!("[{m}]"),
+            None => crate::report!("[{m}]"),
         },
         _ => {}
     });
@@ -281,7 +281,7 @@ fn run_job<P: std::io::Read + std::io::Write>(
         b.finish_and_clear();
     }
     let summary = result.map_err(Failure::Job)?;
-    eprintln!(
+    crate::report!(
         "kerf send: {} lines {what} in {:.1} s, at most {} bytes unanswered",
         summary.lines,
         summary.elapsed.as_secs_f64(),
@@ -316,7 +316,7 @@ fn spawn_stdin_controls(tx: mpsc::Sender<Realtime>) {
                         return;
                     }
                 }
-                None => eprintln!(
+                None => crate::report!(
                     "kerf send: unknown command {word:?} (! ~ reset feed+10 feed-10 rapid-50 ...)"
                 ),
             }
