@@ -3,16 +3,26 @@
 //!
 //! [`run_job`] dispatches on [`Backend::pacing`]:
 //!
-//! - [`Pacing::WallClock`]: two threads. The producer calls the source and
-//!   pushes items into a lock-free ring (rtrb), keeping at most
-//!   `lead_s / period_s` samples queued. The loop thread sleeps to absolute
-//!   deadlines (`start + k * period`, CLOCK_MONOTONIC, TIMER_ABSTIME), so a late
+//! - [`Pacing::WallClock`]: two threads. The producer (SCHED_FIFO one below
+//!   the loop where the loop has a priority, so a loaded machine cannot
+//!   starve it) calls the source and hands its items to a lock-free ring
+//!   (rtrb) a batch at a time, keeping at most `lead_s / period_s` samples
+//!   queued; before each batch it publishes the batch's braking tail
+//!   ([`MotionSource::braking_tail`]: the stop along the path from the
+//!   batch's last sample) on a second ring, so the ring only ever runs dry
+//!   where a tail begins. The loop thread sleeps to absolute deadlines
+//!   (`start + k * period`, CLOCK_MONOTONIC, TIMER_ABSTIME), so a late
 //!   wake-up never delays the following ones, pops the events up to the next
-//!   sample and executes that sample. An empty ring while the source is still
-//!   running is an underrun: the loop executes the last position again (never a
-//!   jump) and counts it. In its hot path the loop allocates nothing, takes no
-//!   lock and logs nothing; it publishes counters and the status through
-//!   atomics ([`Control`]).
+//!   sample and executes that sample, and wakes the producer when the ring
+//!   runs low. An empty ring while the source runs is an underrun: at rest
+//!   the loop executes the last position again and goes on; in motion it
+//!   plays the tail (braking within every limit), counts it and ends the job
+//!   as [`Outcome::Underrun`] (a source without a tail stops dead there,
+//!   counted as a dead stop). A loop that is itself late (the machine stalled
+//!   it) and finds the ring empty while catching up slips its schedule to now
+//!   instead. In its hot path the loop allocates nothing, takes no lock and
+//!   logs nothing; it publishes counters and the status through atomics
+//!   ([`Control`]).
 //! - [`Pacing::AsFastAsPossible`] and [`Pacing::OwnClock`]: one thread calls the
 //!   source and the backend in turn (the backend paces itself, or not at all).
 //!
