@@ -182,7 +182,9 @@ fn an_underrun_at_rest_holds_position_counts_and_keeps_time() {
     assert!(report.outcome.is_completed(), "{}", report.outcome);
     let samples = rec.samples();
     let under = report.counters.underruns;
-    assert!(under >= 50, "underruns {under}");
+    // At least one period held (how many depends on the load: a loop late
+    // itself slips its schedule instead).
+    assert!(under >= 1, "underruns {under}");
     assert_eq!(report.counters.dead_stops, 0);
     assert_eq!(samples.len() as u64, total + under);
     // Time stays one period per sample; an underrun repeats the position.

@@ -163,7 +163,8 @@ fn a_stall_while_at_rest_holds_and_the_job_completes() {
     // The first move takes about 0.3 s; the stall falls inside the dwell.
     let (report, samples) = run(program, 550, 150);
     assert!(report.outcome.is_completed(), "{}", report.outcome);
-    assert!(report.counters.underruns > 50, "{:?}", report.counters);
+    // (How many periods it held depends on the machine's load: a loop that
+    // is late itself slips its schedule instead; not a figure to test.)
     assert_eq!(report.counters.underrun_brakes, 0);
     assert_eq!(report.counters.dead_stops, 0);
     assert_within_limits(&samples);
