@@ -127,6 +127,59 @@ pub enum Spindle {
     CounterClockwise { rpm: f64 },
 }
 
+/// How a G38 probe move ends (G38.2 ... G38.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ProbeMode {
+    /// G38.2 / G38.3: stop when the probe touches (its input goes active);
+    /// G38.4 / G38.5 (false): stop when it loses contact.
+    pub toward: bool,
+    /// G38.2 / G38.4: reaching the end without the change is an error (the
+    /// machine alarms); G38.3 / G38.5 only record the failure (`#5070` = 0).
+    pub error_if_no_contact: bool,
+}
+
+/// An input of the machine's I/O (M66).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Input {
+    /// M66 P: a digital input.
+    Digital(u32),
+    /// M66 E: an analog input.
+    Analog(u32),
+}
+
+/// What M66 waits for (its L word, LinuxCNC's numbering).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum WaitMode {
+    /// L0: read the input now, do not wait.
+    Immediate,
+    /// L1: wait for a rising edge.
+    Rise,
+    /// L2: wait for a falling edge.
+    Fall,
+    /// L3: wait until the input is high.
+    High,
+    /// L4: wait until the input is low.
+    Low,
+}
+
+/// The I/O commands (M62-M68). Digital and analog outputs are numbered from
+/// 0, as LinuxCNC's `motion.digital-out-NN` and `analog-out-NN` pins.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum IoCommand {
+    /// M62 / M63 (`synced`: with the next motion) and M64 / M65 (at once):
+    /// digital output `index` on or off.
+    Digital { index: u32, on: bool, synced: bool },
+    /// M67 (`synced`) and M68: analog output `index` to `value`.
+    Analog { index: u32, value: f64, synced: bool },
+    /// M66: wait for an input, at most `timeout_s` (0 with L0: read at once).
+    /// The value read goes to `#5399` (-1 on a timeout).
+    Wait {
+        input: Input,
+        mode: WaitMode,
+        timeout_s: f64,
+    },
+}
+
 /// What a block asks for, in execution order within the block.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MoveKind {
@@ -160,7 +213,9 @@ pub enum MoveKind {
         mist: bool,
         flood: bool,
     },
-    /// T selects, M6 changes: `tool` is the tool now in the spindle.
+    /// T selects, M6 changes: `tool` is the tool now in the spindle. A manual
+    /// change: the machine stops here until the operator resumes (the spindle
+    /// has been stopped by a `Spindle(Off)` before it).
     ToolChange {
         tool: u32,
     },
@@ -170,6 +225,24 @@ pub enum MoveKind {
     },
     /// M2 / M30.
     End,
+    /// G38.2 ... G38.5: a straight feed move that stops where the probe
+    /// input changes as `mode` says. The interpreter continues from the end
+    /// point unless told where it stopped ([`Interpreter::probe_result`](crate::Interpreter::probe_result)).
+    Probe {
+        geometry: Linear,
+        feed_mm_s: f64,
+        mode: ProbeMode,
+    },
+    /// M62 ... M68.
+    Io(IoCommand),
+    /// The feed moves of G84 / G74 tapping: straight, exact stop, at a feed
+    /// tied to the spindle (`mm_per_rev` = F / S); feed and spindle overrides
+    /// do not apply.
+    Tap {
+        geometry: Linear,
+        feed_mm_s: f64,
+        mm_per_rev: f64,
+    },
 }
 
 /// One canonical move with the source line it came from (1-based).

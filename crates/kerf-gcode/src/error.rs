@@ -145,6 +145,22 @@ pub enum ErrorKind {
     UnsupportedAxis { letter: char },
     #[error("inverse time (G93) needs F on every feed move")]
     InverseTimeNoF,
+    #[error("G10: {reason}")]
+    G10 { reason: String },
+    #[error("{code}: {reason}")]
+    Cycle { code: String, reason: String },
+    #[error("cutter compensation: {reason}")]
+    CutterComp { reason: String },
+    #[error("{code} (probe): {reason}")]
+    Probe { code: String, reason: String },
+    #[error("{code}: {reason}")]
+    Io { code: String, reason: String },
+    #[error("{reason}")]
+    SpindleNotReady { reason: String },
+    #[error("{code}: {reason}")]
+    ModalState { code: String, reason: String },
+    #[error("{code}: {reason}")]
+    Offsets { code: String, reason: String },
 
     // --- E03xx: NURBS ---------------------------------------------------
     #[error("invalid NURBS: {0}")]
@@ -203,6 +219,12 @@ pub enum ErrorKind {
         "P (G5.2 weight) without {first} {second} is allowed only on the first block of the curve"
     )]
     NurbsWeightWithoutPoint { first: char, second: char },
+
+    // --- E04xx: the machine's files (tool table, state file) --------------
+    #[error("tool table: {reason}")]
+    ToolTable { reason: String },
+    #[error("state file: {reason}")]
+    StateFile { reason: String },
 }
 
 impl ErrorKind {
@@ -248,6 +270,16 @@ impl ErrorKind {
             G92NoAxes => "E0222",
             UnsupportedAxis { .. } => "E0223",
             InverseTimeNoF => "E0224",
+            G10 { .. } => "E0225",
+            Cycle { .. } => "E0226",
+            CutterComp { .. } => "E0227",
+            Probe { .. } => "E0228",
+            Io { .. } => "E0229",
+            SpindleNotReady { .. } => "E0230",
+            ModalState { .. } => "E0231",
+            Offsets { .. } => "E0232",
+            ToolTable { .. } => "E0401",
+            StateFile { .. } => "E0402",
             Nurbs(_) => "E0301",
             NurbsUnterminated { .. } => "E0302",
             NurbsPointAfterKnots { .. } => "E0303",
@@ -269,13 +301,16 @@ impl ErrorKind {
 }
 
 /// Every error code, in order (docs and fixtures are checked against this list).
+/// E0104 (unclosed comment) is retired: a `(` comment runs to the end of the
+/// line, as grbl reads it.
 pub const ERROR_CODES: &[&str] = &[
-    "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
+    "E0101", "E0102", "E0103", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
     "E0111", "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206",
     "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
-    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301", "E0302",
-    "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312",
-    "E0313", "E0314", "E0315", "E0316",
+    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0225", "E0226",
+    "E0227", "E0228", "E0229", "E0230", "E0231", "E0232", "E0301", "E0302", "E0303", "E0304",
+    "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314",
+    "E0315", "E0316", "E0401", "E0402",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -300,6 +335,16 @@ pub enum WarningKind {
     AfterProgramEnd { end: &'static str },
     #[error("G64 Q{value} (naive CAM tolerance) is ignored")]
     G64QIgnored { value: f64 },
+    #[error(
+        "tool {tool} is not in the tool table: its offsets and diameter are taken as 0 (no tool table was given)"
+    )]
+    ToolNotInTable { tool: u32 },
+    #[error(
+        "G96 (constant surface speed): kerf sets {rpm:.0} rpm for X {radius_mm:.3} mm where the spindle speed is set, and does not follow X while it moves"
+    )]
+    ConstantSurfaceSpeed { rpm: f64, radius_mm: f64 },
+    #[error("M73 at the top level: there is no subroutine return to restore at; the state is saved anyway")]
+    M73TopLevel,
 }
 
 impl WarningKind {
@@ -309,9 +354,14 @@ impl WarningKind {
             WarningKind::G52LowOrderIgnored { .. } => "W0002",
             WarningKind::AfterProgramEnd { .. } => "W0003",
             WarningKind::G64QIgnored { .. } => "W0004",
+            WarningKind::ToolNotInTable { .. } => "W0005",
+            WarningKind::ConstantSurfaceSpeed { .. } => "W0006",
+            WarningKind::M73TopLevel => "W0007",
         }
     }
 }
 
 /// Every warning code, in order.
-pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004"];
+pub const WARNING_CODES: &[&str] = &[
+    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007",
+];

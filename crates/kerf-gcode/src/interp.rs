@@ -9,24 +9,36 @@
 //! The shape is LinuxCNC's (`src/emc/rs274ngc/interp_execute.cc` and
 //! `interp_convert.cc`): G and M codes are named constants ([`codes`]), and a
 //! block runs as the RS274NGC standard's order of execution, one function per
-//! step ([`Exec::run`]): feed mode, F, S, T, M6, spindle, coolant, dwell,
-//! plane, units, cutter compensation, tool length, work offset, path control,
-//! distance mode, G92, motion, stop.
+//! step ([`Exec::run`]): spindle speed mode, feed mode, F, S, T, I/O (M62-M68),
+//! M6, spindle, modal state (M70-M73), coolant, dwell, plane, units, cutter
+//! compensation, tool length, work offset, path control, distance mode, retract
+//! mode, the non-modal codes (G10, G28, G30, G52, G92), motion, stop.
 //!
 //! What outlives a program (work offsets, G92, G28/G30, tools, probe) is the
-//! [`MachineState`]; the rest of the modal state is [`ModalState`].
+//! [`MachineState`]; the rest of the modal state is [`ModalState`]. Canned
+//! cycles are in [`cycles`], cutter radius compensation in [`comp`] (it holds
+//! back the last move until the next one shows how the corner joins, as
+//! LinuxCNC's does), the non-modal offset codes in [`offsets`].
 
 pub mod codes;
+mod comp;
+mod cycles;
 pub mod machine;
 mod nurbs;
+mod offsets;
+pub mod state_file;
 
 use std::borrow::Cow;
 
 use crate::block::Block;
-use crate::canonical::{ArcMove, Linear, Move, MoveKind, PathControl, Plane, Position, Spindle};
+use crate::canonical::{
+    ArcMove, Input, IoCommand, Linear, Move, MoveKind, PathControl, Plane, Position, ProbeMode,
+    Spindle, WaitMode,
+};
 use crate::error::{Error, ErrorKind, Warning, WarningKind};
 
 use codes::*;
+use comp::CompQueue;
 use machine::MachineState;
 use nurbs::NurbsBuild;
 pub use nurbs::linuxcnc_g52_knots;
@@ -41,6 +53,10 @@ pub struct Config {
     /// The machine state when the program starts: work offsets, G92, stored
     /// positions, tool table, tool in the spindle (from the state file).
     pub machine: MachineState,
+    /// Tools missing from the tool table are taken as zero length and
+    /// diameter, with warning W0005, instead of error E0219. For `kerf check`
+    /// without a machine: it cannot know the tools; a run must.
+    pub lenient_tools: bool,
     /// The block delete switch: when true, blocks starting with `/` are skipped.
     pub skip_deleted_blocks: bool,
     /// Largest difference between the start and end radius of a centre-format
@@ -54,6 +70,13 @@ pub struct Config {
     pub nurbs_start_tolerance_mm: f64,
     /// Most control points one NURBS may have (keeps memory bounded).
     pub max_nurbs_points: usize,
+    /// Most moves one block may expand to (canned cycles with L repeats and
+    /// small pecks; keeps memory bounded).
+    pub max_block_moves: usize,
+    /// G73 and G83 retract after each peck (LinuxCNC's G73_PECK_CLEARANCE
+    /// and G83_PECK_CLEARANCE, documented default 0.010 inch = 0.254 mm), in
+    /// mm; a block's D overrides it (LinuxCNC 2.10).
+    pub peck_clearance_mm: f64,
 }
 
 impl Default for Config {
@@ -61,11 +84,14 @@ impl Default for Config {
         Self {
             initial_position: Position::default(),
             machine: MachineState::default(),
+            lenient_tools: false,
             skip_deleted_blocks: false,
             arc_radius_tolerance_mm: 0.02 * std::f64::consts::SQRT_2,
             arc_short_radius_tolerance_mm: 0.00005 * MM_PER_INCH,
             nurbs_start_tolerance_mm: 0.001,
             max_nurbs_points: 100_000,
+            max_block_moves: 1_000_000,
+            peck_clearance_mm: 0.010 * MM_PER_INCH,
         }
     }
 }
@@ -83,21 +109,13 @@ pub enum Motion {
     NurbsG62,
     /// G5.2 (LinuxCNC), a curve being defined until G5.3.
     NurbsG52,
+    /// G38.2 ... G38.5.
+    Probe(GCode),
+    /// A canned cycle: G73, G74, G81 ... G89.
+    Cycle(GCode),
 }
 
 impl Motion {
-    fn name(self) -> &'static str {
-        match self {
-            Motion::None => "G80 (none)",
-            Motion::Rapid => "G0",
-            Motion::Linear => "G1",
-            Motion::ArcCw => "G2",
-            Motion::ArcCcw => "G3",
-            Motion::NurbsG62 => "G6.2",
-            Motion::NurbsG52 => "G5.2",
-        }
-    }
-
     /// The G code of the mode.
     pub fn code(self) -> GCode {
         match self {
@@ -108,14 +126,109 @@ impl Motion {
             Motion::ArcCcw => G_3,
             Motion::NurbsG62 => G_6_2,
             Motion::NurbsG52 => G_5_2,
+            Motion::Probe(c) | Motion::Cycle(c) => c,
         }
     }
+
+    fn of(code: GCode) -> Option<Motion> {
+        Some(match code {
+            G_0 => Motion::Rapid,
+            G_1 => Motion::Linear,
+            G_2 => Motion::ArcCw,
+            G_3 => Motion::ArcCcw,
+            G_6_2 => Motion::NurbsG62,
+            G_5_2 => Motion::NurbsG52,
+            G_80 => Motion::None,
+            G_38_2 | G_38_3 | G_38_4 | G_38_5 => Motion::Probe(code),
+            G_73 | G_74 | G_81 | G_82 | G_83 | G_84 | G_85 | G_86 | G_87 | G_88 | G_89 => {
+                Motion::Cycle(code)
+            }
+            _ => return None,
+        })
+    }
+}
+
+/// Feed rate mode (modal group 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FeedMode {
+    /// G94: F in units per minute.
+    #[default]
+    UnitsPerMinute,
+    /// G93: F is 1/minutes, on every feed move.
+    InverseTime,
+    /// G95: F in units per spindle revolution.
+    UnitsPerRevolution,
+}
+
+/// Spindle speed mode (modal group 14).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SpindleMode {
+    /// G97: S is rpm.
+    #[default]
+    Rpm,
+    /// G96: S is the surface speed (m/min in G21, ft/min in G20), at most
+    /// `max_rpm` (G96 D; infinite without).
+    SurfaceSpeed { max_rpm: f64 },
+}
+
+/// Where a canned cycle retracts to (modal group 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RetractMode {
+    /// G98: to the height before the cycle, if above R.
+    OldZ,
+    /// G99: to the R plane (LinuxCNC's interpreter starts in G99).
+    #[default]
+    RPlane,
+}
+
+/// Which side of the path the tool runs on (G41, G42), or G40.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CompSide {
+    #[default]
+    Off,
+    Left,
+    Right,
+}
+
+/// What canned cycles remember between blocks (LinuxCNC's `cycle_*`), as
+/// programmed (program units; in G91, R and Z are increments).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct CycleMemory {
+    r: f64,
+    z: f64,
+    p: f64,
+    q: f64,
+    i: f64,
+    j: f64,
+    k: f64,
+    /// The normal axis' machine coordinate when the cycles began (G98's
+    /// return height); None after any other motion.
+    initial_mm: Option<f64>,
+}
+
+/// Cutter compensation between blocks (LinuxCNC's `cutter_comp_*` and
+/// `program_x` ...).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct CompState {
+    pub(crate) side: CompSide,
+    /// Tool radius (mm), positive.
+    pub(crate) radius_mm: f64,
+    /// The next move enters compensation.
+    pub(crate) first_move: bool,
+    /// The programmed (uncompensated) point, machine coordinates.
+    pub(crate) programmed: Position,
+    /// The move after G40 must be straight.
+    pub(crate) arc_not_allowed: bool,
+    /// After G40: axes the next move leaves out stay at the programmed point.
+    pub(crate) exiting: bool,
 }
 
 /// The modal state after the last accepted block.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModalState {
-    /// Machine position (mm, degrees) of X Y Z A B C.
+    /// Machine position (mm, degrees) of X Y Z A B C: where the tool is after
+    /// the last move (with cutter compensation, the compensated point of the
+    /// last move generated, which the next block may still move).
     pub position: Position,
     pub motion: Motion,
     pub plane: Plane,
@@ -125,19 +238,49 @@ pub struct ModalState {
     pub arc_absolute: bool,
     /// G20 (true) or G21.
     pub inches: bool,
-    /// G93 (true) or G94.
-    pub inverse_time: bool,
-    /// F as programmed (units per minute, or 1/minutes in G93); None after a
-    /// change of units or feed mode, and after every G93 move.
+    pub feed_mode: FeedMode,
+    /// F in the program's units (per minute, per revolution, or 1/minutes in
+    /// G93); None until programmed, after G93's moves and after G94/G95.
+    /// A change of units converts it (the feed itself is kept).
     pub feed: Option<f64>,
-    /// S (rpm).
+    /// S: rpm (G97) or surface speed (G96).
     pub speed_rpm: f64,
+    pub spindle_mode: SpindleMode,
     pub spindle: Spindle,
     pub mist: bool,
     pub flood: bool,
     pub path: PathControl,
+    pub retract: RetractMode,
+    /// The last tool length code: G43, G43.1, G43.2 or G49.
+    pub tool_length: GCode,
+    /// Cutter compensation side (G40 G41 G42).
+    pub comp_side: CompSide,
     /// Set by M2, M30 or a closing `%`.
     pub ended: Option<&'static str>,
+    pub(crate) cycle: CycleMemory,
+    pub(crate) comp: CompState,
+}
+
+impl ModalState {
+    /// The feed in mm per minute (or 1/minute in G93), if programmed.
+    pub fn feed_mm_min(&self) -> Option<f64> {
+        let unit = if self.inches { MM_PER_INCH } else { 1.0 };
+        match self.feed_mode {
+            FeedMode::InverseTime => self.feed,
+            _ => self.feed.map(|f| f * unit),
+        }
+    }
+}
+
+/// A modal state saved by M70 or M73 (LinuxCNC's `sub_context`).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SavedContext {
+    level: usize,
+    state: ModalState,
+    coordinate_system: usize,
+    g92_applied: bool,
+    /// M73: restored when the subroutine returns.
+    auto_restore: bool,
 }
 
 /// The interpreter. See the module documentation.
@@ -147,6 +290,9 @@ pub struct Interpreter {
     state: ModalState,
     machine: MachineState,
     nurbs: Option<NurbsBuild>,
+    comp: CompQueue,
+    contexts: Vec<SavedContext>,
+    call_level: usize,
     warnings: Vec<Warning>,
     /// A `%` or a word block has been seen (a `%` after it closes the program).
     started: bool,
@@ -168,20 +314,36 @@ impl Interpreter {
             absolute: true,
             arc_absolute: false,
             inches: false,
-            inverse_time: false,
+            feed_mode: FeedMode::UnitsPerMinute,
             feed: None,
             speed_rpm: 0.0,
+            spindle_mode: SpindleMode::Rpm,
             spindle: Spindle::Off,
             mist: false,
             flood: false,
             path: PathControl::default(),
+            retract: RetractMode::RPlane,
+            tool_length: if config.machine.tool_offset == Position::default() {
+                G_49
+            } else {
+                G_43
+            },
+            comp_side: CompSide::Off,
             ended: None,
+            cycle: CycleMemory::default(),
+            comp: CompState {
+                first_move: true,
+                ..CompState::default()
+            },
         };
         Self {
             machine: config.machine.clone(),
             config,
             state,
             nurbs: None,
+            comp: CompQueue::default(),
+            contexts: Vec::new(),
+            call_level: 0,
             warnings: Vec::new(),
             started: false,
             warned_after_end: false,
@@ -242,15 +404,78 @@ impl Interpreter {
         self.nurbs.is_some()
     }
 
+    /// Moves held back by cutter compensation (the last compensated move
+    /// waits for the next one, which decides its end point). They come out
+    /// with a later block, with G40, M2/M30 or `%`.
+    pub fn held_moves(&self) -> usize {
+        self.comp.len()
+    }
+
     /// Tells the interpreter the machine is now at `position` (after a jog,
     /// homing or a stop that did not reach the programmed end), keeping every
     /// other modal setting. An open NURBS definition is dropped: its start is
     /// no longer where the tool is.
     pub fn set_position(&mut self, position: Position) {
         self.state.position = position;
+        self.state.comp.programmed = position;
         if self.nurbs.take().is_some() {
             self.state.motion = Motion::None;
         }
+    }
+
+    /// Where the last probe move (G38.x) ended: `trip` is the machine position
+    /// where the probe input changed (None: it did not), `rest` where the
+    /// machine came to rest. Sets `#5061`-`#5070` (in the work coordinates and
+    /// units of now, as LinuxCNC does) and the position. Without this call
+    /// the interpreter assumes the probe tripped at the end point.
+    pub fn probe_result(&mut self, trip: Option<Position>, rest: Position) {
+        let at = trip.unwrap_or(rest);
+        let unit = if self.state.inches { MM_PER_INCH } else { 1.0 };
+        let program = Position(std::array::from_fn(|i| {
+            let v = at.0[i] - self.machine.offset(i);
+            if i < 3 { v / unit } else { v }
+        }));
+        self.machine.probe = machine::ProbeResult {
+            machine: at,
+            program,
+            tripped: trip.is_some(),
+        };
+        self.set_position(rest);
+    }
+
+    /// The value an M66 read (`#5399`; -1 on a timeout).
+    pub fn input_result(&mut self, value: f64) {
+        self.machine.input_value = value;
+    }
+
+    /// A subroutine call begins (for the O-word layer): M73 contexts saved
+    /// from now on are restored when it returns.
+    pub fn enter_subroutine(&mut self) {
+        self.call_level += 1;
+    }
+
+    /// The subroutine returns: an M73 context saved at its level is restored
+    /// (its spindle and coolant moves go to `out`), an M70 context dropped.
+    pub fn leave_subroutine(&mut self, line: u32, out: &mut Vec<Move>) {
+        let level = self.call_level;
+        if let Some(i) = self.contexts.iter().rposition(|c| c.level == level) {
+            let saved = self.contexts.remove(i);
+            if saved.auto_restore {
+                let mut s = self.state;
+                let mut m = Cow::Borrowed(&self.machine);
+                restore_context(&saved, &mut s, &mut m, line, out);
+                let m = match m {
+                    Cow::Owned(m) => Some(m),
+                    Cow::Borrowed(_) => None,
+                };
+                self.state = s;
+                if let Some(m) = m {
+                    self.machine = m;
+                }
+            }
+        }
+        self.contexts.retain(|c| c.level < level);
+        self.call_level = level.saturating_sub(1);
     }
 
     /// Warnings of the blocks accepted since the last call.
@@ -267,6 +492,7 @@ impl Interpreter {
         if block.percent {
             if self.started && self.state.ended.is_none() && self.nurbs.is_none() {
                 self.state.ended = Some("%");
+                self.comp.flush_into(out);
             }
             self.started = true;
             return Ok(());
@@ -296,20 +522,30 @@ impl Interpreter {
         result
     }
 
-    /// Ends the program: an open NURBS definition is an error.
+    /// Ends the program: an open NURBS definition is an error, and so are
+    /// moves still held by cutter compensation (the program must turn it off
+    /// with G40, or end with M2, M30 or `%`).
     pub fn finish(&mut self) -> Result<(), Error> {
-        match self.nurbs.take() {
-            Some(b) => {
-                let missing = b.missing_text();
-                self.state.motion = Motion::None;
-                Err(Error::new(
-                    b.start_line,
-                    b.start_column,
-                    ErrorKind::NurbsUnterminated { missing },
-                ))
-            }
-            None => Ok(()),
+        if let Some(b) = self.nurbs.take() {
+            let missing = b.missing_text();
+            self.state.motion = Motion::None;
+            return Err(Error::new(
+                b.start_line,
+                b.start_column,
+                ErrorKind::NurbsUnterminated { missing },
+            ));
         }
+        if let Some(line) = self.comp.first_line() {
+            self.comp = CompQueue::default();
+            return Err(Error::new(
+                line,
+                1,
+                ErrorKind::CutterComp {
+                    reason: "still on at the end of the program: the move of this line is held until the next one; program G40 (or end with M2/M30)".into(),
+                },
+            ));
+        }
+        Ok(())
     }
 
     /// One block: its words sorted, then the steps of [`Exec::run`] on a copy
@@ -326,6 +562,9 @@ impl Interpreter {
             first_col: block.words.first().map_or(1, |w| w.column),
             s: self.state,
             m: Cow::Borrowed(&self.machine),
+            q: Cow::Borrowed(&self.comp),
+            contexts: Cow::Borrowed(&self.contexts),
+            call_level: self.call_level,
             out,
             warnings: &mut self.warnings,
             nurbs: None,
@@ -333,21 +572,103 @@ impl Interpreter {
             moves: false,
             unit: 1.0,
             speed_changed: false,
+            start_moves: 0,
         };
+        x.start_moves = x.out.len();
         x.run()?;
-        let Exec { s, m, nurbs, .. } = x;
+        let Exec {
+            s,
+            m,
+            q,
+            contexts,
+            nurbs,
+            ..
+        } = x;
         let machine = match m {
             Cow::Owned(m) => Some(m),
+            Cow::Borrowed(_) => None,
+        };
+        let queue = match q {
+            Cow::Owned(q) => Some(q),
+            Cow::Borrowed(_) => None,
+        };
+        let contexts = match contexts {
+            Cow::Owned(c) => Some(c),
             Cow::Borrowed(_) => None,
         };
         self.state = s;
         if let Some(m) = machine {
             self.machine = m;
         }
+        if let Some(q) = queue {
+            self.comp = q;
+        }
+        if let Some(c) = contexts {
+            self.contexts = c;
+        }
         if nurbs.is_some() {
             self.nurbs = nurbs;
         }
         Ok(())
+    }
+}
+
+/// Restores a saved modal context (M72, or M73 on return), emitting the
+/// spindle and coolant moves that change (LinuxCNC's `restore_settings`:
+/// units first, then F, S, plane, distance modes, feed mode, coordinate
+/// system, tool length code, retract mode, spindle mode, G92 applied, path
+/// control, spindle and coolant; never the motion mode).
+fn restore_context(
+    saved: &SavedContext,
+    s: &mut ModalState,
+    m: &mut Cow<'_, MachineState>,
+    line: u32,
+    out: &mut Vec<Move>,
+) {
+    let old = *s;
+    let keep_position = s.position;
+    let keep_motion = s.motion;
+    let keep_comp = s.comp;
+    let keep_cycle = s.cycle;
+    let keep_ended = s.ended;
+    *s = saved.state;
+    s.position = keep_position;
+    s.motion = keep_motion;
+    s.comp = keep_comp;
+    s.comp_side = old.comp_side;
+    s.cycle = keep_cycle;
+    s.ended = keep_ended;
+    if m.coordinate_system != saved.coordinate_system || m.g92_applied != saved.g92_applied {
+        let m = m.to_mut();
+        m.coordinate_system = saved.coordinate_system;
+        m.g92_applied = saved.g92_applied;
+    }
+    if s.tool_length != old.tool_length {
+        match s.tool_length {
+            G_49 => m.to_mut().tool_offset = Position::default(),
+            // G43 restored applies the tool in the spindle, as LinuxCNC's
+            // regenerated "G43" does.
+            G_43 => {
+                let offset = m.spindle_tool().map(|t| t.offset).unwrap_or_default();
+                m.to_mut().tool_offset = offset;
+            }
+            _ => {}
+        }
+    }
+    if s.spindle != old.spindle {
+        out.push(Move {
+            line,
+            kind: MoveKind::Spindle(s.spindle),
+        });
+    }
+    if s.mist != old.mist || s.flood != old.flood {
+        out.push(Move {
+            line,
+            kind: MoveKind::Coolant {
+                mist: s.mist,
+                flood: s.flood,
+            },
+        });
     }
 }
 
@@ -363,18 +684,42 @@ pub(crate) struct Exec<'a> {
     s: ModalState,
     /// The machine state, copied on the first change.
     m: Cow<'a, MachineState>,
+    /// Moves held by cutter compensation, copied on the first change.
+    q: Cow<'a, CompQueue>,
+    /// M70/M73 contexts, copied on the first change.
+    contexts: Cow<'a, Vec<SavedContext>>,
+    call_level: usize,
     out: &'a mut Vec<Move>,
     warnings: &'a mut Vec<Warning>,
     /// A NURBS definition this block starts.
     nurbs: Option<NurbsBuild>,
     /// The motion mode after this block's motion code.
     motion_after: Motion,
-    /// The block moves the machine (axis words, or an arc/NURBS code).
+    /// The block moves the machine (axis words, or a code that moves).
     moves: bool,
     /// mm per program unit, after the units step.
     unit: f64,
     /// S changed the speed.
     speed_changed: bool,
+    /// `out.len()` before the block (bounds a block's expansion).
+    start_moves: usize,
+}
+
+/// Which group-0 or tool-length code reads the block's axis words.
+fn axis_reader(codes: &Codes) -> Option<&'static str> {
+    match codes.g(group::MODAL_0) {
+        Some(G_10) => return Some("G10"),
+        Some(G_28) => return Some("G28"),
+        Some(G_30) => return Some("G30"),
+        Some(G_52) => return Some("G52"),
+        Some(G_92) => return Some("G92"),
+        _ => {}
+    }
+    match codes.g(group::TOOL_LENGTH) {
+        Some(G_43_1) => Some("G43.1"),
+        Some(G_43_2) => Some("G43.2"),
+        _ => None,
+    }
 }
 
 impl Exec<'_> {
@@ -386,24 +731,102 @@ impl Exec<'_> {
     /// `execute_block`, `convert_m` and `convert_g`).
     fn run(&mut self) -> Result<(), Error> {
         self.check_words()?;
+        self.spindle_mode()?;
         self.feed_mode();
         self.feed_rate()?;
         self.spindle_speed()?;
         self.tool_select()?;
-        self.tool_change();
-        self.spindle();
+        self.io()?;
+        self.tool_change()?;
+        self.spindle()?;
+        self.modal_context()?;
         self.coolant();
         self.dwell()?;
-        self.set_plane();
+        self.set_plane()?;
         self.length_units();
-        self.cutter_compensation();
+        self.cutter_compensation()?;
         self.tool_length_offset()?;
-        self.coordinate_system();
+        self.coordinate_system()?;
         self.control_mode()?;
         self.distance_mode();
+        self.retract_mode();
         self.modal_0()?;
         self.motion()?;
         self.stop();
+        Ok(())
+    }
+
+    /// Pushes a move, or queues it behind moves held by cutter compensation
+    /// (so the order is kept).
+    fn emit(&mut self, kind: MoveKind) {
+        let mv = Move {
+            line: self.line,
+            kind,
+        };
+        if self.q.is_empty() {
+            self.out.push(mv);
+        } else {
+            self.q.to_mut().push_other(mv);
+        }
+    }
+
+    /// A block may not expand beyond `Config::max_block_moves`.
+    fn check_expansion(&self, col: u32) -> Result<(), Error> {
+        if self.out.len() - self.start_moves > self.config.max_block_moves {
+            return Err(self.at(
+                col,
+                ErrorKind::Cycle {
+                    code: self.s.motion.code().to_string(),
+                    reason: format!(
+                        "the block expands to more than {} moves (L repeats and peck depth)",
+                        self.config.max_block_moves
+                    ),
+                },
+            ));
+        }
+        Ok(())
+    }
+
+    /// A tool's table entry; missing: error E0219, or zero with W0005 when
+    /// `Config::lenient_tools`.
+    fn tool(&mut self, number: u32, what: &str, col: u32) -> Result<machine::Tool, Error> {
+        if number == 0 {
+            return Ok(machine::Tool::default());
+        }
+        match self.m.tools.get(number) {
+            Some(t) => Ok(t.clone()),
+            None if self.config.lenient_tools => {
+                self.warnings.push(Warning {
+                    line: self.line,
+                    column: col,
+                    kind: WarningKind::ToolNotInTable { tool: number },
+                });
+                Ok(machine::Tool::default())
+            }
+            None => Err(self.at(
+                col,
+                ErrorKind::UnknownTool {
+                    reason: format!("{what}: tool {number} is not in the tool table"),
+                },
+            )),
+        }
+    }
+
+    fn comp_on(&self) -> bool {
+        self.s.comp_side != CompSide::Off
+    }
+
+    /// Refuses `what` while cutter compensation is on (LinuxCNC's rule for
+    /// tool changes, offsets, probing, cycles and I/O).
+    fn refuse_in_comp(&self, what: &str, col: u32) -> Result<(), Error> {
+        if self.comp_on() {
+            return Err(self.at(
+                col,
+                ErrorKind::CutterComp {
+                    reason: format!("{what} is not allowed while it is on; program G40 first"),
+                },
+            ));
+        }
         Ok(())
     }
 
@@ -415,29 +838,47 @@ impl Exec<'_> {
         let nonmodal = codes.g(group::MODAL_0);
         let explicit_motion = codes.g(group::MOTION);
         self.motion_after = match explicit_motion {
-            Some(G_0) => Motion::Rapid,
-            Some(G_1) => Motion::Linear,
-            Some(G_2) => Motion::ArcCw,
-            Some(G_3) => Motion::ArcCcw,
-            Some(G_6_2) => Motion::NurbsG62,
-            Some(G_5_2) => Motion::NurbsG52,
             Some(G_5_3) => {
                 let col = codes.g_column(group::MOTION, first_col);
                 return Err(self.at(col, ErrorKind::NurbsG53WithoutG52));
             }
-            Some(G_80) => Motion::None,
-            _ => self.s.motion,
+            Some(code) => Motion::of(code).unwrap_or(Motion::None),
+            None => self.s.motion,
         };
         let motion_after = self.motion_after;
-        let g92 = nonmodal == Some(G_92);
-        if g92 && explicit_motion.is_some() && codes.has_axis() {
+        let reader = axis_reader(codes);
+        if let (Some(reader), Some(_)) = (reader, explicit_motion)
+            && codes.has_axis()
+        {
             let col = codes.first_axis_column().unwrap_or(first_col);
             return Err(self.at(
                 col,
                 ErrorKind::WordClaimedTwice {
                     letter: 'X',
-                    first: "G92",
+                    first: reader,
                     second: "the motion",
+                },
+            ));
+        }
+        if let (Some(first), Some(second)) = (
+            match nonmodal {
+                Some(G_10 | G_28 | G_30 | G_52 | G_92) => axis_reader(codes),
+                _ => None,
+            },
+            match codes.g(group::TOOL_LENGTH) {
+                Some(G_43_1) => Some("G43.1"),
+                Some(G_43_2) => Some("G43.2"),
+                _ => None,
+            },
+        ) && codes.has_axis()
+        {
+            let col = codes.first_axis_column().unwrap_or(first_col);
+            return Err(self.at(
+                col,
+                ErrorKind::WordClaimedTwice {
+                    letter: 'X',
+                    first,
+                    second,
                 },
             ));
         }
@@ -446,18 +887,20 @@ impl Exec<'_> {
                 return Err(self.at(col, ErrorKind::UnsupportedAxis { letter }));
             }
         }
-        self.moves = !g92
+        let cycle = matches!(motion_after, Motion::Cycle(_));
+        self.moves = reader.is_none()
             && (codes.has_axis()
                 || matches!(
                     explicit_motion,
-                    Some(G_2) | Some(G_3) | Some(G_6_2) | Some(G_5_2)
-                ));
-        if codes.has_axis() && !g92 && motion_after == Motion::None {
+                    Some(G_2 | G_3 | G_6_2 | G_5_2 | G_38_2 | G_38_3 | G_38_4 | G_38_5)
+                )
+                || (cycle && explicit_motion.is_some()));
+        if codes.has_axis() && reader.is_none() && motion_after == Motion::None {
             let col = codes.first_axis_column().unwrap_or(first_col);
             return Err(self.at(
                 col,
                 ErrorKind::AxisWordsWithoutMotion {
-                    mode: Motion::None.name(),
+                    mode: "G80 (none)",
                 },
             ));
         }
@@ -465,15 +908,31 @@ impl Exec<'_> {
         let arc = moves && matches!(motion_after, Motion::ArcCw | Motion::ArcCcw);
         let g62 = moves && motion_after == Motion::NurbsG62;
         let g52 = moves && motion_after == Motion::NurbsG52;
+        let cyc = |codes: &[GCode]| match motion_after {
+            Motion::Cycle(c) => moves && codes.contains(&c),
+            _ => false,
+        };
         let dwell = nonmodal == Some(G_4);
+        let g10 = nonmodal == Some(G_10);
         let g64 = codes.g(group::CONTROL_MODE) == Some(G_64);
+        let io = codes.m(m_group::IO);
+        let m6x = |list: &[MCode]| io.is_some_and(|c| list.contains(&c));
+        let comp_code = codes.g(group::CUTTER_COMP);
+        let comp_on = matches!(comp_code, Some(G_41 | G_42 | G_41_1 | G_42_1));
 
         let mut p_readers: Vec<&'static str> = Vec::new();
         if dwell {
             p_readers.push("G4");
         }
+        if g10 {
+            p_readers.push("G10");
+        }
         if arc {
-            p_readers.push(motion_after.name());
+            p_readers.push(if motion_after == Motion::ArcCw {
+                "G2"
+            } else {
+                "G3"
+            });
         }
         if g64 {
             p_readers.push("G64");
@@ -484,6 +943,12 @@ impl Exec<'_> {
         if g52 {
             p_readers.push("G5.2");
         }
+        if cyc(&[G_82, G_86, G_88, G_89, G_74, G_84]) {
+            p_readers.push("the canned cycle");
+        }
+        if m6x(&[M_62, M_63, M_64, M_65, M_66]) {
+            p_readers.push("M62-M66");
+        }
         if let Some((_, col)) = codes.get('P') {
             match p_readers.len() {
                 0 => {
@@ -491,7 +956,7 @@ impl Exec<'_> {
                         col,
                         ErrorKind::UnusedWord {
                             letter: 'P',
-                            hint: " (P is read by G4, G2/G3, G64, G06.2 and G5.2)",
+                            hint: " (P is read by G4, G10, G2/G3, G64, G82/G84/G86/G88/G89, G06.2, G5.2 and M62-M66)",
                         },
                     ));
                 }
@@ -514,39 +979,93 @@ impl Exec<'_> {
                 None => Ok(()),
             }
         };
-        if !arc {
-            unused('I', " (I is a G2/G3 centre offset)")?;
-            unused('J', " (J is a G2/G3 centre offset)")?;
-            if !g62 {
-                unused('K', " (K is a G2/G3 centre offset or a G06.2 knot)")?;
-                unused('R', " (R is a G2/G3 radius or a G06.2 weight)")?;
-            }
+        let g87 = cyc(&[G_87]);
+        if !(arc || g10 || g87) {
+            unused('I', " (I is read by G2/G3, G10 and G87)")?;
+            unused('J', " (J is read by G2/G3, G10 and G87)")?;
         }
-        if !(g62 || g64) {
-            unused('Q', " (Q is read by G6.2 and G64)")?;
+        if !(arc || g62 || g87) {
+            unused('K', " (K is read by G2/G3, G6.2 and G87)")?;
         }
-        if !g52 {
-            unused('L', " (L is the G5.2 order)")?;
+        if !(arc || g62 || g10 || cycle && moves) {
+            unused('R', " (R is read by G2/G3, G6.2, G10 and the canned cycles)")?;
         }
-        if codes.g(group::TOOL_LENGTH) != Some(G_43) {
-            unused('H', " (H is read by G43)")?;
+        if !(g62 || g64 || g10 || cyc(&[G_73, G_83]) || m6x(&[M_66, M_67, M_68]))
+            && codes.m(m_group::TOOL_CHANGE) != Some(M_61)
+        {
+            unused(
+                'Q',
+                " (Q is read by G6.2, G10, G64, G73, G83, M61 and M66-M68)",
+            )?;
         }
-        unused(
-            'D',
-            " (D is a cutter compensation number; cutter compensation is not supported)",
-        )?;
-        unused('E', "")?;
+        if !(g52 || g10 || cycle && moves || m6x(&[M_66]) || matches!(comp_code, Some(G_41_1 | G_42_1)))
+        {
+            unused(
+                'L',
+                " (L is read by G10, the canned cycles, G5.2, G41.1/G42.1 and M66)",
+            )?;
+        }
+        if !matches!(codes.g(group::TOOL_LENGTH), Some(G_43 | G_43_2)) {
+            unused('H', " (H is read by G43 and G43.2)")?;
+        }
+        if !(comp_on
+            || cyc(&[G_73, G_83])
+            || codes.g(group::SPINDLE_MODE) == Some(G_96))
+        {
+            unused('D', " (D is read by G41/G42, G41.1/G42.1, G73, G83 and G96)")?;
+        }
+        if !m6x(&[M_66, M_67, M_68]) {
+            unused('E', " (E is read by M66, M67 and M68)")?;
+        }
         Ok(())
     }
 
-    /// Step: feed rate mode (G93, G94). A change clears F.
+    /// Step: spindle speed mode (G96 S D, G97).
+    fn spindle_mode(&mut self) -> Result<(), Error> {
+        match self.codes.g(group::SPINDLE_MODE) {
+            Some(G_96) => {
+                let col = self.codes.g_column(group::SPINDLE_MODE, self.first_col);
+                if !self.codes.has('S') {
+                    return Err(self.at(
+                        col,
+                        ErrorKind::SpindleNotReady {
+                            reason: "G96 (constant surface speed) needs S, the surface speed"
+                                .into(),
+                        },
+                    ));
+                }
+                let max_rpm = self
+                    .codes
+                    .get('D')
+                    .map_or(f64::INFINITY, |(d, _)| d.abs());
+                self.s.spindle_mode = SpindleMode::SurfaceSpeed { max_rpm };
+            }
+            Some(_) => self.s.spindle_mode = SpindleMode::Rpm,
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// Step: feed rate mode (G93, G94, G95). G94 and G95 clear F (LinuxCNC);
+    /// a change to or from G93 too.
     fn feed_mode(&mut self) {
         if let Some(code) = self.codes.g(group::FEED_MODE) {
-            let inverse = code == G_93;
-            if inverse != self.s.inverse_time {
-                self.s.inverse_time = inverse;
-                self.s.feed = None;
-            }
+            self.s.feed_mode = match code {
+                G_93 => {
+                    if self.s.feed_mode != FeedMode::InverseTime {
+                        self.s.feed = None;
+                    }
+                    FeedMode::InverseTime
+                }
+                G_94 => {
+                    self.s.feed = None;
+                    FeedMode::UnitsPerMinute
+                }
+                _ => {
+                    self.s.feed = None;
+                    FeedMode::UnitsPerRevolution
+                }
+            };
         }
     }
 
@@ -569,23 +1088,24 @@ impl Exec<'_> {
 
     /// Step: set spindle speed (S).
     fn spindle_speed(&mut self) -> Result<(), Error> {
-        if let Some((rpm, col)) = self.codes.get('S') {
-            if rpm < 0.0 {
+        if let Some((speed, col)) = self.codes.get('S') {
+            if speed < 0.0 {
                 return Err(self.at(
                     col,
                     ErrorKind::NegativeValue {
                         letter: 'S',
-                        value: rpm,
+                        value: speed,
                     },
                 ));
             }
-            self.speed_changed = rpm != self.s.speed_rpm;
-            self.s.speed_rpm = rpm;
+            self.speed_changed =
+                speed != self.s.speed_rpm || self.codes.g(group::SPINDLE_MODE).is_some();
+            self.s.speed_rpm = speed;
         }
         Ok(())
     }
 
-    /// Step: select tool (T).
+    /// Step: select tool (T). The tool must be in the table (LinuxCNC).
     fn tool_select(&mut self) -> Result<(), Error> {
         if let Some((t, col)) = self.codes.get('T') {
             let tool = whole(t).ok_or_else(|| {
@@ -598,50 +1118,291 @@ impl Exec<'_> {
                     },
                 )
             })?;
-            self.m.to_mut().selected_tool = tool;
+            self.tool(tool, "T", col)?;
+            if self.m.selected_tool != tool {
+                self.m.to_mut().selected_tool = tool;
+            }
         }
         Ok(())
     }
 
-    /// Step: change tool (M6): the selected tool goes in the spindle.
-    fn tool_change(&mut self) {
-        if self.codes.m(m_group::TOOL_CHANGE) == Some(M_6) {
-            let m = self.m.to_mut();
-            m.tool_in_spindle = m.selected_tool;
-            let tool = m.tool_in_spindle;
-            self.out.push(Move {
-                line: self.line,
-                kind: MoveKind::ToolChange { tool },
-            });
+    /// Step: I/O (M62 ... M68).
+    fn io(&mut self) -> Result<(), Error> {
+        let Some((code, col)) = self.codes.m[m_group::IO] else {
+            return Ok(());
+        };
+        self.refuse_in_comp(&format!("{code} (I/O)"), col)?;
+        let name = code.to_string();
+        let err = |reason: String| {
+            Error::new(
+                self.line,
+                col,
+                ErrorKind::Io {
+                    code: name.clone(),
+                    reason,
+                },
+            )
+        };
+        let index = |letter: char| -> Result<Option<u32>, Error> {
+            match self.codes.get(letter) {
+                None => Ok(None),
+                Some((v, c)) => match whole(v.round()) {
+                    Some(i) if (v - v.round()).abs() < 1e-4 => Ok(Some(i)),
+                    _ => Err(Error::new(
+                        self.line,
+                        c,
+                        ErrorKind::Io {
+                            code: name.clone(),
+                            reason: format!(
+                                "{letter} must be a channel number, a whole number 0 or more (found {v})"
+                            ),
+                        },
+                    )),
+                },
+            }
+        };
+        let command = match code {
+            M_62 | M_63 | M_64 | M_65 => {
+                let index =
+                    index('P')?.ok_or_else(|| err("needs P, the digital output number".into()))?;
+                IoCommand::Digital {
+                    index,
+                    on: matches!(code, M_62 | M_64),
+                    synced: matches!(code, M_62 | M_63),
+                }
+            }
+            M_67 | M_68 => {
+                let index =
+                    index('E')?.ok_or_else(|| err("needs E, the analog output number".into()))?;
+                let (value, _) = self
+                    .codes
+                    .get('Q')
+                    .ok_or_else(|| err("needs Q, the value to set".into()))?;
+                IoCommand::Analog {
+                    index,
+                    value,
+                    synced: code == M_67,
+                }
+            }
+            _ => {
+                // M66
+                let (p, e) = (index('P')?, index('E')?);
+                let input = match (p, e) {
+                    (Some(_), Some(_)) => {
+                        return Err(err(
+                            "P (digital input) and E (analog input) together; give one".into(),
+                        ));
+                    }
+                    (Some(p), None) => Input::Digital(p),
+                    (None, Some(e)) => Input::Analog(e),
+                    (None, None) => {
+                        return Err(err(
+                            "needs P (digital input) or E (analog input)".into(),
+                        ));
+                    }
+                };
+                let mode = match self.codes.get('L') {
+                    None => WaitMode::Immediate,
+                    Some((l, _)) => match l.round() as i64 {
+                        0 => WaitMode::Immediate,
+                        1 => WaitMode::Rise,
+                        2 => WaitMode::Fall,
+                        3 => WaitMode::High,
+                        4 => WaitMode::Low,
+                        _ => {
+                            return Err(err(format!(
+                                "L (wait type) must be 0 (immediate), 1 (rise), 2 (fall), 3 (high) or 4 (low) (found {l})"
+                            )));
+                        }
+                    },
+                };
+                let q = self.codes.get('Q').map(|(q, _)| q);
+                if mode != WaitMode::Immediate && q.is_none_or(|q| q <= 0.0) {
+                    return Err(err(
+                        "a wait that is not immediate (L1-L4) needs a timeout Q above 0 seconds"
+                            .into(),
+                    ));
+                }
+                if matches!(input, Input::Analog(_)) && mode != WaitMode::Immediate {
+                    return Err(err("an analog input (E) can only be read at once (L0)".into()));
+                }
+                IoCommand::Wait {
+                    input,
+                    mode,
+                    timeout_s: q.filter(|q| *q > 0.0).unwrap_or(0.0),
+                }
+            }
+        };
+        self.emit(MoveKind::Io(command));
+        Ok(())
+    }
+
+    /// Step: change tool (M6: a manual change, the spindle stopped first;
+    /// M61 Q: set the tool in the spindle without a change).
+    fn tool_change(&mut self) -> Result<(), Error> {
+        let Some((code, col)) = self.codes.m[m_group::TOOL_CHANGE] else {
+            return Ok(());
+        };
+        if code == M_61 {
+            let (q, qcol) = self.codes.get('Q').ok_or_else(|| {
+                self.at(
+                    col,
+                    ErrorKind::UnknownTool {
+                        reason: "M61 needs Q, the tool now in the spindle".into(),
+                    },
+                )
+            })?;
+            let tool = whole(q).ok_or_else(|| {
+                self.at(
+                    qcol,
+                    ErrorKind::BadInteger {
+                        letter: 'Q',
+                        expected: "a tool number (a whole number, 0 or more)",
+                        value: q,
+                    },
+                )
+            })?;
+            self.tool(tool, "M61", qcol)?;
+            self.m.to_mut().tool_in_spindle = tool;
+            return Ok(());
+        }
+        self.refuse_in_comp("a tool change (M6)", col)?;
+        if self.s.spindle != Spindle::Off {
+            self.s.spindle = Spindle::Off;
+            self.emit(MoveKind::Spindle(Spindle::Off));
+        }
+        let m = self.m.to_mut();
+        m.tool_in_spindle = m.selected_tool;
+        let tool = m.tool_in_spindle;
+        self.emit(MoveKind::ToolChange { tool });
+        Ok(())
+    }
+
+    /// The rpm the spindle turns at for S in the current mode (G96: at the
+    /// current X, clamped by D).
+    fn rpm(&mut self, col: u32) -> Result<f64, Error> {
+        match self.s.spindle_mode {
+            SpindleMode::Rpm => Ok(self.s.speed_rpm),
+            SpindleMode::SurfaceSpeed { max_rpm } => {
+                let x_mm = (self.s.position.0[0] - self.m.offset(0)).abs();
+                // S is m/min (G21) or ft/min (G20).
+                let surface_mm_min = if self.s.inches {
+                    self.s.speed_rpm * 12.0 * MM_PER_INCH
+                } else {
+                    self.s.speed_rpm * 1000.0
+                };
+                let rpm = if x_mm > 0.0 {
+                    (surface_mm_min / (std::f64::consts::TAU * x_mm)).min(max_rpm)
+                } else {
+                    max_rpm
+                };
+                if !rpm.is_finite() {
+                    return Err(self.at(
+                        col,
+                        ErrorKind::SpindleNotReady {
+                            reason: "G96 at X0 would turn the spindle infinitely fast: give its maximum rpm with D".into(),
+                        },
+                    ));
+                }
+                self.warnings.push(Warning {
+                    line: self.line,
+                    column: col,
+                    kind: WarningKind::ConstantSurfaceSpeed {
+                        rpm,
+                        radius_mm: x_mm,
+                    },
+                });
+                Ok(rpm)
+            }
         }
     }
 
     /// Step: spindle on or off (M3, M4, M5); a new S while it turns emits the
     /// new speed.
-    fn spindle(&mut self) {
+    fn spindle(&mut self) -> Result<(), Error> {
+        let (code, col) = match self.codes.m[m_group::SPINDLE] {
+            Some((c, col)) if matches!(c, M_3 | M_4 | M_5) => (Some(c), col),
+            _ => (None, self.codes.get('S').map_or(self.first_col, |(_, c)| c)),
+        };
+        let turning = match code {
+            Some(M_3) | Some(M_4) => true,
+            Some(_) => false,
+            None => self.speed_changed && self.s.spindle != Spindle::Off,
+        };
+        let rpm = if turning { self.rpm(col)? } else { 0.0 };
         let s = &mut self.s;
-        let code = self.codes.m(m_group::SPINDLE);
         match code {
-            Some(M_3) => s.spindle = Spindle::Clockwise { rpm: s.speed_rpm },
-            Some(M_4) => s.spindle = Spindle::CounterClockwise { rpm: s.speed_rpm },
+            Some(M_3) => s.spindle = Spindle::Clockwise { rpm },
+            Some(M_4) => s.spindle = Spindle::CounterClockwise { rpm },
             Some(_) => s.spindle = Spindle::Off,
-            None if self.speed_changed => {
+            None if turning => {
                 s.spindle = match s.spindle {
-                    Spindle::Clockwise { .. } => Spindle::Clockwise { rpm: s.speed_rpm },
-                    Spindle::CounterClockwise { .. } => {
-                        Spindle::CounterClockwise { rpm: s.speed_rpm }
-                    }
+                    Spindle::Clockwise { .. } => Spindle::Clockwise { rpm },
+                    Spindle::CounterClockwise { .. } => Spindle::CounterClockwise { rpm },
                     Spindle::Off => Spindle::Off,
                 };
             }
             None => {}
         }
-        if code.is_some() || (self.speed_changed && s.spindle != Spindle::Off) {
-            self.out.push(Move {
-                line: self.line,
-                kind: MoveKind::Spindle(s.spindle),
-            });
+        if code.is_some() || turning {
+            let spindle = self.s.spindle;
+            self.emit(MoveKind::Spindle(spindle));
         }
+        Ok(())
+    }
+
+    /// Step: save and restore the modal state (M70 save, M71 invalidate, M72
+    /// restore, M73 save and restore on return; LinuxCNC's contexts, one per
+    /// call level).
+    fn modal_context(&mut self) -> Result<(), Error> {
+        let Some((code, col)) = self.codes.m[m_group::SPINDLE] else {
+            return Ok(());
+        };
+        let level = self.call_level;
+        match code {
+            M_70 | M_73 => {
+                if code == M_73 && level == 0 {
+                    self.warnings.push(Warning {
+                        line: self.line,
+                        column: col,
+                        kind: WarningKind::M73TopLevel,
+                    });
+                }
+                let saved = SavedContext {
+                    level,
+                    state: self.s,
+                    coordinate_system: self.m.coordinate_system,
+                    g92_applied: self.m.g92_applied,
+                    auto_restore: code == M_73 && level > 0,
+                };
+                let contexts = self.contexts.to_mut();
+                contexts.retain(|c| c.level != level);
+                contexts.push(saved);
+            }
+            M_71 => {
+                if self.contexts.iter().any(|c| c.level == level) {
+                    self.contexts.to_mut().retain(|c| c.level != level);
+                }
+            }
+            M_72 => {
+                let Some(saved) = self.contexts.iter().find(|c| c.level == level).cloned() else {
+                    return Err(self.at(
+                        col,
+                        ErrorKind::ModalState {
+                            code: "M72".into(),
+                            reason: "no state saved at this level to restore (program M70 or M73 first)".into(),
+                        },
+                    ));
+                };
+                let mut moves = Vec::new();
+                restore_context(&saved, &mut self.s, &mut self.m, self.line, &mut moves);
+                for mv in moves {
+                    self.emit(mv.kind);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
     }
 
     /// Step: coolant (M7, M8, M9).
@@ -654,13 +1415,8 @@ impl Exec<'_> {
             }
             s.mist |= self.codes.mist_on.is_some();
             s.flood |= self.codes.flood_on.is_some();
-            self.out.push(Move {
-                line: self.line,
-                kind: MoveKind::Coolant {
-                    mist: s.mist,
-                    flood: s.flood,
-                },
-            });
+            let (mist, flood) = (s.mist, s.flood);
+            self.emit(MoveKind::Coolant { mist, flood });
         }
     }
 
@@ -683,94 +1439,242 @@ impl Exec<'_> {
                 },
             ));
         }
-        self.out.push(Move {
-            line: self.line,
-            kind: MoveKind::Dwell { seconds: p },
-        });
+        self.emit(MoveKind::Dwell { seconds: p });
         Ok(())
     }
 
     /// Step: set active plane (G17, G18, G19).
-    fn set_plane(&mut self) {
+    fn set_plane(&mut self) -> Result<(), Error> {
         if let Some(code) = self.codes.g(group::PLANE) {
-            self.s.plane = match code {
+            let plane = match code {
                 G_17 => Plane::XY,
                 G_18 => Plane::ZX,
                 _ => Plane::YZ,
             };
+            if plane != self.s.plane {
+                let col = self.codes.g_column(group::PLANE, self.first_col);
+                self.refuse_in_comp("changing the plane", col)?;
+            }
+            self.s.plane = plane;
         }
+        Ok(())
     }
 
-    /// Step: length units (G20, G21). A change of units clears F unless the
-    /// block sets it.
+    /// Step: length units (G20, G21). F keeps its physical feed (LinuxCNC
+    /// and grbl): it is converted to the new units.
     fn length_units(&mut self) {
         if let Some(code) = self.codes.g(group::UNITS) {
             let inches = code == G_20;
-            if inches != self.s.inches && !self.codes.has('F') {
-                self.s.feed = None;
+            if inches != self.s.inches
+                && !self.codes.has('F')
+                && self.s.feed_mode != FeedMode::InverseTime
+            {
+                self.s.feed = self.s.feed.map(|f| {
+                    if inches {
+                        f / MM_PER_INCH
+                    } else {
+                        f * MM_PER_INCH
+                    }
+                });
             }
             self.s.inches = inches;
         }
         self.unit = if self.s.inches { MM_PER_INCH } else { 1.0 };
     }
 
-    /// Step: cutter radius compensation (G40 is the only mode; G41/G42 were
-    /// refused when the words were sorted).
-    fn cutter_compensation(&mut self) {}
+    /// Step: cutter radius compensation (G40, G41 [D], G42 [D], G41.1 D [L],
+    /// G42.1 D [L]).
+    fn cutter_compensation(&mut self) -> Result<(), Error> {
+        let Some((code, col)) = self.codes.g[group::CUTTER_COMP] else {
+            return Ok(());
+        };
+        if code == G_40 {
+            self.comp_off();
+            return Ok(());
+        }
+        if !matches!(self.s.plane, Plane::XY | Plane::ZX) {
+            return Err(self.at(
+                col,
+                ErrorKind::CutterComp {
+                    reason: "only in the XY (G17) and ZX (G18) planes".into(),
+                },
+            ));
+        }
+        if self.comp_on() {
+            return Err(self.at(
+                col,
+                ErrorKind::CutterComp {
+                    reason: format!("{code} while it is already on; program G40 first"),
+                },
+            ));
+        }
+        let mut side = if matches!(code, G_41 | G_41_1) {
+            CompSide::Left
+        } else {
+            CompSide::Right
+        };
+        let mut radius = if matches!(code, G_41_1 | G_42_1) {
+            let (d, _) = self.codes.get('D').ok_or_else(|| {
+                self.at(
+                    col,
+                    ErrorKind::CutterComp {
+                        reason: format!("{code} needs D, the tool diameter"),
+                    },
+                )
+            })?;
+            if let Some((_, lcol)) = self.codes.get('L')
+                && self.s.plane != Plane::ZX
+            {
+                return Err(self.at(
+                    lcol,
+                    ErrorKind::CutterComp {
+                        reason: format!("{code} with L (lathe orientation) needs the G18 plane"),
+                    },
+                ));
+            }
+            d * self.unit / 2.0
+        } else {
+            let tool = match self.codes.get('D') {
+                None => self.m.tool_in_spindle,
+                Some((d, dcol)) => whole(d).ok_or_else(|| {
+                    self.at(
+                        dcol,
+                        ErrorKind::BadInteger {
+                            letter: 'D',
+                            expected: "a tool number (a whole number, 0 or more)",
+                            value: d,
+                        },
+                    )
+                })?,
+            };
+            let dcol = self.codes.get('D').map_or(col, |(_, c)| c);
+            let t = self.tool(tool, &code.to_string(), dcol)?;
+            if self.s.plane != Plane::ZX && !matches!(t.orientation, 0 | 9) {
+                return Err(self.at(
+                    dcol,
+                    ErrorKind::CutterComp {
+                        reason: format!("{code} with a lathe tool (orientation {}) needs the G18 plane", t.orientation),
+                    },
+                ));
+            }
+            t.diameter_mm / 2.0
+        };
+        if radius < 0.0 {
+            radius = -radius;
+            side = if side == CompSide::Left {
+                CompSide::Right
+            } else {
+                CompSide::Left
+            };
+        }
+        self.s.comp_side = side;
+        self.s.comp.side = side;
+        self.s.comp.radius_mm = radius;
+        self.s.comp.first_move = true;
+        self.s.comp.programmed = self.s.position;
+        Ok(())
+    }
 
-    /// Step: tool length offset (G43 [H], G49).
+    /// Step: tool length offset (G43 [H], G43.1 axes, G43.2 H or axes, G49).
     fn tool_length_offset(&mut self) -> Result<(), Error> {
-        match self.codes.g(group::TOOL_LENGTH) {
-            Some(G_43) => {
-                let h = match self.codes.get('H') {
-                    Some((h, col)) => whole(h).ok_or_else(|| {
-                        self.at(
-                            col,
-                            ErrorKind::BadInteger {
-                                letter: 'H',
-                                expected: "a tool number (a whole number, 0 or more)",
-                                value: h,
-                            },
-                        )
-                    })?,
-                    None => self.m.tool_in_spindle,
+        let Some((code, col)) = self.codes.g[group::TOOL_LENGTH] else {
+            return Ok(());
+        };
+        self.refuse_in_comp("changing the tool length offset", col)?;
+        let h = match self.codes.get('H') {
+            Some((h, hcol)) => Some((
+                whole(h).ok_or_else(|| {
+                    self.at(
+                        hcol,
+                        ErrorKind::BadInteger {
+                            letter: 'H',
+                            expected: "a tool number (a whole number, 0 or more)",
+                            value: h,
+                        },
+                    )
+                })?,
+                hcol,
+            )),
+            None => None,
+        };
+        let axes_value = |offset: &mut Position, add: bool, codes: &Codes, unit: f64| {
+            for (axis, &letter) in AXES.iter().enumerate() {
+                if let Some((v, _)) = codes.get(letter) {
+                    let v = if axis < 3 { v * unit } else { v };
+                    offset.0[axis] = if add { offset.0[axis] + v } else { v };
+                }
+            }
+        };
+        let offset = match code {
+            G_49 => Position::default(),
+            G_43 => {
+                let (tool, tcol) = match h {
+                    // H0 is the tool in the spindle (LinuxCNC's index 0).
+                    Some((0, hcol)) => (self.m.tool_in_spindle, hcol),
+                    Some((n, hcol)) => (n, hcol),
+                    None => (self.m.tool_in_spindle, col),
                 };
-                let col = self.codes.get('H').map_or_else(
-                    || self.codes.g_column(group::TOOL_LENGTH, self.first_col),
-                    |(_, c)| c,
-                );
-                let length = if h == 0 {
-                    0.0
-                } else {
-                    self.m.tools.length_mm(h).ok_or_else(|| {
-                        self.at(
+                self.tool(tool, "G43", tcol)?.offset
+            }
+            G_43_1 => {
+                let mut offset = self.m.tool_offset;
+                axes_value(&mut offset, false, self.codes, self.unit);
+                offset
+            }
+            _ => {
+                let mut offset = self.m.tool_offset;
+                match h {
+                    Some((_, hcol)) if self.codes.has_axis() => {
+                        return Err(self.at(
+                            hcol,
+                            ErrorKind::UnknownTool {
+                                reason: "G43.2 takes H or axis words, not both".into(),
+                            },
+                        ));
+                    }
+                    Some((n, hcol)) => {
+                        let t = self.tool(n, "G43.2", hcol)?;
+                        for i in 0..6 {
+                            offset.0[i] += t.offset.0[i];
+                        }
+                    }
+                    None if self.codes.has_axis() => {
+                        axes_value(&mut offset, true, self.codes, self.unit)
+                    }
+                    None => {
+                        return Err(self.at(
                             col,
                             ErrorKind::UnknownTool {
-                                reason: format!("G43: tool {h} has no length in the tool table"),
+                                reason: "G43.2 needs H (a tool to add) or axis words".into(),
                             },
-                        )
-                    })?
-                };
-                let m = self.m.to_mut();
-                m.tool_offset = Position::default();
-                m.tool_offset.0[2] = length;
+                        ));
+                    }
+                }
+                offset
             }
-            Some(_) if self.m.tool_offset != Position::default() => {
-                self.m.to_mut().tool_offset = Position::default();
-            }
-            _ => {}
+        };
+        self.s.tool_length = code;
+        if self.m.tool_offset != offset {
+            self.m.to_mut().tool_offset = offset;
         }
         Ok(())
     }
 
-    /// Step: coordinate system selection (G54 ... G59).
-    fn coordinate_system(&mut self) {
-        if let Some(code) = self.codes.g(group::COORD_SYSTEM) {
-            let system = usize::from((code.x10() - G_54.x10()) / 10);
+    /// Step: coordinate system selection (G54 ... G59.3).
+    fn coordinate_system(&mut self) -> Result<(), Error> {
+        if let Some((code, col)) = self.codes.g[group::COORD_SYSTEM] {
+            let system = match code {
+                G_59_1 => 6,
+                G_59_2 => 7,
+                G_59_3 => 8,
+                _ => usize::from((code.x10() - G_54.x10()) / 10),
+            };
             if system != self.m.coordinate_system {
+                self.refuse_in_comp("changing the coordinate system", col)?;
                 self.m.to_mut().coordinate_system = system;
             }
         }
+        Ok(())
     }
 
     /// Step: path control mode (G61, G61.1, G64 [P] [Q]).
@@ -815,50 +1719,48 @@ impl Exec<'_> {
         }
     }
 
-    /// Step: the non-modal codes that change offsets (G92, G92.1).
+    /// Step: canned cycle return mode (G98, G99).
+    fn retract_mode(&mut self) {
+        if let Some(code) = self.codes.g(group::RETRACT_MODE) {
+            self.s.retract = if code == G_98 {
+                RetractMode::OldZ
+            } else {
+                RetractMode::RPlane
+            };
+        }
+    }
+
+    /// Step: the non-modal codes that change offsets or go home (G10, G28,
+    /// G28.1, G30, G30.1, G52, G92, G92.1, G92.2, G92.3): [`offsets`].
     fn modal_0(&mut self) -> Result<(), Error> {
-        match self.codes.g(group::MODAL_0) {
-            Some(G_92) => self.set_axis_offsets(),
-            Some(G_92_1) => {
-                let m = self.m.to_mut();
-                m.g92_offset = Position::default();
-                m.g92_applied = false;
-                Ok(())
-            }
+        let Some((code, col)) = self.codes.g[group::MODAL_0] else {
+            return Ok(());
+        };
+        match code {
+            G_10 => self.g10(col),
+            G_28 | G_30 => self.go_home(code, col),
+            G_28_1 | G_30_1 => self.save_home(code, col),
+            G_52 | G_92 | G_92_1 | G_92_2 | G_92_3 => self.axis_offsets(code, col),
             _ => Ok(()),
         }
     }
 
-    /// G92: offsets so that the current point has the axis words' coordinates.
-    fn set_axis_offsets(&mut self) -> Result<(), Error> {
-        if !self.codes.has_axis() {
-            let col = self.codes.g_column(group::MODAL_0, self.first_col);
-            return Err(self.at(col, ErrorKind::G92NoAxes));
-        }
-        let (unit, position, codes) = (self.unit, self.s.position, self.codes);
-        let m = self.m.to_mut();
-        let mut g92 = m.g92_in_effect();
-        let work = m.coordinate_systems[m.coordinate_system];
-        for (axis, &letter) in AXES.iter().enumerate() {
-            if let Some((v, _)) = codes.get(letter) {
-                let v = if axis < 3 { v * unit } else { v };
-                g92.0[axis] = position.0[axis] - work.0[axis] - m.tool_offset.0[axis] - v;
-            }
-        }
-        m.g92_offset = g92;
-        m.g92_applied = true;
-        Ok(())
-    }
-
-    /// Step: motion (G0 G1 G2 G3, the NURBS codes), as modified by G53.
+    /// Step: motion (G0 G1 G2 G3, G38.x, the canned cycles, the NURBS codes),
+    /// as modified by G53.
     fn motion(&mut self) -> Result<(), Error> {
-        if self.codes.g(group::MOTION).is_some() {
+        let explicit = self.codes.g(group::MOTION).is_some();
+        let previous = self.s.motion;
+        if explicit {
             self.s.motion = self.motion_after;
         }
         let g53 = self.codes.g(group::MODAL_0) == Some(G_53);
-        if g53 && !(self.moves && matches!(self.s.motion, Motion::Rapid | Motion::Linear)) {
+        if g53 && !matches!(self.s.motion, Motion::Rapid | Motion::Linear) {
             let col = self.codes.g_column(group::MODAL_0, self.first_col);
             return Err(self.at(col, ErrorKind::G53WithoutLinear));
+        }
+        // Any other motion (G80 included) ends a series of cycles.
+        if (explicit || self.moves) && !matches!(self.s.motion, Motion::Cycle(_)) {
+            self.s.cycle.initial_mm = None;
         }
         if !self.moves {
             return Ok(());
@@ -867,80 +1769,41 @@ impl Exec<'_> {
         match self.s.motion {
             Motion::Rapid | Motion::Linear => self.straight(g53, motion_col),
             Motion::ArcCw | Motion::ArcCcw => self.arc_move(motion_col),
-            Motion::NurbsG62 | Motion::NurbsG52 => self.nurbs_start(motion_col),
+            Motion::NurbsG62 | Motion::NurbsG52 => {
+                if self.comp_on() {
+                    return Err(self.at(
+                        motion_col,
+                        ErrorKind::CutterComp {
+                            reason: "NURBS curves are not compensated; program G40 first".into(),
+                        },
+                    ));
+                }
+                self.nurbs_start(motion_col)
+            }
+            Motion::Probe(code) => self.probe(code, motion_col),
+            Motion::Cycle(code) => self.cycle(code, previous, motion_col),
             Motion::None => Ok(()),
         }
     }
 
-    /// G0 / G1 to the axis words' point (machine coordinates with G53).
-    fn straight(&mut self, g53: bool, motion_col: u32) -> Result<(), Error> {
-        let from = self.s.position;
-        let to = self.target(g53);
-        let geometry = Linear { from, to };
-        let kind = if self.s.motion == Motion::Rapid {
-            MoveKind::Rapid(geometry)
+    /// The point the block's coordinates are relative to: the programmed
+    /// point while cutter compensation is on (and for the move after G40),
+    /// else where the tool is.
+    fn base(&self) -> Position {
+        let c = &self.s.comp;
+        if (self.comp_on() && !c.first_move) || c.exiting {
+            c.programmed
         } else {
-            let length = line_length(&from, &to);
-            let feed_mm_s = self.feed(length, "G1", motion_col)?;
-            MoveKind::Line {
-                geometry,
-                feed_mm_s,
-                path: self.s.path,
-            }
-        };
-        self.out.push(Move {
-            line: self.line,
-            kind,
-        });
-        self.s.position = to;
-        Ok(())
+            self.s.position
+        }
     }
 
-    /// G2 / G3.
-    fn arc_move(&mut self, motion_col: u32) -> Result<(), Error> {
-        let to = self.target(false);
-        let (geometry, length) = self.arc(to, motion_col)?;
-        let name = if self.s.motion == Motion::ArcCw {
-            "G2"
-        } else {
-            "G3"
-        };
-        let feed_mm_s = self.feed(length, name, motion_col)?;
-        self.out.push(Move {
-            line: self.line,
-            kind: MoveKind::Arc {
-                geometry,
-                feed_mm_s,
-                path: self.s.path,
-            },
-        });
-        self.s.position = to;
-        Ok(())
-    }
-
-    /// Step: stop (M0, M1, M2, M30).
-    fn stop(&mut self) {
-        let Some(code) = self.codes.m(m_group::STOP) else {
-            return;
-        };
-        let kind = match code {
-            M_0 => MoveKind::Pause { optional: false },
-            M_1 => MoveKind::Pause { optional: true },
-            _ => {
-                self.s.ended = Some(if code == M_2 { "M2" } else { "M30" });
-                MoveKind::End
-            }
-        };
-        self.out.push(Move {
-            line: self.line,
-            kind,
-        });
-    }
-
-    /// The machine position the axis words of this block ask for.
+    /// The machine position the axis words of this block ask for, from the
+    /// programmed point (G53: machine coordinates).
     fn target(&self, machine: bool) -> Position {
         let s = &self.s;
-        let mut to = s.position;
+        let base = self.base();
+        let mut to = base;
         for (axis, &letter) in AXES.iter().enumerate() {
             if let Some((v, _)) = self.codes.get(letter) {
                 let v = if axis < 3 { v * self.unit } else { v };
@@ -949,57 +1812,235 @@ impl Exec<'_> {
                 } else if s.absolute {
                     v + self.m.offset(axis)
                 } else {
-                    s.position.0[axis] + v
+                    base.0[axis] + v
                 };
             }
         }
         to
     }
 
-    /// Feed (mm/s) of a feed move of `length` (mm, or degrees for a
-    /// rotary-only move). In G93 the block's F gives the move's time.
-    fn feed(&mut self, length: f64, motion: &'static str, col: u32) -> Result<f64, Error> {
-        if self.s.inverse_time {
-            let (f, fcol) = self
-                .codes
-                .get('F')
-                .ok_or_else(|| self.at(col, ErrorKind::InverseTimeNoF))?;
-            if f == 0.0 {
-                return Err(self.at(fcol, ErrorKind::ZeroFeedRate { motion }));
-            }
-            self.s.feed = None;
-            return Ok(length * f / 60.0);
+    /// G0 / G1 to the axis words' point (machine coordinates with G53).
+    fn straight(&mut self, g53: bool, motion_col: u32) -> Result<(), Error> {
+        let to = self.target(g53);
+        let rapid = self.s.motion == Motion::Rapid;
+        if self.comp_on() {
+            return self.straight_comp(rapid, to, motion_col);
         }
-        match self.s.feed {
-            None => Err(self.at(col, ErrorKind::NoFeedRate { motion })),
-            Some(0.0) => {
-                let col = self.codes.get('F').map_or(col, |(_, c)| c);
-                Err(self.at(col, ErrorKind::ZeroFeedRate { motion }))
+        let from = self.s.position;
+        let kind = self.straight_kind(rapid, from, to, motion_col)?;
+        self.emit(kind);
+        self.s.position = to;
+        self.s.comp.programmed = to;
+        self.s.comp.exiting = false;
+        self.s.comp.arc_not_allowed = false;
+        Ok(())
+    }
+
+    /// The canonical move of a straight line (feed checked).
+    fn straight_kind(
+        &mut self,
+        rapid: bool,
+        from: Position,
+        to: Position,
+        motion_col: u32,
+    ) -> Result<MoveKind, Error> {
+        let geometry = Linear { from, to };
+        if rapid {
+            return Ok(MoveKind::Rapid(geometry));
+        }
+        let length = line_length(&from, &to);
+        let feed_mm_s = self.feed(length, "G1", motion_col)?;
+        Ok(MoveKind::Line {
+            geometry,
+            feed_mm_s,
+            path: self.s.path,
+        })
+    }
+
+    fn arc_clockwise(&self) -> bool {
+        self.s.motion == Motion::ArcCw
+    }
+
+    /// G2 / G3.
+    fn arc_move(&mut self, motion_col: u32) -> Result<(), Error> {
+        if self.s.comp.arc_not_allowed {
+            return Err(self.at(
+                motion_col,
+                ErrorKind::CutterComp {
+                    reason: "the move after G40 must be straight, not an arc".into(),
+                },
+            ));
+        }
+        let to = self.target(false);
+        if self.comp_on() {
+            return self.arc_comp(to, motion_col);
+        }
+        let (geometry, length) = self.arc(self.s.position, to, motion_col)?;
+        let name = if self.s.motion == Motion::ArcCw {
+            "G2"
+        } else {
+            "G3"
+        };
+        let feed_mm_s = self.feed(length, name, motion_col)?;
+        let path = self.s.path;
+        self.emit(MoveKind::Arc {
+            geometry,
+            feed_mm_s,
+            path,
+        });
+        self.s.position = to;
+        self.s.comp.programmed = to;
+        Ok(())
+    }
+
+    /// G38.2 ... G38.5: a straight probe move to the axis words' point.
+    fn probe(&mut self, code: GCode, col: u32) -> Result<(), Error> {
+        let name = code.to_string();
+        let err = |reason: &str| {
+            Error::new(
+                self.line,
+                col,
+                ErrorKind::Probe {
+                    code: name.clone(),
+                    reason: reason.into(),
+                },
+            )
+        };
+        if self.comp_on() {
+            return Err(err("not allowed with cutter compensation on; program G40 first"));
+        }
+        if self.s.feed_mode == FeedMode::UnitsPerRevolution {
+            return Err(err("not allowed in feed per revolution (G95)"));
+        }
+        let error_if_no_contact = matches!(code, G_38_2 | G_38_4);
+        let from = self.s.position;
+        let to = self.target(false);
+        if error_if_no_contact && from == to {
+            return Err(err("the end point is the current point: the probe would not move"));
+        }
+        let length = line_length(&from, &to);
+        let feed_mm_s = if from == to {
+            // G38.3 / G38.5 to where the tool already is: nothing moves.
+            self.feed(1.0, "G38", col)?
+        } else {
+            self.feed(length, "G38", col)?
+        };
+        self.emit(MoveKind::Probe {
+            geometry: Linear { from, to },
+            feed_mm_s,
+            mode: ProbeMode {
+                toward: matches!(code, G_38_2 | G_38_3),
+                error_if_no_contact,
+            },
+        });
+        // Until told otherwise (Interpreter::probe_result), the probe is taken
+        // to trip at the end point.
+        let unit = self.unit;
+        let program = Position(std::array::from_fn(|i| {
+            let v = to.0[i] - self.m.offset(i);
+            if i < 3 { v / unit } else { v }
+        }));
+        self.m.to_mut().probe = machine::ProbeResult {
+            machine: to,
+            program,
+            tripped: true,
+        };
+        self.s.position = to;
+        self.s.comp.programmed = to;
+        Ok(())
+    }
+
+    /// Step: stop (M0, M1, M60 pause; M2, M30 end and reset as LinuxCNC
+    /// does: coordinate system G54, spindle and coolant off, cutter
+    /// compensation off). Moves held by cutter compensation come out first.
+    fn stop(&mut self) {
+        let Some(code) = self.codes.m(m_group::STOP) else {
+            return;
+        };
+        if self.comp_on() && !self.q.is_empty() {
+            let at = self.s.position;
+            self.flush_comp_at(at);
+        }
+        let kind = match code {
+            M_0 | M_60 => MoveKind::Pause { optional: false },
+            M_1 => MoveKind::Pause { optional: true },
+            _ => {
+                self.s.ended = Some(if code == M_2 { "M2" } else { "M30" });
+                if self.s.spindle != Spindle::Off {
+                    self.s.spindle = Spindle::Off;
+                    self.emit(MoveKind::Spindle(Spindle::Off));
+                }
+                if self.s.mist || self.s.flood {
+                    self.s.mist = false;
+                    self.s.flood = false;
+                    self.emit(MoveKind::Coolant {
+                        mist: false,
+                        flood: false,
+                    });
+                }
+                if self.m.coordinate_system != 0 {
+                    self.m.to_mut().coordinate_system = 0;
+                }
+                self.s.comp_side = CompSide::Off;
+                self.s.comp.side = CompSide::Off;
+                self.s.comp.first_move = true;
+                MoveKind::End
             }
-            Some(f) => Ok(f * self.unit / 60.0),
+        };
+        self.emit(kind);
+    }
+
+    /// Feed (mm/s) of a feed move of `length` (mm, or degrees for a
+    /// rotary-only move). In G93 the block's F gives the move's time; in G95
+    /// F is per revolution of the spindle.
+    fn feed(&mut self, length: f64, motion: &'static str, col: u32) -> Result<f64, Error> {
+        match self.s.feed_mode {
+            FeedMode::InverseTime => {
+                let (f, fcol) = self
+                    .codes
+                    .get('F')
+                    .ok_or_else(|| self.at(col, ErrorKind::InverseTimeNoF))?;
+                if f == 0.0 {
+                    return Err(self.at(fcol, ErrorKind::ZeroFeedRate { motion }));
+                }
+                self.s.feed = None;
+                Ok(length * f / 60.0)
+            }
+            mode => match self.s.feed {
+                None => Err(self.at(col, ErrorKind::NoFeedRate { motion })),
+                Some(0.0) => {
+                    let col = self.codes.get('F').map_or(col, |(_, c)| c);
+                    Err(self.at(col, ErrorKind::ZeroFeedRate { motion }))
+                }
+                Some(f) if mode == FeedMode::UnitsPerRevolution => {
+                    let rpm = spindle_rpm(self.s.spindle);
+                    if rpm == 0.0 {
+                        return Err(self.at(
+                            col,
+                            ErrorKind::SpindleNotReady {
+                                reason: format!(
+                                    "{motion} in feed per revolution (G95) needs the spindle turning"
+                                ),
+                            },
+                        ));
+                    }
+                    Ok(f * self.unit * rpm / 60.0)
+                }
+                Some(f) => Ok(f * self.unit / 60.0),
+            },
         }
     }
 
-    /// A G2/G3 move to `to`, and its length (for G93).
-    fn arc(&self, to: Position, col: u32) -> Result<(ArcMove, f64), Error> {
+    fn arc(&self, from: Position, to: Position, col: u32) -> Result<(ArcMove, f64), Error> {
         let (s, codes, unit) = (&self.s, self.codes, self.unit);
         let at = |col: u32, kind: ErrorKind| self.at(col, kind);
         let (a, b, n) = s.plane.axes();
-        let clockwise = s.motion == Motion::ArcCw;
+        let clockwise = self.arc_clockwise();
         let (plane, axes_text, offsets_text, oa, ob, wrong) = match s.plane {
             Plane::XY => ("XY", "X or Y", "I and J", 'I', 'J', 'K'),
             Plane::ZX => ("ZX", "Z or X", "K and I", 'K', 'I', 'J'),
             Plane::YZ => ("YZ", "Y or Z", "J and K", 'J', 'K', 'I'),
         };
-        if !(codes.has(AXES[a]) || codes.has(AXES[b])) {
-            return Err(at(
-                col,
-                ErrorKind::ArcNoEndPoint {
-                    plane,
-                    axes: axes_text,
-                },
-            ));
-        }
         if let Some((_, wcol)) = codes.get(wrong) {
             return Err(at(
                 wcol,
@@ -1018,6 +2059,17 @@ impl Exec<'_> {
                 ErrorKind::ArcMixedFormat,
             ));
         }
+        // A centre-format arc without an end point is a full circle
+        // (LinuxCNC); the radius format needs one.
+        if !has_offsets && !(codes.has(AXES[a]) || codes.has(AXES[b])) && r_word.is_some() {
+            return Err(at(
+                col,
+                ErrorKind::ArcNoEndPoint {
+                    plane,
+                    axes: axes_text,
+                },
+            ));
+        }
         let extra_turns = match codes.get('P') {
             Some((p, pcol)) => match whole(p) {
                 Some(t) if t >= 1 => t - 1,
@@ -1034,7 +2086,6 @@ impl Exec<'_> {
             },
             None => 0,
         };
-        let from = s.position;
         let (da, db) = (to.0[a] - from.0[a], to.0[b] - from.0[b]);
         let chord = da.hypot(db);
         let (ca, cb) = if has_offsets {
@@ -1150,6 +2201,14 @@ impl Exec<'_> {
             },
             length,
         ))
+    }
+}
+
+/// The rpm of a spindle state (0 when off).
+fn spindle_rpm(spindle: Spindle) -> f64 {
+    match spindle {
+        Spindle::Off => 0.0,
+        Spindle::Clockwise { rpm } | Spindle::CounterClockwise { rpm } => rpm,
     }
 }
 

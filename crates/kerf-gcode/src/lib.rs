@@ -25,13 +25,17 @@ pub mod parse;
 
 pub use block::{Block, Comment, CommentKind, Word};
 pub use canonical::{
-    ArcMove, Axis, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl, Plane, Position,
-    Spindle,
+    ArcMove, Axis, Input, IoCommand, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl,
+    Plane, Position, ProbeMode, Spindle, WaitMode,
 };
 pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
 pub use interp::codes::{GCode, MCode};
+pub use interp::state_file::{STATE_FILE_VERSION, StateFile};
 pub use interp::machine::{
     COORDINATE_SYSTEMS, MachineState, ParameterError, ProbeResult, Tool, ToolTable,
 };
-pub use interp::{Config, Interpreter, ModalState, Motion, linuxcnc_g52_knots};
+pub use interp::{
+    CompSide, Config, FeedMode, Interpreter, ModalState, Motion, RetractMode, SpindleMode,
+    linuxcnc_g52_knots,
+};
 pub use parse::{MAX_LINE_BYTES, lines, parse, parse_line, parse_line_into};

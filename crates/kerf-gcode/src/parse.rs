@@ -164,7 +164,12 @@ fn paren_comment(input: &[u8]) -> PResult<'_, &str> {
             Err(_) => fail(input, ErrorKind::CommentNotUtf8),
         },
         Some(_) => fail(rest, ErrorKind::NestedComment),
-        None => fail(input, ErrorKind::UnclosedComment),
+        // Not closed before the end of the line: the comment runs to the end
+        // (grbl accepts it, and senders send such lines).
+        None => match std::str::from_utf8(text) {
+            Ok(t) => Ok((rest, t)),
+            Err(_) => fail(input, ErrorKind::CommentNotUtf8),
+        },
     }
 }
 

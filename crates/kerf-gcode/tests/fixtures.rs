@@ -8,12 +8,17 @@
 //! - `errors/`: one file per error code `E....`; the output must hold that code.
 //! - the shipped programs in `programs/` must check clean; their moves are in
 //!   `tests/fixtures/programs/<file>.out`.
+//! - `tests/linuxcnc/`: programs whose moves must be LinuxCNC's: kerf's moves,
+//!   normalised, against `<name>.expected`, which `tests/linuxcnc/oracle.py`
+//!   writes from LinuxCNC's own interpreter (`rs274`); `<name>.tbl` is the tool
+//!   table. Never blessed: rerun the oracle instead.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use kerf_gcode::{
-    Block, CommentKind, Config, Interpreter, Move, MoveKind, Position, Tool, lines, parse_line_into,
+    Block, CommentKind, Config, Interpreter, IoCommand, Move, MoveKind, Plane, Position, Spindle,
+    Tool, ToolTable, lines, parse_line_into,
 };
 
 fn fixtures(dir: &str) -> Vec<PathBuf> {
@@ -138,10 +143,14 @@ fn render_move(m: &Move) -> String {
 }
 
 /// Settings from `;kerf-config ...` lines of a fixture:
-/// `work N X.. Y.. Z..` (G54 is 1), `tool N LENGTH_MM`, `max_nurbs_points N`,
-/// `skip_deleted_blocks`.
-fn config(text: &[u8]) -> Config {
+/// `work N X.. Y.. Z..` (G54 is 1), `tool N LENGTH_MM`, `tooltable <a tool
+/// table line>`, `lenient_tools`, `max_nurbs_points N`, `skip_deleted_blocks`,
+/// `state <a state file line>` (the lines make a state file; its machine
+/// state is the start).
+fn config(text: &[u8]) -> Result<Config, kerf_gcode::Error> {
     let mut c = Config::default();
+    let mut tool_table = String::new();
+    let mut state = String::new();
     for (_, line) in lines(text) {
         let Some(rest) = std::str::from_utf8(line)
             .ok()
@@ -163,18 +172,48 @@ fn config(text: &[u8]) -> Config {
                 tool.offset.0[2] = len.parse().unwrap();
                 c.machine.tools.insert(n.parse().unwrap(), tool);
             }
+            ["tooltable", ..] => {
+                let entry = rest.trim_start_matches("tooltable").trim();
+                tool_table.push_str(entry);
+                tool_table.push('\n');
+            }
+            ["lenient_tools"] => c.lenient_tools = true,
+            ["state", ..] => {
+                state.push_str(rest.trim_start_matches("state").trim());
+                state.push('\n');
+            }
             ["max_nurbs_points", n] => c.max_nurbs_points = n.parse().unwrap(),
             ["skip_deleted_blocks"] => c.skip_deleted_blocks = true,
             other => panic!("unknown ;kerf-config {other:?}"),
         }
     }
-    c
+    if !state.is_empty() {
+        c.machine = kerf_gcode::StateFile::parse(&state)?.machine;
+    }
+    if !tool_table.is_empty() {
+        c.machine.tools = ToolTable::parse(&tool_table)?;
+    }
+    Ok(c)
 }
 
 /// Runs a whole program and renders moves, warnings and errors in order.
 fn run(text: &[u8]) -> String {
-    let mut interp = Interpreter::new(config(text));
     let mut out = String::new();
+    let config = match config(text) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = writeln!(
+                out,
+                "error {} at {}:{}: {} (in the ;kerf-config lines)",
+                e.code(),
+                e.line,
+                e.column,
+                e.kind
+            );
+            return out;
+        }
+    };
+    let mut interp = Interpreter::new(config);
     let mut block = Block::default();
     let mut moves = Vec::new();
     for (n, line) in lines(text) {
@@ -363,4 +402,256 @@ fn shipped_programs_check_clean() {
         let name = input.file_name().unwrap().to_string_lossy().into_owned();
         check(&input, &expected_dir.join(format!("{name}.out")), &out);
     }
+}
+
+/// kerf's moves in the normalised form `oracle.py` writes LinuxCNC's in.
+struct Normalised {
+    lines: Vec<String>,
+    spindle: Spindle,
+    coolant: (bool, bool),
+    last_pos: String,
+}
+
+fn n4(v: f64) -> String {
+    let r = (v * 1e4).round() / 1e4 + 0.0;
+    format!("{r}")
+}
+
+fn npos(p: &Position) -> String {
+    format!(
+        "X{} Y{} Z{} A{} B{} C{}",
+        n4(p.0[0]),
+        n4(p.0[1]),
+        n4(p.0[2]),
+        n4(p.0[3]),
+        n4(p.0[4]),
+        n4(p.0[5])
+    )
+}
+
+impl Normalised {
+    fn push(&mut self, m: &Move) {
+        let line = match &m.kind {
+            MoveKind::Rapid(g) => format!("rapid {}", npos(&g.to)),
+            MoveKind::Line {
+                geometry,
+                feed_mm_s,
+                ..
+            }
+            | MoveKind::Tap {
+                geometry,
+                feed_mm_s,
+                ..
+            } => format!("feed {} F{}", npos(&geometry.to), n4(feed_mm_s * 60.0)),
+            MoveKind::Probe {
+                geometry,
+                feed_mm_s,
+                ..
+            } => format!("probe {} F{}", npos(&geometry.to), n4(feed_mm_s * 60.0)),
+            MoveKind::Arc {
+                geometry: a,
+                feed_mm_s,
+                ..
+            } => {
+                let (i, j, _) = a.plane.axes();
+                let turns = a.extra_turns as i64 + 1;
+                format!(
+                    "arc {} {} {} centre {} {} F{}",
+                    match a.plane {
+                        Plane::XY => "XY",
+                        Plane::ZX => "ZX",
+                        Plane::YZ => "YZ",
+                    },
+                    if a.clockwise { -turns } else { turns },
+                    npos(&a.to),
+                    n4(a.center[i]),
+                    n4(a.center[j]),
+                    n4(feed_mm_s * 60.0)
+                )
+            }
+            MoveKind::Dwell { seconds } => format!("dwell {}", n4(*seconds)),
+            MoveKind::Spindle(sp) => {
+                if *sp == self.spindle {
+                    return;
+                }
+                self.spindle = *sp;
+                match sp {
+                    Spindle::Off => "spindle off".into(),
+                    Spindle::Clockwise { rpm } => format!("spindle cw {}", n4(*rpm)),
+                    Spindle::CounterClockwise { rpm } => format!("spindle ccw {}", n4(*rpm)),
+                }
+            }
+            MoveKind::Coolant { mist, flood } => {
+                if (*mist, *flood) == self.coolant {
+                    return;
+                }
+                self.coolant = (*mist, *flood);
+                format!("coolant {} {}", u8::from(*mist), u8::from(*flood))
+            }
+            MoveKind::ToolChange { tool } => format!("tool {tool}"),
+            MoveKind::Pause { optional: false } => "stop".into(),
+            MoveKind::Pause { optional: true } => "optional stop".into(),
+            MoveKind::End => "end".into(),
+            MoveKind::Io(IoCommand::Digital { index, on, synced }) => format!(
+                "dout {index} {} {}",
+                u8::from(*on),
+                if *synced { "motion" } else { "aux" }
+            ),
+            MoveKind::Io(IoCommand::Analog {
+                index,
+                value,
+                synced,
+            }) => format!(
+                "aout {index} {} {}",
+                n4(*value),
+                if *synced { "motion" } else { "aux" }
+            ),
+            // LinuxCNC's standalone canon prints nothing for M66.
+            MoveKind::Io(IoCommand::Wait { .. }) => return,
+            MoveKind::Nurbs { .. } => "nurbs".into(),
+        };
+        if line.starts_with("coolant") && self.lines.last().is_some_and(|l| l.starts_with("coolant")) {
+            *self.lines.last_mut().unwrap() = line;
+            return;
+        }
+        // A move to where the tool is does nothing (as oracle.py drops them).
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let k = if line.starts_with("arc ") { 3 } else { 1 };
+        if ["rapid", "feed", "probe", "arc"].contains(&words[0]) {
+            let pos = words[k..k + 6].join(" ");
+            if matches!(words[0], "rapid" | "feed") && pos == self.last_pos {
+                return;
+            }
+            self.last_pos = pos;
+        }
+        self.lines.push(line);
+    }
+}
+
+/// Runs a LinuxCNC-compared fixture: kerf's normalised moves, then `error
+/// at: <block>` if a block fails (LinuxCNC stops at its first error). The
+/// probe trips at the end point and the machine backs off 0.254 mm towards
+/// the start, as LinuxCNC's standalone canon (saicanon.cc) models it.
+fn run_normalised(text: &str, tools: ToolTable) -> Vec<String> {
+    let mut config = Config::default();
+    config.machine.tools = tools;
+    let mut interp = Interpreter::new(config);
+    let mut n = Normalised {
+        lines: Vec::new(),
+        spindle: Spindle::Off,
+        coolant: (false, false),
+        last_pos: "X0 Y0 Z0 A0 B0 C0".into(),
+    };
+    let mut block = Block::default();
+    let mut moves = Vec::new();
+    for (line_no, line) in lines(text.as_bytes()) {
+        moves.clear();
+        let r = parse_line_into(line_no, line, &mut block)
+            .and_then(|()| interp.block(&block, &mut moves));
+        if let Err(e) = r {
+            for m in &moves {
+                n.push(m);
+            }
+            let source = String::from_utf8_lossy(line).trim().to_string();
+            n.lines.push(format!("error at: {source}"));
+            let _ = e;
+            return n.lines;
+        }
+        for m in &moves {
+            n.push(m);
+            if let MoveKind::Probe { geometry, .. } = &m.kind {
+                let (from, to) = (geometry.from, geometry.to);
+                let d: f64 = (0..3).map(|i| (to.0[i] - from.0[i]).powi(2)).sum::<f64>().sqrt();
+                let mut rest = to;
+                if d > 0.0 {
+                    for i in 0..3 {
+                        rest.0[i] += 0.254 * (from.0[i] - to.0[i]) / d;
+                    }
+                }
+                interp.probe_result(Some(to), rest);
+            }
+        }
+        let _ = interp.take_warnings().count();
+    }
+    if interp.finish().is_err() {
+        n.lines.push("error at end".into());
+    }
+    n.lines
+}
+
+/// Two normalised lines agree: same words, numbers within 0.003 (mm; rs274
+/// prints 4 decimals of the program's unit, 0.0001 inch is 0.00254 mm) or, for
+/// feeds, 0.05 %.
+fn same_line(kerf: &str, linuxcnc: &str) -> bool {
+    let (a, b): (Vec<&str>, Vec<&str>) = (
+        kerf.split_whitespace().collect(),
+        linuxcnc.split_whitespace().collect(),
+    );
+    if a.len() != b.len() || kerf.starts_with("error") != linuxcnc.starts_with("error") {
+        return false;
+    }
+    if kerf.starts_with("error") {
+        return kerf == linuxcnc;
+    }
+    a.iter().zip(&b).all(|(x, y)| {
+        if x == y {
+            return true;
+        }
+        let split = |w: &str| {
+            let k = w.find(|c: char| c.is_ascii_digit() || c == '-' || c == '.').unwrap_or(w.len());
+            (w[..k].to_string(), w[k..].parse::<f64>().ok())
+        };
+        match (split(x), split(y)) {
+            ((lx, Some(vx)), (ly, Some(vy))) if lx == ly => {
+                let tol = if lx == "F" { 5e-4 * vy.abs().max(1.0) } else { 0.003 };
+                (vx - vy).abs() <= tol
+            }
+            _ => false,
+        }
+    })
+}
+
+#[test]
+fn linuxcnc_fixtures_match_linuxcnc() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/linuxcnc");
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().and_then(|x| x.to_str()) == Some("ngc"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 4, "no LinuxCNC fixtures in {}", root.display());
+    let mut failures = String::new();
+    for input in names {
+        let text = std::fs::read_to_string(&input).unwrap();
+        let tbl = input.with_extension("tbl");
+        let tools = match std::fs::read_to_string(&tbl) {
+            Ok(t) => ToolTable::parse(&t).unwrap_or_else(|e| panic!("{}: {e}", tbl.display())),
+            Err(_) => ToolTable::new(),
+        };
+        let kerf = run_normalised(&text, tools);
+        let expected_path = input.with_extension("expected");
+        let expected = std::fs::read_to_string(&expected_path).unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (run tests/linuxcnc/oracle.py with LinuxCNC installed)",
+                expected_path.display()
+            )
+        });
+        let expected: Vec<&str> = expected
+            .lines()
+            .filter(|l| !l.starts_with(';') && !l.trim().is_empty())
+            .collect();
+        let differs = kerf.len() != expected.len()
+            || kerf.iter().zip(&expected).any(|(k, e)| !same_line(k, e));
+        if differs {
+            let _ = writeln!(failures, "{}: kerf | LinuxCNC", input.display());
+            for i in 0..kerf.len().max(expected.len()) {
+                let k = kerf.get(i).map_or("", |s| s.as_str());
+                let e = expected.get(i).copied().unwrap_or("");
+                let mark = if same_line(k, e) { "  " } else { "!!" };
+                let _ = writeln!(failures, "{mark} {k:<60} | {e}");
+            }
+        }
+    }
+    assert!(failures.is_empty(), "moves differ from LinuxCNC's:\n{failures}");
 }

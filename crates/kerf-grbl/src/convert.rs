@@ -224,6 +224,35 @@ pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Re
                 e.push(line, if *optional { "M1".into() } else { "M0".into() })
             }
             MoveKind::End => e.push(line, "M2".into()),
+            MoveKind::Probe {
+                geometry,
+                feed_mm_s,
+                mode,
+            } => {
+                check_abc(&geometry.to)?;
+                let code = match (mode.toward, mode.error_if_no_contact) {
+                    (true, true) => "G38.2",
+                    (true, false) => "G38.3",
+                    (false, true) => "G38.4",
+                    (false, false) => "G38.5",
+                };
+                e.motion(line, code, geometry.to.xyz(), Some(feed_mm_s * 60.0), &[]);
+            }
+            MoveKind::Tap {
+                geometry,
+                feed_mm_s,
+                ..
+            } => {
+                // grbl has no spindle-synchronised feed: the tap feeds at F
+                // (a floating tap holder takes up the difference).
+                check_abc(&geometry.to)?;
+                e.motion(line, "G1", geometry.to.xyz(), Some(feed_mm_s * 60.0), &[]);
+            }
+            MoveKind::Io(_) => {
+                return Err(fail(
+                    "grbl has no digital or analog outputs or inputs (M62-M68)".into(),
+                ));
+            }
         }
     }
     Ok(Converted {

@@ -11,7 +11,7 @@
 //! start position at t = 0.
 
 use kerf_config::Config;
-use kerf_gcode::canonical::{Move, MoveKind, PathControl, Spindle};
+use kerf_gcode::canonical::{IoCommand, Move, MoveKind, PathControl, Spindle};
 use kerf_geom::{Cursor, Path, Point};
 use kerf_plan::{Action, Limits, Output, PlanMove, Planner};
 
@@ -147,6 +147,42 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
                 return Ok(());
             }
             MoveKind::Dwell { .. } => None,
+            // A probe move not resolved against the machine before (kerf run
+            // and kerfd resolve it) runs to its end; taps stop exactly.
+            MoveKind::Probe { .. } | MoveKind::Tap { .. } => None,
+            MoveKind::Io(IoCommand::Digital { index, on, .. }) => {
+                self.planner.push_action(
+                    line,
+                    Action::Output {
+                        index: *index,
+                        value: f64::from(u8::from(*on)),
+                        analog: false,
+                    },
+                );
+                return Ok(());
+            }
+            MoveKind::Io(IoCommand::Analog { index, value, .. }) => {
+                self.planner.push_action(
+                    line,
+                    Action::Output {
+                        index: *index,
+                        value: *value,
+                        analog: true,
+                    },
+                );
+                return Ok(());
+            }
+            // M66 on a machine without inputs: the condition never comes, the
+            // wait lasts its timeout (L0 reads at once).
+            MoveKind::Io(IoCommand::Wait { timeout_s, .. }) => {
+                self.planner.push_action(
+                    line,
+                    Action::Dwell {
+                        seconds: *timeout_s,
+                    },
+                );
+                return Ok(());
+            }
         };
         match self.converter.convert_owned(mv)? {
             None => Ok(()),

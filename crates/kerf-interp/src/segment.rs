@@ -146,6 +146,16 @@ impl<const D: usize> MoveConverter<D> {
                 geometry: g,
                 feed_mm_s,
                 ..
+            }
+            | MoveKind::Probe {
+                geometry: g,
+                feed_mm_s,
+                ..
+            }
+            | MoveKind::Tap {
+                geometry: g,
+                feed_mm_s,
+                ..
             } => {
                 self.check_axes(line, &g.from, &g.to)?;
                 let path = Line::new(self.point(&g.from), self.point(&g.to));
@@ -209,6 +219,7 @@ impl<const D: usize> MoveConverter<D> {
             | MoveKind::Coolant { .. }
             | MoveKind::ToolChange { .. }
             | MoveKind::Pause { .. }
+            | MoveKind::Io(_)
             | MoveKind::End => return Ok(None),
         };
         if !has_length(&motion) {

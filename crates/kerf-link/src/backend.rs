@@ -517,6 +517,15 @@ impl Backend for BoardBackend {
             Event::Spindle { rpm } => BoardEvent::Spindle { rpm },
             Event::Coolant { mist, flood } => BoardEvent::Coolant { mist, flood },
             Event::ToolChange { tool } => BoardEvent::ToolChange { tool },
+            Event::Output {
+                index,
+                value,
+                analog,
+            } => BoardEvent::Output {
+                index,
+                value,
+                analog,
+            },
         };
         self.send(Item::Event(e)).map_err(to_backend)
     }

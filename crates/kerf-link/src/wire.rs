@@ -382,6 +382,12 @@ pub enum BoardEvent {
     ToolChange {
         tool: u32,
     },
+    /// Output `index`: digital (`value` 0 or 1, M62-M65) or analog (M67/M68).
+    Output {
+        index: u32,
+        value: f64,
+        analog: bool,
+    },
     /// Sample `i` of the stream is at program time `t0_s + i * period_s`; sent
     /// before sample 0 when `t0_s` is not 0 (a board that reports or records
     /// program time needs it; motion does not).
@@ -608,6 +614,16 @@ impl HostMsg<'_> {
                         out.u8(4);
                         out.f64(t0_s);
                     }
+                    BoardEvent::Output {
+                        index,
+                        value,
+                        analog,
+                    } => {
+                        out.u8(5);
+                        out.u8(u8::from(analog));
+                        out.u32(index);
+                        out.f64(value);
+                    }
                 }
             }
             HostMsg::End { epoch, seq, total } => {
@@ -742,6 +758,22 @@ impl HostMsg<'_> {
                     }
                     3 => BoardEvent::ToolChange { tool: r.u32()? },
                     4 => BoardEvent::TimeOrigin { t0_s: r.f64()? },
+                    5 => {
+                        let analog = match r.u8()? {
+                            0 => false,
+                            1 => true,
+                            _ => {
+                                return Err(LinkError::Malformed {
+                                    what: "EVENT frame: output kind",
+                                });
+                            }
+                        };
+                        BoardEvent::Output {
+                            analog,
+                            index: r.u32()?,
+                            value: r.f64()?,
+                        }
+                    }
                     _ => {
                         return Err(LinkError::Malformed {
                             what: "EVENT frame: event kind",
@@ -1095,6 +1127,13 @@ mod tests {
                 .prop_map(|(mist, flood)| BoardEvent::Coolant { mist, flood }),
             any::<u32>().prop_map(|tool| BoardEvent::ToolChange { tool }),
             (-1e9f64..1e9).prop_map(|t0_s| BoardEvent::TimeOrigin { t0_s }),
+            (any::<u32>(), -1e9f64..1e9, any::<bool>()).prop_map(|(index, value, analog)| {
+                BoardEvent::Output {
+                    index,
+                    value,
+                    analog,
+                }
+            }),
         ]
     }
 

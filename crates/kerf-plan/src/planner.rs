@@ -47,8 +47,16 @@ pub enum Action {
         mist: bool,
         flood: bool,
     },
+    /// M6, a manual tool change: the planner holds (as a feed hold) until
+    /// resumed, once the operator has changed the tool.
     ToolChange {
         tool: u32,
+    },
+    /// M62-M65, M67, M68: output `index` (digital: 0 or 1; analog: the value).
+    Output {
+        index: u32,
+        value: f64,
+        analog: bool,
     },
     /// M0 / M1: the planner holds (as a feed hold) until resumed.
     Pause {
@@ -418,7 +426,7 @@ impl<const D: usize> Planner<D> {
                 self.dwell_periods = (seconds / self.limits.period_s - 1e-9).ceil().max(0.0) as u64;
                 self.dwell_seq = seq;
             }
-            if let Action::Pause { .. } = action {
+            if let Action::Pause { .. } | Action::ToolChange { .. } = action {
                 self.generator.set_hold(true);
             }
             self.line = line;

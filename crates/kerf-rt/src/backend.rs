@@ -48,6 +48,12 @@ pub enum Event {
     ToolChange {
         tool: u32,
     },
+    /// M62-M65 (digital: `value` 0 or 1) and M67/M68 (analog): output `index`.
+    Output {
+        index: u32,
+        value: f64,
+        analog: bool,
+    },
 }
 
 /// What a backend learns before the first sample.

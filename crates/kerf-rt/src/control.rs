@@ -166,6 +166,8 @@ pub struct Status {
     pub mist: bool,
     pub flood: bool,
     pub tool: u32,
+    /// Digital outputs 0 to 55 (M62-M65), bit per output.
+    pub digital_outputs: u64,
     pub counters: Counters,
 }
 
@@ -181,7 +183,12 @@ pub(crate) struct Snapshot {
     pub mist: bool,
     pub flood: bool,
     pub tool: u32,
+    /// Digital outputs 0 to 55, bit per output.
+    pub digital_outputs: u64,
 }
+
+/// Digital outputs beyond this index are not reported in [`Status`].
+pub const REPORTED_DIGITAL_OUTPUTS: u32 = 56;
 
 const WORDS: usize = 4 + 2 * MAX_AXES + 1;
 
@@ -210,7 +217,8 @@ impl SeqLock {
             w[4 + i] = s.pos_mm[i].to_bits();
             w[4 + MAX_AXES + i] = s.vel_mm_s[i].to_bits();
         }
-        w[WORDS - 1] = u64::from(s.mist) | (u64::from(s.flood) << 1);
+        w[WORDS - 1] =
+            u64::from(s.mist) | (u64::from(s.flood) << 1) | (s.digital_outputs << 8);
         w
     }
 
@@ -225,6 +233,7 @@ impl SeqLock {
             vel_mm_s: std::array::from_fn(|i| f64::from_bits(w[4 + MAX_AXES + i])),
             mist: w[WORDS - 1] & 1 != 0,
             flood: w[WORDS - 1] & 2 != 0,
+            digital_outputs: w[WORDS - 1] >> 8,
         }
     }
 
@@ -435,6 +444,7 @@ impl Control {
             mist: s.mist,
             flood: s.flood,
             tool: s.tool,
+            digital_outputs: s.digital_outputs,
             counters: self.counters(),
         }
     }
@@ -547,6 +557,7 @@ mod tests {
             mist: false,
             flood: true,
             tool: 7,
+            digital_outputs: (1 << 55) | 5,
         };
         l.write(&s);
         assert_eq!(l.read(), s);

@@ -263,6 +263,19 @@ impl<'a, B: Backend + ?Sized> Executor<'a, B> {
                 self.snap.flood = flood;
             }
             Event::ToolChange { tool } => self.snap.tool = tool,
+            Event::Output {
+                index,
+                value,
+                analog: false,
+            } if index < crate::control::REPORTED_DIGITAL_OUTPUTS => {
+                let bit = 1u64 << index;
+                if value != 0.0 {
+                    self.snap.digital_outputs |= bit;
+                } else {
+                    self.snap.digital_outputs &= !bit;
+                }
+            }
+            Event::Output { .. } => {}
         }
         Ok(())
     }

@@ -291,6 +291,15 @@ impl MotionSource for PlannedSource {
                     Action::Spindle { rpm } => Some(Event::Spindle { rpm }),
                     Action::Coolant { mist, flood } => Some(Event::Coolant { mist, flood }),
                     Action::ToolChange { tool } => Some(Event::ToolChange { tool }),
+                    Action::Output {
+                        index,
+                        value,
+                        analog,
+                    } => Some(Event::Output {
+                        index,
+                        value,
+                        analog,
+                    }),
                     Action::Pause { .. } | Action::Dwell { .. } | Action::End => None,
                 };
                 match event {

@@ -27,6 +27,9 @@ pub struct SimAxis {
     pub travel_mm: [f64; 2],
 }
 
+/// How many analog outputs the simulated machine carries.
+pub const SIM_ANALOG_OUTPUTS: usize = 8;
+
 /// The simulated machine's state, as `Sim::state` reports it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SimState {
@@ -36,6 +39,12 @@ pub struct SimState {
     pub mist: bool,
     pub flood: bool,
     pub tool: u32,
+    /// Digital outputs 0 to 63 (M62-M65), bit per output.
+    pub digital_outputs: u64,
+    /// Analog outputs 0 to 7 (M67, M68).
+    pub analog_outputs: [f64; SIM_ANALOG_OUTPUTS],
+    /// Output commands for outputs beyond those (counted, not carried).
+    pub outputs_out_of_range: u64,
     /// Set once a sample would have left the travel.
     pub alarm: bool,
     pub samples: u64,
@@ -113,6 +122,8 @@ impl Backend for Sim {
             mist: self.state.mist,
             flood: self.state.flood,
             tool: self.state.tool,
+            digital_outputs: self.state.digital_outputs,
+            analog_outputs: self.state.analog_outputs,
             ..SimState::default()
         };
         self.state = SimState {
@@ -160,6 +171,25 @@ impl Backend for Sim {
                 self.state.flood = flood;
             }
             Event::ToolChange { tool } => self.state.tool = tool,
+            Event::Output {
+                index,
+                value,
+                analog: false,
+            } if index < 64 => {
+                if value != 0.0 {
+                    self.state.digital_outputs |= 1 << index;
+                } else {
+                    self.state.digital_outputs &= !(1 << index);
+                }
+            }
+            Event::Output {
+                index,
+                value,
+                analog: true,
+            } if (index as usize) < SIM_ANALOG_OUTPUTS => {
+                self.state.analog_outputs[index as usize] = value;
+            }
+            Event::Output { .. } => self.state.outputs_out_of_range += 1,
             Event::Line(_) => {}
         }
         Ok(())
@@ -173,6 +203,13 @@ impl Backend for Sim {
         }
         if st.alarm {
             out.push_str(", ALARM (travel)");
+        }
+        if st.digital_outputs != 0 {
+            let on: Vec<String> = (0..64)
+                .filter(|i| st.digital_outputs & (1u64 << i) != 0)
+                .map(|i| i.to_string())
+                .collect();
+            let _ = write!(out, ", outputs on: {}", on.join(" "));
         }
         for (i, a) in self.axes.iter().enumerate().take(MAX_AXES) {
             let _ = write!(

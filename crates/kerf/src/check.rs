@@ -42,6 +42,7 @@ struct MoveCounts {
     tool_change: u64,
     pause: u64,
     end: u64,
+    io: u64,
 }
 
 #[derive(Debug, Serialize)]
@@ -400,7 +401,10 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
 fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
     let c = &mut report.moves;
     match &m.kind {
-        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => {
+        MoveKind::Rapid(g)
+        | MoveKind::Line { geometry: g, .. }
+        | MoveKind::Probe { geometry: g, .. }
+        | MoveKind::Tap { geometry: g, .. } => {
             if matches!(m.kind, MoveKind::Rapid(_)) {
                 c.rapid += 1;
             } else {
@@ -409,6 +413,7 @@ fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
             extent.include(g.from.xyz());
             extent.include(g.to.xyz());
         }
+        MoveKind::Io(_) => c.io += 1,
         MoveKind::Arc { geometry, .. } => {
             c.arc += 1;
             extent.include_arc(geometry);
@@ -553,7 +558,7 @@ fn fmt_mm(v: f64) -> String {
 
 fn summary(r: &FileReport) -> String {
     let m = &r.moves;
-    let other = m.dwell + m.spindle + m.coolant + m.tool_change + m.pause + m.end;
+    let other = m.dwell + m.spindle + m.coolant + m.tool_change + m.pause + m.end + m.io;
     let total = m.rapid + m.line + m.arc + m.nurbs + other;
     let mut s = format!(
         "{}: ok: {} blocks, {} moves (rapid {}, line {}, arc {}, nurbs {}, other {}), {} NURBS curve{} ({} control points)",

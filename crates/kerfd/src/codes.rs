@@ -53,6 +53,10 @@ pub fn grbl_error(kind: &K) -> E {
         | K::NurbsUnterminated { .. }
         | K::NurbsPointAfterKnots { .. }
         | K::NurbsStartNotCurrent { .. } => E::InvalidTarget,
+        K::G10 { .. } | K::Cycle { .. } | K::Io { .. } => E::ValueWordMissing,
+        K::CutterComp { .. } | K::Probe { .. } | K::Offsets { .. } => E::InvalidTarget,
+        K::SpindleNotReady { .. } | K::ModalState { .. } => E::UnsupportedCommand,
+        K::ToolTable { .. } | K::StateFile { .. } => E::SettingReadFail,
     }
 }
 

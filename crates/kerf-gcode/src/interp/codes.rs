@@ -99,12 +99,14 @@ macro_rules! m_codes {
 
 m_codes! {
     M_0 = 0, M_1 = 1, M_2 = 2, M_3 = 3, M_4 = 4, M_5 = 5, M_6 = 6,
-    M_7 = 7, M_8 = 8, M_9 = 9, M_30 = 30,
+    M_7 = 7, M_8 = 8, M_9 = 9, M_30 = 30, M_60 = 60, M_61 = 61,
+    M_62 = 62, M_63 = 63, M_64 = 64, M_65 = 65, M_66 = 66, M_67 = 67, M_68 = 68,
+    M_70 = 70, M_71 = 71, M_72 = 72, M_73 = 73,
 }
 
 /// The G modal groups, as indices into [`Codes::g`].
 pub mod group {
-    /// Group 0, non-modal: G4 G10 G28 G30 G53 G92...
+    /// Group 0, non-modal: G4 G10 G28 G30 G52 G53 G92...
     pub const MODAL_0: usize = 0;
     /// Group 1, motion.
     pub const MOTION: usize = 1;
@@ -126,11 +128,15 @@ pub mod group {
     pub const COORD_SYSTEM: usize = 9;
     /// Group 13, path control.
     pub const CONTROL_MODE: usize = 10;
+    /// Group 10, canned cycle return mode.
+    pub const RETRACT_MODE: usize = 11;
+    /// Group 14, spindle speed mode.
+    pub const SPINDLE_MODE: usize = 12;
     /// How many groups [`Codes::g`](super::Codes::g) holds.
-    pub const COUNT: usize = 11;
+    pub const COUNT: usize = 13;
     /// Names in messages, by index.
     pub const NAMES: [&str; COUNT] = [
-        "non-modal: G4 G53 G92 G92.1",
+        "non-modal: G4 G10 G28 G30 G52 G53 G92",
         "motion",
         "plane",
         "distance mode",
@@ -141,21 +147,27 @@ pub mod group {
         "tool length offset",
         "work offset",
         "path control",
+        "canned cycle return mode",
+        "spindle speed mode",
     ];
 }
 
-/// The M groups, as indices into [`Codes::m`].
+/// The M groups, as indices into [`Codes::m`] (LinuxCNC's numbering in
+/// the comments).
 pub mod m_group {
-    /// Group 4: stopping (M0 M1 M2 M30).
+    /// Group 4: stopping (M0 M1 M2 M30 M60).
     pub const STOP: usize = 0;
-    /// Group 6: tool change (M6).
+    /// Group 6: tool change (M6 M61).
     pub const TOOL_CHANGE: usize = 1;
-    /// Group 7: spindle (M3 M4 M5).
+    /// Group 7: spindle (M3 M4 M5) and, as in LinuxCNC, the modal state
+    /// M70-M73.
     pub const SPINDLE: usize = 2;
     /// Group 8: coolant (M7 M8 M9).
     pub const COOLANT: usize = 3;
-    pub const COUNT: usize = 4;
-    pub const NAMES: [&str; COUNT] = ["stopping", "tool change", "spindle", "coolant"];
+    /// Group 5: I/O (M62-M68).
+    pub const IO: usize = 4;
+    pub const COUNT: usize = 5;
+    pub const NAMES: [&str; COUNT] = ["stopping", "tool change", "spindle", "coolant", "I/O"];
 }
 
 /// The G code's modal group, or why it is refused.
@@ -168,32 +180,30 @@ pub fn g_group(code: GCode) -> Result<usize, ErrorKind> {
     };
     match code {
         G_0 | G_1 | G_2 | G_3 | G_5_2 | G_5_3 | G_6_2 | G_80 => Ok(MOTION),
-        G_4 | G_53 | G_92 | G_92_1 => Ok(MODAL_0),
+        G_38_2 | G_38_3 | G_38_4 | G_38_5 => Ok(MOTION),
+        G_73 | G_74 | G_81 | G_82 | G_83 | G_84 | G_85 | G_86 | G_87 | G_88 | G_89 => Ok(MOTION),
+        G_4 | G_10 | G_28 | G_28_1 | G_30 | G_30_1 | G_52 | G_53 | G_92 | G_92_1 | G_92_2
+        | G_92_3 => Ok(MODAL_0),
         G_17 | G_18 | G_19 => Ok(PLANE),
         G_90 | G_91 => Ok(DISTANCE),
         G_90_1 | G_91_1 => Ok(ARC_DISTANCE),
-        G_93 | G_94 => Ok(FEED_MODE),
+        G_93 | G_94 | G_95 => Ok(FEED_MODE),
         G_20 | G_21 => Ok(UNITS),
-        G_40 => Ok(CUTTER_COMP),
-        G_43 | G_49 => Ok(TOOL_LENGTH),
-        G_54 | G_55 | G_56 | G_57 | G_58 | G_59 => Ok(COORD_SYSTEM),
+        G_40 | G_41 | G_41_1 | G_42 | G_42_1 => Ok(CUTTER_COMP),
+        G_43 | G_43_1 | G_43_2 | G_49 => Ok(TOOL_LENGTH),
+        G_54 | G_55 | G_56 | G_57 | G_58 | G_59 | G_59_1 | G_59_2 | G_59_3 => Ok(COORD_SYSTEM),
         G_61 | G_61_1 | G_64 => Ok(CONTROL_MODE),
-        G_41 | G_42 | G_41_1 | G_42_1 => unsupported("cutter radius compensation"),
+        G_98 | G_99 => Ok(RETRACT_MODE),
+        G_96 | G_97 => Ok(SPINDLE_MODE),
         G_5 | G_5_1 => unsupported("cubic and quadratic splines; use G5.2 or G6.2"),
         G_6_1 | G_6_3 => unsupported("only G6.2 of the G6 family"),
-        G_7 | G_8 => unsupported("lathe diameter mode"),
-        G_10 => unsupported("setting offsets from the program"),
-        G_28 | G_28_1 | G_30 | G_30_1 => unsupported("reference positions"),
-        G_33 | G_33_1 | G_76 => unsupported("spindle-synchronised motion"),
-        G_38_2 | G_38_3 | G_38_4 | G_38_5 => unsupported("probing"),
-        _ if code == G_73 || (G_81..=G_89).contains(&code) => unsupported("canned cycles"),
-        G_43_1 | G_43_2 => unsupported("dynamic tool length"),
-        G_59_1 | G_59_2 | G_59_3 => unsupported("work offsets beyond G59"),
-        G_92_2 | G_92_3 => unsupported("saving and restoring G92 offsets"),
-        G_95 | G_96 | G_97 | G_98 | G_99 => {
-            unsupported("feed per revolution, constant surface speed and retract modes")
-        }
-        G_15 | G_16 | G_50 | G_51 | G_52 | G_68 | G_69 => unsupported("coordinate transformations"),
+        G_7 | G_8 => unsupported("lathe diameter and radius mode"),
+        G_33 | G_33_1 => unsupported("spindle-synchronised motion"),
+        G_70 | G_71 | G_72 | G_76 => unsupported("lathe cycles"),
+        _ if matches!(code.0, 711 | 712 | 721 | 722) => unsupported("lathe cycles"),
+        G_15 | G_16 => unsupported("polar coordinates"),
+        G_50 | G_51 | G_68 | G_69 => unsupported("scaling and coordinate rotation"),
+        _ if matches!(code.0, 171 | 181 | 191) => unsupported("the U V W planes"),
         _ => Err(ErrorKind::UnknownGCode {
             code: code.to_string().trim_start_matches('G').to_string(),
         }),
@@ -203,12 +213,19 @@ pub fn g_group(code: GCode) -> Result<usize, ErrorKind> {
 /// The M code's group, or why it is refused.
 pub fn m_group(code: MCode) -> Result<usize, ErrorKind> {
     match code.0 {
-        0 | 1 | 2 | 30 => Ok(m_group::STOP),
-        6 => Ok(m_group::TOOL_CHANGE),
-        3..=5 => Ok(m_group::SPINDLE),
+        0 | 1 | 2 | 30 | 60 => Ok(m_group::STOP),
+        6 | 61 => Ok(m_group::TOOL_CHANGE),
+        3..=5 | 70..=73 => Ok(m_group::SPINDLE),
         7..=9 => Ok(m_group::COOLANT),
-        48..=53 | 60 | 61 | 62..=68 | 70..=73 | 100..=199 => Err(ErrorKind::Unsupported {
-            what: code.to_string(),
+        62..=68 => Ok(m_group::IO),
+        19 => Err(ErrorKind::Unsupported {
+            what: "M19 (spindle orientation)".into(),
+        }),
+        48..=53 => Err(ErrorKind::Unsupported {
+            what: format!("{code} (override switches)"),
+        }),
+        100..=199 => Err(ErrorKind::Unsupported {
+            what: format!("{code} (user-defined M codes)"),
         }),
         _ => Err(ErrorKind::UnknownMCode {
             code: code.0.to_string(),
@@ -255,6 +272,18 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
                     })
                 })?;
                 let group = g_group(code).map_err(here)?;
+                // LinuxCNC (read_g): G80 beside another motion code is
+                // ignored, whichever comes first.
+                if group == group::MOTION {
+                    match c.g[group] {
+                        Some(_) if code == G_80 => continue,
+                        Some((G_80, _)) => {
+                            c.g[group] = Some((code, w.column));
+                            continue;
+                        }
+                        _ => {}
+                    }
+                }
                 if let Some((first, _)) = c.g[group] {
                     return Err(here(ErrorKind::ModalGroupConflict {
                         group: group::NAMES[group],

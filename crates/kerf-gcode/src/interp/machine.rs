@@ -1,7 +1,8 @@
 //! The interpreter's machine state: what outlives a program and what LinuxCNC
-//! keeps in its numbered parameters (`#5061`-`#5070` probe, `#5161`-`#5189`
-//! G28/G30, `#5210`-`#5219` G92, `#5220`-`#5390` work offsets, `#5400`-`#5413`
-//! the tool in the spindle).
+//! keeps in its numbered parameters (`#5061`-`#5070` probe, `#5081`-`#5089`
+//! the tool offset in effect, `#5161`-`#5189` G28/G30, `#5210`-`#5219` G92,
+//! `#5220`-`#5390` work offsets, `#5399` M66's result, `#5400`-`#5413` the
+//! tool in the spindle).
 //!
 //! Lengths are machine units, mm; angles degrees. [`MachineState::parameter`]
 //! and [`MachineState::set_parameter`] read and write it by LinuxCNC's
@@ -10,8 +11,10 @@
 //! file it is saved in; this module does no IO.
 
 use std::collections::BTreeMap;
+use std::fmt;
 
 use crate::canonical::Position;
+use crate::error::{Error, ErrorKind};
 
 /// How many work coordinate systems there are: G54, G55, G56, G57, G58, G59,
 /// G59.1, G59.2, G59.3.
@@ -76,6 +79,138 @@ impl ToolTable {
     }
 }
 
+impl ToolTable {
+    /// Reads a tool table in LinuxCNC's format, one tool a line:
+    /// `T1 P1 X0 Y0 Z+12.5 A0 B0 C0 D6.35 I0 J0 Q0 ;comment` (any order, any
+    /// subset but T; lengths in mm, angles in degrees). A line starting with
+    /// `;` and a blank line are skipped. Unlike LinuxCNC, which skips a line
+    /// it cannot read, any bad word is an error naming its line and column.
+    pub fn parse(text: &str) -> Result<ToolTable, Error> {
+        let mut table = ToolTable::new();
+        for (i, raw) in text.lines().enumerate() {
+            let line = i as u32 + 1;
+            let (words, comment) = match raw.find(';') {
+                Some(k) => (&raw[..k], raw[k + 1..].trim()),
+                None => (raw, ""),
+            };
+            if words.trim().is_empty() {
+                continue;
+            }
+            let err = |col: usize, reason: String| {
+                Error::new(line, col as u32 + 1, ErrorKind::ToolTable { reason })
+            };
+            let mut tool = Tool {
+                comment: comment.to_string(),
+                ..Tool::default()
+            };
+            let mut number = None;
+            let mut seen = [false; 26];
+            let mut k = 0;
+            for word in words.split([' ', '\t']) {
+                let col = k;
+                k += word.len() + 1;
+                if word.is_empty() {
+                    continue;
+                }
+                let letter = word.as_bytes()[0].to_ascii_uppercase();
+                if !letter.is_ascii_uppercase() {
+                    return Err(err(col, format!("expected a word such as T1 or Z12.5, found {word:?}")));
+                }
+                let slot = usize::from(letter - b'A');
+                if seen[slot] {
+                    return Err(err(col, format!("'{}' appears twice", letter as char)));
+                }
+                seen[slot] = true;
+                let value_text = &word[1..];
+                let value: f64 = value_text
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| v.is_finite() && v.abs() < 1e15)
+                    .ok_or_else(|| {
+                        err(
+                            col,
+                            format!("'{}' needs a number, found {value_text:?}", letter as char),
+                        )
+                    })?;
+                let whole = |what: &str| -> Result<u32, Error> {
+                    if value >= 0.0 && value.fract() == 0.0 && value <= f64::from(u32::MAX) {
+                        Ok(value as u32)
+                    } else {
+                        Err(err(col, format!("{what} must be a whole number, 0 or more (found {value})")))
+                    }
+                };
+                match letter {
+                    b'T' => number = Some(whole("T (the tool number)")?),
+                    b'P' => tool.pocket = whole("P (the pocket)")?,
+                    b'X' => tool.offset.0[0] = value,
+                    b'Y' => tool.offset.0[1] = value,
+                    b'Z' => tool.offset.0[2] = value,
+                    b'A' => tool.offset.0[3] = value,
+                    b'B' => tool.offset.0[4] = value,
+                    b'C' => tool.offset.0[5] = value,
+                    b'D' => tool.diameter_mm = value,
+                    b'I' => tool.front_angle_deg = value,
+                    b'J' => tool.back_angle_deg = value,
+                    b'Q' => tool.orientation = whole("Q (the orientation)")?,
+                    b'U' | b'V' | b'W' if value == 0.0 => {}
+                    b'U' | b'V' | b'W' => {
+                        return Err(err(col, format!("axis '{}' does not exist on a kerf machine", letter as char)));
+                    }
+                    _ => {
+                        return Err(err(
+                            col,
+                            format!("'{}' is not a tool table word (T P X Y Z A B C D I J Q)", letter as char),
+                        ));
+                    }
+                }
+            }
+            let Some(number) = number else {
+                return Err(err(0, "the line has no T (tool number)".into()));
+            };
+            if number == 0 {
+                return Err(err(0, "T0 is 'no tool' and cannot have an entry".into()));
+            }
+            if table.get(number).is_some() {
+                return Err(err(0, format!("tool {number} is listed twice")));
+            }
+            table.insert(number, tool);
+        }
+        Ok(table)
+    }
+}
+
+/// Writes the table in LinuxCNC's format (lengths in mm); it reads back the
+/// same with [`ToolTable::parse`].
+impl fmt::Display for ToolTable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (n, t) in self.iter() {
+            write!(f, "T{n} P{}", t.pocket)?;
+            for (k, letter) in ["X", "Y", "Z", "A", "B", "C"].iter().enumerate() {
+                if t.offset.0[k] != 0.0 {
+                    write!(f, " {letter}{:+}", t.offset.0[k])?;
+                }
+            }
+            if t.diameter_mm != 0.0 {
+                write!(f, " D{}", t.diameter_mm)?;
+            }
+            if t.front_angle_deg != 0.0 {
+                write!(f, " I{}", t.front_angle_deg)?;
+            }
+            if t.back_angle_deg != 0.0 {
+                write!(f, " J{}", t.back_angle_deg)?;
+            }
+            if t.orientation != 0 {
+                write!(f, " Q{}", t.orientation)?;
+            }
+            if !t.comment.is_empty() {
+                write!(f, " ;{}", t.comment)?;
+            }
+            writeln!(f)?;
+        }
+        Ok(())
+    }
+}
+
 /// The result of the last G38 probe move (`#5061`-`#5070`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ProbeResult {
@@ -120,6 +255,8 @@ pub struct MachineState {
     /// added to the program-to-machine offset of each axis.
     pub tool_offset: Position,
     pub probe: ProbeResult,
+    /// `#5399`: what the last M66 read (-1 after a timeout).
+    pub input_value: f64,
 }
 
 /// Why [`MachineState::set_parameter`] refused a value.
@@ -189,7 +326,8 @@ impl MachineState {
     /// True for the parameter numbers this state holds.
     pub fn is_parameter(number: u32) -> bool {
         match number {
-            5061..=5070 | 5161..=5169 | 5181..=5189 | 5210..=5220 | 5400..=5413 => true,
+            5061..=5070 | 5081..=5089 | 5161..=5169 | 5181..=5189 | 5210..=5220 | 5399
+            | 5400..=5413 => true,
             5221..=5390 => (number - 5221) % 20 < 10,
             _ => false,
         }
@@ -203,6 +341,8 @@ impl MachineState {
         Some(match number {
             5061..=5069 => axis(&self.probe.program, number - 5061),
             5070 => f64::from(u8::from(self.probe.tripped)),
+            5081..=5089 => axis(&self.tool_offset, number - 5081),
+            5399 => self.input_value,
             5161..=5169 => axis(&self.g28, number - 5161),
             5181..=5189 => axis(&self.g30, number - 5181),
             5210 => f64::from(u8::from(self.g92_applied)),
@@ -280,7 +420,11 @@ impl MachineState {
                     _ => Err(ParameterError::NotMachineState),
                 }
             }
-            5400..=5413 => Err(ParameterError::ReadOnly),
+            5399 => {
+                self.input_value = value;
+                Ok(())
+            }
+            5081..=5089 | 5400..=5413 => Err(ParameterError::ReadOnly),
             _ => Err(ParameterError::NotMachineState),
         }
     }
@@ -319,6 +463,25 @@ mod tests {
             m.set_parameter(5230, 30.0),
             Err(ParameterError::RotationUnsupported)
         );
+    }
+
+    #[test]
+    fn tool_table_reads_linuxcnc_lines_and_prints_them_back() {
+        let text = "; a comment line\n\nT1 P1 D6.35 Z+12.5 ;end mill 1/4\nt2 p3 x1 y-2 z30 d3 i1 j2 q3\n";
+        let table = ToolTable::parse(text).unwrap();
+        assert_eq!(table.len(), 2);
+        let t1 = table.get(1).unwrap();
+        assert_eq!(t1.diameter_mm, 6.35);
+        assert_eq!(t1.offset.0[2], 12.5);
+        assert_eq!(t1.comment, "end mill 1/4");
+        assert_eq!(table.get(2).unwrap().orientation, 3);
+        let again = ToolTable::parse(&table.to_string()).unwrap();
+        assert_eq!(again, table);
+        let e = ToolTable::parse("T1 P1\nT2 Z1.2.3").unwrap_err();
+        assert_eq!((e.line, e.column, e.code()), (2, 4, "E0401"));
+        assert!(ToolTable::parse("P1 Z3").is_err());
+        assert!(ToolTable::parse("T1 Z3\nT1 Z4").is_err());
+        assert!(ToolTable::parse("T1 K3").is_err());
     }
 
     #[test]

@@ -6,7 +6,7 @@ use kerf_geom::{Nurbs, NurbsError, Path as _, Point};
 
 use super::codes::*;
 use super::machine::MachineState;
-use super::{Config, Exec, Interpreter, MM_PER_INCH, ModalState, Motion, whole};
+use super::{Config, Exec, FeedMode, Interpreter, MM_PER_INCH, ModalState, Motion, whole};
 use crate::block::Block;
 use crate::canonical::{Move, MoveKind, NurbsDialect, NurbsMove, PathControl, Position};
 use crate::error::{Error, ErrorKind, Warning, WarningKind};
@@ -52,7 +52,7 @@ impl Exec<'_> {
         check_nurbs_axes(s, codes, dialect, line)?;
         // In G93 the block's F gives the curve's time; its length is known once
         // the curve is complete.
-        let feed_inverse_time = if s.inverse_time {
+        let feed_inverse_time = if s.feed_mode == FeedMode::InverseTime {
             let (f, fcol) = codes
                 .get('F')
                 .ok_or_else(|| at(col, ErrorKind::InverseTimeNoF))?;
