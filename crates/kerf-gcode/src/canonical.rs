@@ -170,7 +170,11 @@ pub enum IoCommand {
     /// digital output `index` on or off.
     Digital { index: u32, on: bool, synced: bool },
     /// M67 (`synced`) and M68: analog output `index` to `value`.
-    Analog { index: u32, value: f64, synced: bool },
+    Analog {
+        index: u32,
+        value: f64,
+        synced: bool,
+    },
     /// M66: wait for an input, at most `timeout_s` (0 with L0: read at once).
     /// The value read goes to `#5399` (-1 on a timeout).
     Wait {

@@ -304,13 +304,13 @@ impl ErrorKind {
 /// E0104 (unclosed comment) is retired: a `(` comment runs to the end of the
 /// line, as grbl reads it.
 pub const ERROR_CODES: &[&str] = &[
-    "E0101", "E0102", "E0103", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
-    "E0111", "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206",
-    "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
-    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0225", "E0226",
-    "E0227", "E0228", "E0229", "E0230", "E0231", "E0232", "E0301", "E0302", "E0303", "E0304",
-    "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314",
-    "E0315", "E0316", "E0401", "E0402",
+    "E0101", "E0102", "E0103", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110", "E0111",
+    "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207",
+    "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216", "E0217",
+    "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0225", "E0226", "E0227",
+    "E0228", "E0229", "E0230", "E0231", "E0232", "E0301", "E0302", "E0303", "E0304", "E0305",
+    "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
+    "E0316", "E0401", "E0402",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -343,7 +343,9 @@ pub enum WarningKind {
         "G96 (constant surface speed): kerf sets {rpm:.0} rpm for X {radius_mm:.3} mm where the spindle speed is set, and does not follow X while it moves"
     )]
     ConstantSurfaceSpeed { rpm: f64, radius_mm: f64 },
-    #[error("M73 at the top level: there is no subroutine return to restore at; the state is saved anyway")]
+    #[error(
+        "M73 at the top level: there is no subroutine return to restore at; the state is saved anyway"
+    )]
     M73TopLevel,
 }
 

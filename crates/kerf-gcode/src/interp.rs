@@ -563,7 +563,7 @@ impl Interpreter {
             s: self.state,
             m: Cow::Borrowed(&self.machine),
             q: Cow::Borrowed(&self.comp),
-            contexts: Cow::Borrowed(&self.contexts),
+            contexts: Cow::Borrowed(&self.contexts[..]),
             call_level: self.call_level,
             out,
             warnings: &mut self.warnings,
@@ -592,7 +592,7 @@ impl Interpreter {
             Cow::Owned(q) => Some(q),
             Cow::Borrowed(_) => None,
         };
-        let contexts = match contexts {
+        let contexts: Option<Vec<SavedContext>> = match contexts {
             Cow::Owned(c) => Some(c),
             Cow::Borrowed(_) => None,
         };
@@ -687,7 +687,7 @@ pub(crate) struct Exec<'a> {
     /// Moves held by cutter compensation, copied on the first change.
     q: Cow<'a, CompQueue>,
     /// M70/M73 contexts, copied on the first change.
-    contexts: Cow<'a, Vec<SavedContext>>,
+    contexts: Cow<'a, [SavedContext]>,
     call_level: usize,
     out: &'a mut Vec<Move>,
     warnings: &'a mut Vec<Warning>,
@@ -899,9 +899,7 @@ impl Exec<'_> {
             let col = codes.first_axis_column().unwrap_or(first_col);
             return Err(self.at(
                 col,
-                ErrorKind::AxisWordsWithoutMotion {
-                    mode: "G80 (none)",
-                },
+                ErrorKind::AxisWordsWithoutMotion { mode: "G80 (none)" },
             ));
         }
         let moves = self.moves;
@@ -988,7 +986,10 @@ impl Exec<'_> {
             unused('K', " (K is read by G2/G3, G6.2 and G87)")?;
         }
         if !(arc || g62 || g10 || cycle && moves) {
-            unused('R', " (R is read by G2/G3, G6.2, G10 and the canned cycles)")?;
+            unused(
+                'R',
+                " (R is read by G2/G3, G6.2, G10 and the canned cycles)",
+            )?;
         }
         if !(g62 || g64 || g10 || cyc(&[G_73, G_83]) || m6x(&[M_66, M_67, M_68]))
             && codes.m(m_group::TOOL_CHANGE) != Some(M_61)
@@ -998,7 +999,11 @@ impl Exec<'_> {
                 " (Q is read by G6.2, G10, G64, G73, G83, M61 and M66-M68)",
             )?;
         }
-        if !(g52 || g10 || cycle && moves || m6x(&[M_66]) || matches!(comp_code, Some(G_41_1 | G_42_1)))
+        if !(g52
+            || g10
+            || cycle && moves
+            || m6x(&[M_66])
+            || matches!(comp_code, Some(G_41_1 | G_42_1)))
         {
             unused(
                 'L',
@@ -1008,11 +1013,11 @@ impl Exec<'_> {
         if !matches!(codes.g(group::TOOL_LENGTH), Some(G_43 | G_43_2)) {
             unused('H', " (H is read by G43 and G43.2)")?;
         }
-        if !(comp_on
-            || cyc(&[G_73, G_83])
-            || codes.g(group::SPINDLE_MODE) == Some(G_96))
-        {
-            unused('D', " (D is read by G41/G42, G41.1/G42.1, G73, G83 and G96)")?;
+        if !(comp_on || cyc(&[G_73, G_83]) || codes.g(group::SPINDLE_MODE) == Some(G_96)) {
+            unused(
+                'D',
+                " (D is read by G41/G42, G41.1/G42.1, G73, G83 and G96)",
+            )?;
         }
         if !m6x(&[M_66, M_67, M_68]) {
             unused('E', " (E is read by M66, M67 and M68)")?;
@@ -1034,10 +1039,7 @@ impl Exec<'_> {
                         },
                     ));
                 }
-                let max_rpm = self
-                    .codes
-                    .get('D')
-                    .map_or(f64::INFINITY, |(d, _)| d.abs());
+                let max_rpm = self.codes.get('D').map_or(f64::INFINITY, |(d, _)| d.abs());
                 self.s.spindle_mode = SpindleMode::SurfaceSpeed { max_rpm };
             }
             Some(_) => self.s.spindle_mode = SpindleMode::Rpm,
@@ -1196,9 +1198,7 @@ impl Exec<'_> {
                     (Some(p), None) => Input::Digital(p),
                     (None, Some(e)) => Input::Analog(e),
                     (None, None) => {
-                        return Err(err(
-                            "needs P (digital input) or E (analog input)".into(),
-                        ));
+                        return Err(err("needs P (digital input) or E (analog input)".into()));
                     }
                 };
                 let mode = match self.codes.get('L') {
@@ -1224,7 +1224,9 @@ impl Exec<'_> {
                     ));
                 }
                 if matches!(input, Input::Analog(_)) && mode != WaitMode::Immediate {
-                    return Err(err("an analog input (E) can only be read at once (L0)".into()));
+                    return Err(err(
+                        "an analog input (E) can only be read at once (L0)".into()
+                    ));
                 }
                 IoCommand::Wait {
                     input,
@@ -1379,10 +1381,8 @@ impl Exec<'_> {
                 contexts.retain(|c| c.level != level);
                 contexts.push(saved);
             }
-            M_71 => {
-                if self.contexts.iter().any(|c| c.level == level) {
-                    self.contexts.to_mut().retain(|c| c.level != level);
-                }
+            M_71 if self.contexts.iter().any(|c| c.level == level) => {
+                self.contexts.to_mut().retain(|c| c.level != level);
             }
             M_72 => {
                 let Some(saved) = self.contexts.iter().find(|c| c.level == level).cloned() else {
@@ -1390,7 +1390,9 @@ impl Exec<'_> {
                         col,
                         ErrorKind::ModalState {
                             code: "M72".into(),
-                            reason: "no state saved at this level to restore (program M70 or M73 first)".into(),
+                            reason:
+                                "no state saved at this level to restore (program M70 or M73 first)"
+                                    .into(),
                         },
                     ));
                 };
@@ -1553,7 +1555,10 @@ impl Exec<'_> {
                 return Err(self.at(
                     dcol,
                     ErrorKind::CutterComp {
-                        reason: format!("{code} with a lathe tool (orientation {}) needs the G18 plane", t.orientation),
+                        reason: format!(
+                            "{code} with a lathe tool (orientation {}) needs the G18 plane",
+                            t.orientation
+                        ),
                     },
                 ));
             }
@@ -1907,7 +1912,9 @@ impl Exec<'_> {
             )
         };
         if self.comp_on() {
-            return Err(err("not allowed with cutter compensation on; program G40 first"));
+            return Err(err(
+                "not allowed with cutter compensation on; program G40 first",
+            ));
         }
         if self.s.feed_mode == FeedMode::UnitsPerRevolution {
             return Err(err("not allowed in feed per revolution (G95)"));
@@ -1916,7 +1923,9 @@ impl Exec<'_> {
         let from = self.s.position;
         let to = self.target(false);
         if error_if_no_contact && from == to {
-            return Err(err("the end point is the current point: the probe would not move"));
+            return Err(err(
+                "the end point is the current point: the probe would not move",
+            ));
         }
         let length = line_length(&from, &to);
         let feed_mm_s = if from == to {
@@ -2061,7 +2070,7 @@ impl Exec<'_> {
         }
         // A centre-format arc without an end point is a full circle
         // (LinuxCNC); the radius format needs one.
-        if !has_offsets && !(codes.has(AXES[a]) || codes.has(AXES[b])) && r_word.is_some() {
+        if !(has_offsets || codes.has(AXES[a]) || codes.has(AXES[b])) && r_word.is_some() {
             return Err(at(
                 col,
                 ErrorKind::ArcNoEndPoint {

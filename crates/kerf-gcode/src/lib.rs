@@ -30,10 +30,10 @@ pub use canonical::{
 };
 pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
 pub use interp::codes::{GCode, MCode};
-pub use interp::state_file::{STATE_FILE_VERSION, StateFile};
 pub use interp::machine::{
     COORDINATE_SYSTEMS, MachineState, ParameterError, ProbeResult, Tool, ToolTable,
 };
+pub use interp::state_file::{STATE_FILE_VERSION, StateFile};
 pub use interp::{
     CompSide, Config, FeedMode, Interpreter, ModalState, Motion, RetractMode, SpindleMode,
     linuxcnc_g52_knots,

@@ -510,7 +510,9 @@ impl Normalised {
             MoveKind::Io(IoCommand::Wait { .. }) => return,
             MoveKind::Nurbs { .. } => "nurbs".into(),
         };
-        if line.starts_with("coolant") && self.lines.last().is_some_and(|l| l.starts_with("coolant")) {
+        if line.starts_with("coolant")
+            && self.lines.last().is_some_and(|l| l.starts_with("coolant"))
+        {
             *self.lines.last_mut().unwrap() = line;
             return;
         }
@@ -561,7 +563,10 @@ fn run_normalised(text: &str, tools: ToolTable) -> Vec<String> {
             n.push(m);
             if let MoveKind::Probe { geometry, .. } = &m.kind {
                 let (from, to) = (geometry.from, geometry.to);
-                let d: f64 = (0..3).map(|i| (to.0[i] - from.0[i]).powi(2)).sum::<f64>().sqrt();
+                let d: f64 = (0..3)
+                    .map(|i| (to.0[i] - from.0[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
                 let mut rest = to;
                 if d > 0.0 {
                     for i in 0..3 {
@@ -598,12 +603,18 @@ fn same_line(kerf: &str, linuxcnc: &str) -> bool {
             return true;
         }
         let split = |w: &str| {
-            let k = w.find(|c: char| c.is_ascii_digit() || c == '-' || c == '.').unwrap_or(w.len());
+            let k = w
+                .find(|c: char| c.is_ascii_digit() || c == '-' || c == '.')
+                .unwrap_or(w.len());
             (w[..k].to_string(), w[k..].parse::<f64>().ok())
         };
         match (split(x), split(y)) {
             ((lx, Some(vx)), (ly, Some(vy))) if lx == ly => {
-                let tol = if lx == "F" { 5e-4 * vy.abs().max(1.0) } else { 0.003 };
+                let tol = if lx == "F" {
+                    5e-4 * vy.abs().max(1.0)
+                } else {
+                    0.003
+                };
                 (vx - vy).abs() <= tol
             }
             _ => false,
@@ -620,7 +631,11 @@ fn linuxcnc_fixtures_match_linuxcnc() {
         .filter(|p| p.extension().and_then(|x| x.to_str()) == Some("ngc"))
         .collect();
     names.sort();
-    assert!(names.len() >= 4, "no LinuxCNC fixtures in {}", root.display());
+    assert!(
+        names.len() >= 4,
+        "no LinuxCNC fixtures in {}",
+        root.display()
+    );
     let mut failures = String::new();
     for input in names {
         let text = std::fs::read_to_string(&input).unwrap();
@@ -653,5 +668,8 @@ fn linuxcnc_fixtures_match_linuxcnc() {
             }
         }
     }
-    assert!(failures.is_empty(), "moves differ from LinuxCNC's:\n{failures}");
+    assert!(
+        failures.is_empty(),
+        "moves differ from LinuxCNC's:\n{failures}"
+    );
 }

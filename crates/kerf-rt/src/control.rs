@@ -217,8 +217,7 @@ impl SeqLock {
             w[4 + i] = s.pos_mm[i].to_bits();
             w[4 + MAX_AXES + i] = s.vel_mm_s[i].to_bits();
         }
-        w[WORDS - 1] =
-            u64::from(s.mist) | (u64::from(s.flood) << 1) | (s.digital_outputs << 8);
+        w[WORDS - 1] = u64::from(s.mist) | (u64::from(s.flood) << 1) | (s.digital_outputs << 8);
         w
     }
 

@@ -240,7 +240,13 @@ impl Exec<'_> {
     }
 
     /// Holds a straight move from the current (compensated) point to `to`.
-    fn enqueue_straight(&mut self, rapid: bool, to: Position, dir: [f64; 2], col: u32) -> Result<(), Error> {
+    fn enqueue_straight(
+        &mut self,
+        rapid: bool,
+        to: Position,
+        dir: [f64; 2],
+        col: u32,
+    ) -> Result<(), Error> {
         let from = self.s.position;
         let kind = self.straight_kind(rapid, from, to, col)?;
         self.q.to_mut().items.push((
@@ -271,7 +277,9 @@ impl Exec<'_> {
         c[a] = center[0];
         c[b] = center[1];
         c[n] = from.0[n];
-        let sweep = find_turn(from.0[a], from.0[b], center[0], center[1], turn, to.0[a], to.0[b]);
+        let sweep = find_turn(
+            from.0[a], from.0[b], center[0], center[1], turn, to.0[a], to.0[b],
+        );
         let radius = (from.0[a] - center[0]).hypot(from.0[b] - center[1]);
         let length = (radius * sweep.abs()).hypot(to.0[n] - from.0[n]);
         let name = if turn < 0 { "G2" } else { "G3" };
@@ -304,7 +312,12 @@ impl Exec<'_> {
     }
 
     /// A straight move with compensation on (G0 / G1).
-    pub(super) fn straight_comp(&mut self, rapid: bool, to: Position, col: u32) -> Result<(), Error> {
+    pub(super) fn straight_comp(
+        &mut self,
+        rapid: bool,
+        to: Position,
+        col: u32,
+    ) -> Result<(), Error> {
         if self.s.comp.radius_mm <= 0.0 {
             let from = self.s.position;
             let kind = self.straight_kind(rapid, from, to, col)?;
@@ -459,7 +472,9 @@ impl Exec<'_> {
                 // offset lines meet.
                 let halfcorner = (beta + PI) / 2.0;
                 if halfcorner == 0.0 {
-                    return Err(self.comp_error(col, "a zero degree inside corner cannot be compensated"));
+                    return Err(
+                        self.comp_error(col, "a zero degree inside corner cannot be compensated")
+                    );
                 }
                 let retreat = radius / halfcorner.tan();
                 mid_x = cx + retreat * (theta + gamma).cos();
@@ -480,7 +495,12 @@ impl Exec<'_> {
     }
 
     /// The programmed arc's centre and signed turns, from `from` to `to`.
-    fn program_arc(&self, from: Position, to: Position, col: u32) -> Result<([f64; 2], i32), Error> {
+    fn program_arc(
+        &self,
+        from: Position,
+        to: Position,
+        col: u32,
+    ) -> Result<([f64; 2], i32), Error> {
         let (a, b, _) = self.plane_ab();
         let (arc, _) = self.arc(from, to, col)?;
         let turns = arc.extra_turns as i32 + 1;
@@ -494,7 +514,11 @@ impl Exec<'_> {
     pub(super) fn arc_comp(&mut self, to: Position, col: u32) -> Result<(), Error> {
         if self.s.comp.radius_mm <= 0.0 {
             let (geometry, length) = self.arc(self.s.position, to, col)?;
-            let name = if self.s.motion == Motion::ArcCw { "G2" } else { "G3" };
+            let name = if self.s.motion == Motion::ArcCw {
+                "G2"
+            } else {
+                "G3"
+            };
             let feed_mm_s = self.feed(length, name, col)?;
             let path = self.s.path;
             self.emit(MoveKind::Arc {
@@ -588,7 +612,11 @@ impl Exec<'_> {
             theta + FRAC_PI_2
         };
         let mut delta = (centery - opy).atan2(centerx - opx);
-        let alpha = if g3 { delta - FRAC_PI_2 } else { delta + FRAC_PI_2 };
+        let alpha = if g3 {
+            delta - FRAC_PI_2
+        } else {
+            delta + FRAC_PI_2
+        };
         let mut beta = if side == CompSide::Left {
             theta - alpha
         } else {
@@ -633,7 +661,8 @@ impl Exec<'_> {
                 if oldrad == 0.0 || arc_cc == 0.0 {
                     return Err(self.comp_error(col, "the two arcs have the same centre"));
                 }
-                let cosine = (oldrad * oldrad + arc_cc * arc_cc - newrad * newrad) / (2.0 * oldrad * arc_cc);
+                let cosine =
+                    (oldrad * oldrad + arc_cc * arc_cc - newrad * newrad) / (2.0 * oldrad * arc_cc);
                 if !(-1.0..=1.0).contains(&cosine) {
                     return Err(self.comp_error(
                         col,
@@ -664,7 +693,11 @@ impl Exec<'_> {
                     ));
                 }
                 let angle = if tool_inside_arc(side, turn) {
-                    if turn > 0 { theta + l.asin() } else { theta - l.asin() }
+                    if turn > 0 {
+                        theta + l.asin()
+                    } else {
+                        theta - l.asin()
+                    }
                 } else if turn > 0 {
                     theta + PI - l.asin()
                 } else {

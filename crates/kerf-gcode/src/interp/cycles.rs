@@ -83,7 +83,12 @@ impl Exec<'_> {
     pub(super) fn cycle(&mut self, code: GCode, previous: Motion, col: u32) -> Result<(), Error> {
         let first = previous != Motion::Cycle(code);
         if self.s.feed.is_none() && !self.inverse_time() {
-            return Err(self.at(col, ErrorKind::NoFeedRate { motion: "a canned cycle" }));
+            return Err(self.at(
+                col,
+                ErrorKind::NoFeedRate {
+                    motion: "a canned cycle",
+                },
+            ));
         }
         if self.inverse_time() {
             return Err(self.cycle_error(code, col, "not allowed in inverse time feed (G93)"));
@@ -105,7 +110,11 @@ impl Exec<'_> {
         }
         for letter in ['A', 'B', 'C'] {
             if let Some((_, c)) = self.codes.get(letter) {
-                return Err(self.cycle_error(code, c, format!("{letter} is not allowed in a canned cycle")));
+                return Err(self.cycle_error(
+                    code,
+                    c,
+                    format!("{letter} is not allowed in a canned cycle"),
+                ));
             }
         }
         let (a, b, n) = self.s.plane.axes();
@@ -114,7 +123,11 @@ impl Exec<'_> {
             Some((r, _)) => r,
             None if !first => self.s.cycle.r,
             None => {
-                return Err(self.cycle_error(code, col, "needs R, the retract plane, on its first block"));
+                return Err(self.cycle_error(
+                    code,
+                    col,
+                    "needs R, the retract plane, on its first block",
+                ));
             }
         };
         let repeats = match self.codes.get('L') {
@@ -171,19 +184,32 @@ impl Exec<'_> {
             return Err(self.cycle_error(
                 code,
                 col,
-                format!("the retract plane R is below the bottom {normal} ({:.4} < {:.4} mm)", r, cc),
+                format!(
+                    "the retract plane R is below the bottom {normal} ({:.4} < {:.4} mm)",
+                    r, cc
+                ),
             ));
         }
         // What each cycle needs on its first block, else remembers.
         let dwell = if matches!(code, G_82 | G_86 | G_88 | G_89 | G_74 | G_84) {
             match self.codes.get('P') {
                 Some((p, pcol)) if p < 0.0 => {
-                    return Err(self.at(pcol, ErrorKind::NegativeValue { letter: 'P', value: p }));
+                    return Err(self.at(
+                        pcol,
+                        ErrorKind::NegativeValue {
+                            letter: 'P',
+                            value: p,
+                        },
+                    ));
                 }
                 Some((p, _)) => p,
                 None if !first || matches!(code, G_74 | G_84) => self.s.cycle.p,
                 None => {
-                    return Err(self.cycle_error(code, col, "needs P, the dwell time, on its first block"));
+                    return Err(self.cycle_error(
+                        code,
+                        col,
+                        "needs P, the dwell time, on its first block",
+                    ));
                 }
             }
         } else {
@@ -194,12 +220,20 @@ impl Exec<'_> {
                 Some((q, _)) => q,
                 None if !first => self.s.cycle.q,
                 None => {
-                    return Err(self.cycle_error(code, col, "needs Q, the peck depth, on its first block"));
+                    return Err(self.cycle_error(
+                        code,
+                        col,
+                        "needs Q, the peck depth, on its first block",
+                    ));
                 }
             };
             if q <= 0.0 {
                 let qcol = self.codes.get('Q').map_or(col, |(_, c)| c);
-                return Err(self.cycle_error(code, qcol, format!("Q (peck depth) must be above 0 (found {q})")));
+                return Err(self.cycle_error(
+                    code,
+                    qcol,
+                    format!("Q (peck depth) must be above 0 (found {q})"),
+                ));
             }
             let clearance = self
                 .codes
@@ -212,9 +246,12 @@ impl Exec<'_> {
         let direction = self.s.spindle;
         match code {
             G_84 if !matches!(direction, Spindle::Clockwise { .. }) => {
-                return Err(self.at(col, ErrorKind::SpindleNotReady {
-                    reason: "G84 (tapping) needs the spindle turning clockwise (M3)".into(),
-                }));
+                return Err(self.at(
+                    col,
+                    ErrorKind::SpindleNotReady {
+                        reason: "G84 (tapping) needs the spindle turning clockwise (M3)".into(),
+                    },
+                ));
             }
             G_74 if !matches!(direction, Spindle::CounterClockwise { .. }) => {
                 return Err(self.at(col, ErrorKind::SpindleNotReady {
@@ -222,9 +259,12 @@ impl Exec<'_> {
                 }));
             }
             G_86 | G_88 if direction == Spindle::Off => {
-                return Err(self.at(col, ErrorKind::SpindleNotReady {
-                    reason: format!("{code} needs the spindle turning"),
-                }));
+                return Err(self.at(
+                    col,
+                    ErrorKind::SpindleNotReady {
+                        reason: format!("{code} needs the spindle turning"),
+                    },
+                ));
             }
             _ => {}
         }
@@ -288,9 +328,15 @@ impl Exec<'_> {
                 G_74 | G_84 => {
                     let rpm = spindle_rpm(direction);
                     let (reverse, forward) = if code == G_84 {
-                        (Spindle::CounterClockwise { rpm }, Spindle::Clockwise { rpm })
+                        (
+                            Spindle::CounterClockwise { rpm },
+                            Spindle::Clockwise { rpm },
+                        )
                     } else {
-                        (Spindle::Clockwise { rpm }, Spindle::CounterClockwise { rpm })
+                        (
+                            Spindle::Clockwise { rpm },
+                            Spindle::CounterClockwise { rpm },
+                        )
                     };
                     self.cycle_tap(bottom, col)?;
                     self.set_spindle(Spindle::Off);

@@ -114,7 +114,10 @@ impl ToolTable {
                 }
                 let letter = word.as_bytes()[0].to_ascii_uppercase();
                 if !letter.is_ascii_uppercase() {
-                    return Err(err(col, format!("expected a word such as T1 or Z12.5, found {word:?}")));
+                    return Err(err(
+                        col,
+                        format!("expected a word such as T1 or Z12.5, found {word:?}"),
+                    ));
                 }
                 let slot = usize::from(letter - b'A');
                 if seen[slot] {
@@ -136,7 +139,10 @@ impl ToolTable {
                     if value >= 0.0 && value.fract() == 0.0 && value <= f64::from(u32::MAX) {
                         Ok(value as u32)
                     } else {
-                        Err(err(col, format!("{what} must be a whole number, 0 or more (found {value})")))
+                        Err(err(
+                            col,
+                            format!("{what} must be a whole number, 0 or more (found {value})"),
+                        ))
                     }
                 };
                 match letter {
@@ -154,12 +160,18 @@ impl ToolTable {
                     b'Q' => tool.orientation = whole("Q (the orientation)")?,
                     b'U' | b'V' | b'W' if value == 0.0 => {}
                     b'U' | b'V' | b'W' => {
-                        return Err(err(col, format!("axis '{}' does not exist on a kerf machine", letter as char)));
+                        return Err(err(
+                            col,
+                            format!("axis '{}' does not exist on a kerf machine", letter as char),
+                        ));
                     }
                     _ => {
                         return Err(err(
                             col,
-                            format!("'{}' is not a tool table word (T P X Y Z A B C D I J Q)", letter as char),
+                            format!(
+                                "'{}' is not a tool table word (T P X Y Z A B C D I J Q)",
+                                letter as char
+                            ),
                         ));
                     }
                 }
@@ -326,7 +338,12 @@ impl MachineState {
     /// True for the parameter numbers this state holds.
     pub fn is_parameter(number: u32) -> bool {
         match number {
-            5061..=5070 | 5081..=5089 | 5161..=5169 | 5181..=5189 | 5210..=5220 | 5399
+            5061..=5070
+            | 5081..=5089
+            | 5161..=5169
+            | 5181..=5189
+            | 5210..=5220
+            | 5399
             | 5400..=5413 => true,
             5221..=5390 => (number - 5221) % 20 < 10,
             _ => false,
@@ -467,7 +484,8 @@ mod tests {
 
     #[test]
     fn tool_table_reads_linuxcnc_lines_and_prints_them_back() {
-        let text = "; a comment line\n\nT1 P1 D6.35 Z+12.5 ;end mill 1/4\nt2 p3 x1 y-2 z30 d3 i1 j2 q3\n";
+        let text =
+            "; a comment line\n\nT1 P1 D6.35 Z+12.5 ;end mill 1/4\nt2 p3 x1 y-2 z30 d3 i1 j2 q3\n";
         let table = ToolTable::parse(text).unwrap();
         assert_eq!(table.len(), 2);
         let t1 = table.get(1).unwrap();

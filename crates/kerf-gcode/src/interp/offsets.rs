@@ -12,9 +12,9 @@ use crate::error::{Error, ErrorKind};
 impl Exec<'_> {
     /// A value word in machine units (mm for X Y Z, degrees for A B C).
     fn axis_word(&self, axis: usize) -> Option<f64> {
-        self.codes.get(AXES[axis]).map(|(v, _)| {
-            if axis < 3 { v * self.unit } else { v }
-        })
+        self.codes
+            .get(AXES[axis])
+            .map(|(v, _)| if axis < 3 { v * self.unit } else { v })
     }
 
     fn g10_error(&self, col: u32, reason: impl Into<String>) -> Error {
@@ -29,7 +29,10 @@ impl Exec<'_> {
     /// G10 L1 / L10 / L11 (tool table), L2 / L20 (coordinate systems).
     pub(super) fn g10(&mut self, col: u32) -> Result<(), Error> {
         let Some((l, lcol)) = self.codes.get('L') else {
-            return Err(self.g10_error(col, "needs L: L1, L10, L11 (tool table) or L2, L20 (work offsets)"));
+            return Err(self.g10_error(
+                col,
+                "needs L: L1, L10, L11 (tool table) or L2, L20 (work offsets)",
+            ));
         };
         let l = match l {
             1.0 => 1,
@@ -115,10 +118,12 @@ impl Exec<'_> {
         let here = self.base();
         let m = self.m.to_mut();
         let g92 = m.g92_in_effect();
-        for axis in 0..6 {
-            let Some(v) = self.codes.get(AXES[axis]).map(|(v, _)| {
-                if axis < 3 { v * self.unit } else { v }
-            }) else {
+        for (axis, letter) in AXES.iter().enumerate() {
+            let Some(v) =
+                self.codes
+                    .get(*letter)
+                    .map(|(v, _)| if axis < 3 { v * self.unit } else { v })
+            else {
                 continue;
             };
             m.coordinate_systems[system].0[axis] = if l == 2 {
@@ -216,8 +221,8 @@ impl Exec<'_> {
         let stored = if code == G_28 { self.m.g28 } else { self.m.g30 };
         let any = self.codes.has_axis();
         let mut to = waypoint;
-        for axis in 0..6 {
-            if !any || self.codes.has(AXES[axis]) {
+        for (axis, letter) in AXES.iter().enumerate() {
+            if !any || self.codes.has(*letter) {
                 to.0[axis] = stored.0[axis];
             }
         }
@@ -235,7 +240,9 @@ impl Exec<'_> {
             return Err(self.at(
                 col,
                 ErrorKind::CutterComp {
-                    reason: format!("{code} (setting a reference point) is not allowed while it is on"),
+                    reason: format!(
+                        "{code} (setting a reference point) is not allowed while it is on"
+                    ),
                 },
             ));
         }

@@ -96,7 +96,10 @@ pub struct StateFile {
 fn line_col(text: &str, at: usize) -> (u32, u32) {
     let before = &text[..at.min(text.len())];
     let line = before.matches('\n').count() as u32 + 1;
-    let col = before.rfind('\n').map_or(before.len(), |k| before.len() - k - 1) as u32 + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |k| before.len() - k - 1) as u32
+        + 1;
     (line, col)
 }
 
@@ -114,10 +117,7 @@ impl StateFile {
                 },
             )
         })?;
-        let at_key = |key: &str| {
-            text.find(key)
-                .map_or((1, 1), |k| line_col(text, k))
-        };
+        let at_key = |key: &str| text.find(key).map_or((1, 1), |k| line_col(text, k));
         let bad = |key: &str, reason: String| {
             let (line, column) = at_key(key);
             Error::new(line, column, ErrorKind::StateFile { reason })
@@ -149,7 +149,10 @@ impl StateFile {
             if let Some(v) = v
                 && v.iter().any(|x| !x.is_finite())
             {
-                return Err(bad(name, format!("{name} has a value that is not a finite number")));
+                return Err(bad(
+                    name,
+                    format!("{name} has a value that is not a finite number"),
+                ));
             }
         }
         let mut m = MachineState {
