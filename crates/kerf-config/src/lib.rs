@@ -56,6 +56,78 @@ pub struct Config {
     pub board: Board,
     #[serde(default)]
     pub grbl: Grbl,
+    /// The surface the simulated machine's probe touches (G38.x); none: the
+    /// probe never trips.
+    #[serde(default)]
+    pub probe: Option<ProbeSurface>,
+}
+
+/// What the simulated probe touches, in machine coordinates of the tool tip
+/// (the tool offset in effect taken off): the material below a plane, or a
+/// box. Exactly one of the two.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSurface {
+    /// Material wherever Z is at or below this height, mm.
+    #[serde(default)]
+    pub plane_z_mm: Option<f64>,
+    /// Material inside this box: [[x, y, z] min, [x, y, z] max], mm.
+    #[serde(default)]
+    pub box_mm: Option<[[f64; 3]; 2]>,
+}
+
+impl ProbeSurface {
+    /// The point is in the material (or on its surface).
+    pub fn inside(&self, p: [f64; 3]) -> bool {
+        if let Some(z) = self.plane_z_mm {
+            return p[2] <= z;
+        }
+        if let Some([lo, hi]) = self.box_mm {
+            return (0..3).all(|k| lo[k] <= p[k] && p[k] <= hi[k]);
+        }
+        false
+    }
+
+    /// Where along the straight move from `from` to `to` (0 .. 1) the probe
+    /// input changes: it enters the material (`toward`, G38.2/G38.3) or
+    /// leaves it (G38.4/G38.5). None if it does not before `to`.
+    pub fn contact(&self, from: [f64; 3], to: [f64; 3], toward: bool) -> Option<f64> {
+        let at = |t: f64| std::array::from_fn(|k| from[k] + t * (to[k] - from[k]));
+        let changed = |t: f64| self.inside(at(t)) == toward;
+        if !changed(1.0) && toward {
+            // A box may be crossed through: look for an entry on the way.
+            if self.box_mm.is_none() {
+                return None;
+            }
+        }
+        // The first change, by the exact crossings of the surfaces involved.
+        let mut candidates: Vec<f64> = Vec::new();
+        if let Some(z) = self.plane_z_mm {
+            let d = to[2] - from[2];
+            if d != 0.0 {
+                candidates.push((z - from[2]) / d);
+            }
+        }
+        if let Some([lo, hi]) = self.box_mm {
+            for k in 0..3 {
+                let d = to[k] - from[k];
+                if d != 0.0 {
+                    candidates.push((lo[k] - from[k]) / d);
+                    candidates.push((hi[k] - from[k]) / d);
+                }
+            }
+        }
+        candidates.retain(|t| (0.0..=1.0).contains(t));
+        candidates.sort_by(f64::total_cmp);
+        for t in candidates {
+            // Leaving: just past the boundary is outside.
+            let probe = if toward { t } else { (t + 1e-9).min(1.0) };
+            if changed(probe) {
+                return Some(t);
+            }
+        }
+        None
+    }
 }
 
 /// The interpolator: how the next curve parameter is found for a step length.
@@ -293,6 +365,21 @@ impl Config {
 
     fn validate(&self) -> Result<(), ConfigError> {
         let bad = |m: String| Err(ConfigError::Invalid(m));
+        if let Some(p) = &self.probe {
+            match (p.plane_z_mm, p.box_mm) {
+                (Some(z), None) if z.is_finite() => {}
+                (None, Some([lo, hi]))
+                    if (0..3).all(|k| lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]) => {}
+                (Some(_), Some(_)) | (None, None) => {
+                    return bad("[probe]: give plane_z_mm or box_mm (one of them)".into());
+                }
+                _ => {
+                    return bad(
+                        "[probe]: plane_z_mm must be a number, box_mm [[min x y z], [max x y z]] with min <= max".into(),
+                    );
+                }
+            }
+        }
         if !(self.period_s.is_finite() && self.period_s >= 1e-5 && self.period_s <= 0.1) {
             return bad(format!(
                 "period_s = {} is outside 1e-5 .. 0.1 s",
@@ -372,6 +459,28 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_probe_touches_the_plane_and_the_box() {
+        let plane = ProbeSurface {
+            plane_z_mm: Some(-5.0),
+            box_mm: None,
+        };
+        assert_eq!(plane.contact([0.0, 0.0, 10.0], [0.0, 0.0, -10.0], true), Some(0.75));
+        assert_eq!(plane.contact([0.0, 0.0, 10.0], [0.0, 0.0, 0.0], true), None);
+        // Away: from inside the material up.
+        assert_eq!(plane.contact([0.0, 0.0, -6.0], [0.0, 0.0, 4.0], false), Some(0.1));
+        let b = ProbeSurface {
+            plane_z_mm: None,
+            box_mm: Some([[0.0, 0.0, -10.0], [10.0, 10.0, 0.0]]),
+        };
+        // Across the box: entering its side.
+        let t = b.contact([-10.0, 5.0, -5.0], [20.0, 5.0, -5.0], true).unwrap();
+        assert!((t - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(b.contact([-10.0, 20.0, -5.0], [20.0, 20.0, -5.0], true), None);
+        let toml = "[[axis]]\nname = \"x\"\ntravel_mm = [0, 1]\nmax_velocity_mm_s = 1\nmax_accel_mm_s2 = 1\nmax_jerk_mm_s3 = 1\n[probe]\nplane_z_mm = -1\nbox_mm = [[0,0,0],[1,1,1]]\n";
+        assert!(Config::parse(toml).is_err());
+    }
 
     #[test]
     fn shipped_config_parses() {

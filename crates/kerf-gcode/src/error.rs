@@ -161,6 +161,16 @@ pub enum ErrorKind {
     ModalState { code: String, reason: String },
     #[error("{code}: {reason}")]
     Offsets { code: String, reason: String },
+    #[error(
+        "this move takes {axis} to {value:.3} {unit}, outside the machine's travel {min} .. {max} {unit}"
+    )]
+    OutsideTravel {
+        axis: char,
+        value: f64,
+        min: f64,
+        max: f64,
+        unit: &'static str,
+    },
 
     // --- E03xx: NURBS ---------------------------------------------------
     #[error("invalid NURBS: {0}")]
@@ -278,6 +288,7 @@ impl ErrorKind {
             SpindleNotReady { .. } => "E0230",
             ModalState { .. } => "E0231",
             Offsets { .. } => "E0232",
+            OutsideTravel { .. } => "E0233",
             ToolTable { .. } => "E0401",
             StateFile { .. } => "E0402",
             Nurbs(_) => "E0301",
@@ -308,9 +319,9 @@ pub const ERROR_CODES: &[&str] = &[
     "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207",
     "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216", "E0217",
     "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0225", "E0226", "E0227",
-    "E0228", "E0229", "E0230", "E0231", "E0232", "E0301", "E0302", "E0303", "E0304", "E0305",
-    "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314", "E0315",
-    "E0316", "E0401", "E0402",
+    "E0228", "E0229", "E0230", "E0231", "E0232", "E0233", "E0301", "E0302", "E0303", "E0304",
+    "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314",
+    "E0315", "E0316", "E0401", "E0402",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -347,6 +358,8 @@ pub enum WarningKind {
         "M73 at the top level: there is no subroutine return to restore at; the state is saved anyway"
     )]
     M73TopLevel,
+    #[error("the grbl setting {text:?} is ignored: kerf's settings are its config")]
+    GrblLineIgnored { text: String },
 }
 
 impl WarningKind {
@@ -359,11 +372,12 @@ impl WarningKind {
             WarningKind::ToolNotInTable { .. } => "W0005",
             WarningKind::ConstantSurfaceSpeed { .. } => "W0006",
             WarningKind::M73TopLevel => "W0007",
+            WarningKind::GrblLineIgnored { .. } => "W0008",
         }
     }
 }
 
 /// Every warning code, in order.
 pub const WARNING_CODES: &[&str] = &[
-    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007",
+    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007", "W0008",
 ];

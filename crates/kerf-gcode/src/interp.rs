@@ -73,6 +73,13 @@ pub struct Config {
     /// Most moves one block may expand to (canned cycles with L repeats and
     /// small pecks; keeps memory bounded).
     pub max_block_moves: usize,
+    /// The spindle's top speed, rpm: G96 never asks more (LinuxCNC clamps by
+    /// the spindle's MAX_FORWARD_VELOCITY), so G96 at X0 without D turns at it.
+    pub max_spindle_rpm: f64,
+    /// The machine's travel per axis (X Y Z mm, A B C degrees; None: no
+    /// limit): every move must stay inside (E0233), arcs and NURBS along their
+    /// whole path. Set from the machine's config by the CLI and the daemon.
+    pub travel: [Option<[f64; 2]>; 6],
     /// G73 and G83 retract after each peck (LinuxCNC's G73_PECK_CLEARANCE
     /// and G83_PECK_CLEARANCE, documented default 0.010 inch = 0.254 mm), in
     /// mm; a block's D overrides it (LinuxCNC 2.10).
@@ -91,6 +98,8 @@ impl Default for Config {
             nurbs_start_tolerance_mm: 0.001,
             max_nurbs_points: 100_000,
             max_block_moves: 1_000_000,
+            travel: [None; 6],
+            max_spindle_rpm: 24_000.0,
             peck_clearance_mm: 0.010 * MM_PER_INCH,
         }
     }
@@ -575,6 +584,7 @@ impl Interpreter {
             start_moves: 0,
         };
         x.start_moves = x.out.len();
+        let start = x.start_moves;
         x.run()?;
         let Exec {
             s,
@@ -596,6 +606,15 @@ impl Interpreter {
             Cow::Owned(c) => Some(c),
             Cow::Borrowed(_) => None,
         };
+        if self.config.travel.iter().any(Option::is_some) {
+            for mv in &out[start..] {
+                check_travel(
+                    &self.config.travel,
+                    mv,
+                    block.words.first().map_or(1, |w| w.column),
+                )?;
+            }
+        }
         self.state = s;
         if let Some(m) = machine {
             self.machine = m;
@@ -1293,6 +1312,7 @@ impl Exec<'_> {
                 } else {
                     self.s.speed_rpm * 1000.0
                 };
+                let max_rpm = max_rpm.min(self.config.max_spindle_rpm);
                 let rpm = if x_mm > 0.0 {
                     (surface_mm_min / (std::f64::consts::TAU * x_mm)).min(max_rpm)
                 } else {
@@ -2211,6 +2231,72 @@ impl Exec<'_> {
             length,
         ))
     }
+}
+
+/// A move stays inside the travel: its end for straight moves (the start was
+/// the previous end), the whole path of arcs and NURBS.
+fn check_travel(travel: &[Option<[f64; 2]>; 6], mv: &Move, col: u32) -> Result<(), Error> {
+    use kerf_geom::{Arc, Path as _, Point};
+    let point = |p: &Position| Point::<6>::from_fn(|i, _| p.0[i]);
+    let (lo, hi): ([f64; 6], [f64; 6]) = match &mv.kind {
+        MoveKind::Rapid(g)
+        | MoveKind::Line { geometry: g, .. }
+        | MoveKind::Probe { geometry: g, .. }
+        | MoveKind::Tap { geometry: g, .. } => (g.to.0, g.to.0),
+        MoveKind::Arc { geometry: a, .. } => {
+            let (i, j, _) = a.plane.axes();
+            match Arc::new(
+                point(&a.from),
+                point(&a.to),
+                [i, j],
+                [a.center[i], a.center[j]],
+                a.clockwise,
+                a.extra_turns,
+            ) {
+                Some(arc) => {
+                    let b = arc.bounding_box();
+                    (
+                        std::array::from_fn(|k| b.min[k]),
+                        std::array::from_fn(|k| b.max[k]),
+                    )
+                }
+                None => (a.to.0, a.to.0),
+            }
+        }
+        MoveKind::Nurbs { geometry, .. } => {
+            let b = geometry.curve.bounding_box();
+            let mut lo = geometry.from.0;
+            let mut hi = geometry.from.0;
+            for k in 0..3 {
+                lo[k] = b.min[k];
+                hi[k] = b.max[k];
+            }
+            (lo, hi)
+        }
+        _ => return Ok(()),
+    };
+    for (k, limit) in travel.iter().enumerate() {
+        let Some([min, max]) = *limit else { continue };
+        let value = if lo[k] < min - 1e-9 {
+            lo[k]
+        } else if hi[k] > max + 1e-9 {
+            hi[k]
+        } else {
+            continue;
+        };
+        return Err(Error::new(
+            mv.line,
+            col,
+            ErrorKind::OutsideTravel {
+                axis: codes::AXES[k],
+                value,
+                min,
+                max,
+                unit: if k < 3 { "mm" } else { "degrees" },
+            },
+        ));
+    }
+    Ok(())
 }
 
 /// The rpm of a spindle state (0 when off).

@@ -178,6 +178,10 @@ fn config(text: &[u8]) -> Result<Config, kerf_gcode::Error> {
                 tool_table.push('\n');
             }
             ["lenient_tools"] => c.lenient_tools = true,
+            ["travel", axis, min, max] => {
+                let k = "XYZABC".find(*axis).unwrap();
+                c.travel[k] = Some([min.parse().unwrap(), max.parse().unwrap()]);
+            }
             ["state", ..] => {
                 state.push_str(rest.trim_start_matches("state").trim());
                 state.push('\n');

@@ -15,6 +15,8 @@
 //! - [`metrics`]: finite-difference peaks and chord error of a sample stream.
 //! - [`planned`]: the planned profile: moves through the planner
 //!   (`kerf-plan`), sampled by an interpolator with the arc length closed-loop.
+//! - [`sim_world`]: the simulated machine's probe surface and inputs: G38.x
+//!   and M66 resolved before the planner.
 //! - [`sampler`]: the [`Sampler`] iterator: samples at t = k·Ts, each
 //!   segment ending exactly on its end point, joints sampled once.
 
@@ -24,6 +26,7 @@ pub mod metrics;
 pub mod planned;
 pub mod sampler;
 pub mod segment;
+pub mod sim_world;
 
 pub use feed::{ConstantFeed, FeedSource, StepReport};
 pub use interpolator::{

@@ -28,6 +28,11 @@ pub struct Args {
     /// Print the result as one JSON document on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Check against this machine: its travel (E0233), its state file and
+    /// tool table (tools it lacks are errors, E0219). Without it, tools are
+    /// unknown and taken as zero (warning W0005) and travel is not checked.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -118,8 +123,15 @@ pub fn run(args: &Args) -> ExitCode {
             }
         }
     }
+    let machine = match load_machine(args.config.as_deref()) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("kerf check: {e}");
+            return ExitCode::from(2);
+        }
+    };
     for f in &files {
-        let report = check_file(f);
+        let report = check_file(f, &machine);
         if report.io_error.is_some() {
             usage_error = true;
         }
@@ -230,7 +242,48 @@ impl<R: Read> LineReader<R> {
     }
 }
 
-fn check_file(path: &Path) -> FileReport {
+/// What `kerf check` knows of the machine.
+struct Machine {
+    config: Config,
+    /// Each axis' home (`$H`), X Y Z A B C.
+    home: [Option<f64>; 6],
+}
+
+/// The interpreter's settings for `--config FILE` (or none).
+fn load_machine(config: Option<&Path>) -> Result<Machine, String> {
+    let files = crate::state::MachineFiles::load(config)?;
+    let machine = match config {
+        None => None,
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Some(
+                kerf_config::Config::parse(&text)
+                    .map_err(|e| format!("{}: {e}", path.display()))?,
+            )
+        }
+    };
+    let mut start = kerf_gcode::Position::default();
+    let mut home = [Some(0.0); 6];
+    if let Some(m) = &machine {
+        home = [None; 6];
+        for (axis, index) in m.axes.iter().zip(m.axis_indices()) {
+            if let Some(slot) = start.0.get_mut(index) {
+                *slot = axis.home_mm;
+            }
+            if let Some(h) = home.get_mut(index) {
+                *h = Some(axis.home_mm);
+            }
+        }
+    }
+    Ok(Machine {
+        config: crate::state::interp_config(machine.as_ref(), &files, start),
+        home,
+    })
+}
+
+fn check_file(path: &Path, machine: &Machine) -> FileReport {
+    let config = &machine.config;
     let mut report = FileReport {
         path: path.display().to_string(),
         ..FileReport::default()
@@ -246,7 +299,8 @@ fn check_file(path: &Path) -> FileReport {
         inner: BufReader::with_capacity(64 * 1024, file),
         line: 0,
     };
-    let mut interp = Interpreter::new(Config::default());
+    let mut interp = Interpreter::new(config.clone());
+    let home = machine.home;
     let mut block = Block::default();
     let mut moves: Vec<Move> = Vec::new();
     let mut text = Vec::with_capacity(256);
@@ -269,6 +323,25 @@ fn check_file(path: &Path) -> FileReport {
                     max: MAX_LINE_BYTES,
                 },
             )),
+            Line::Text if crate::system_line::is_system_line(&text) => {
+                moves.clear();
+                report.blocks += 1;
+                crate::system_line::system_line(&text, line, &mut interp, &home).map(
+                    |(m, warning)| {
+                        moves = m;
+                        if let Some(w) = warning {
+                            report.warnings.push(diagnostic(
+                                "warning",
+                                w.kind.code(),
+                                w.line,
+                                w.column,
+                                w.kind.to_string(),
+                                Some(String::from_utf8_lossy(&text).into_owned()),
+                            ));
+                        }
+                    },
+                )
+            }
             Line::Text => parse_line_into(line, &text, &mut block).and_then(|()| {
                 if !block.words.is_empty() {
                     report.blocks += 1;

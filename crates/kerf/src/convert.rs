@@ -72,7 +72,18 @@ pub fn run(args: &Args) -> ExitCode {
         allow_m7: args.allow_m7,
         ..ConvertOptions::default()
     };
-    let converted = match convert_program(&text, &name, kerf_gcode::Config::default(), &options) {
+    // The machine's offsets, tools and travel: a converted program stays in
+    // the travel too.
+    let files = match crate::state::MachineFiles::load(args.config.as_deref()) {
+        Ok(f) => f,
+        Err(e) => return usage(&e),
+    };
+    let interp = crate::state::interp_config(
+        args.config.is_some().then_some(&config),
+        &files,
+        kerf_gcode::Position::default(),
+    );
+    let converted = match convert_program(&text, &name, interp, &options) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("{e}");

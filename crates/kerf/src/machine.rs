@@ -95,6 +95,8 @@ struct Check {
     steps_config: Option<StepDirConfig>,
     axes: Vec<String>,
     period_s: f64,
+    /// The machine state the program leaves (pass 1's interpreter).
+    machine: Option<kerf_gcode::MachineState>,
 }
 
 impl SampleSink for Check {
@@ -169,8 +171,8 @@ impl SampleSink for Feed {
 }
 
 fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
-    let setup = run::Setup::new(&args.sample)?;
-    let config = &setup.config;
+    let mut setup = run::Setup::new(&args.sample)?;
+    let config = &setup.config.clone();
     let program = setup.program.display().to_string();
     if choice != Choice::StepDir && args.output.is_some() {
         return Err(Failure::Usage(
@@ -196,8 +198,12 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
         steps_config: steps_config.clone(),
         axes: setup.axes.clone(),
         period_s: setup.period_s,
+        machine: None,
     };
     let checked = run::sample_program(&setup, &mut check, None);
+    if let Ok(summary) = &checked {
+        check.machine = Some(summary.machine.clone());
+    }
     if let Some(why) = check.refused.take() {
         return Err(Failure::Invalid(vec![format!("{program}: {why}")]));
     }
@@ -250,6 +256,8 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     // The constant profile: the sampler on its own thread, time-scaled under
     // the operator's commands on the producer thread.
     let pulled = Arc::new(AtomicU64::new(0));
+    // The machine state the program leaves, from the planned reader.
+    let (state_tx, state_rx) = std::sync::mpsc::channel::<kerf_gcode::MachineState>();
     let mut source: Box<dyn kerf_rt::MotionSource<Error = String>> =
         if setup.profile == run::Profile::Planned {
             let mut cfg = config.clone();
@@ -257,12 +265,13 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
             cfg.interpolator = setup.interp;
             let (feeder, planned) = kerf_rt::planned::channel(&cfg, start_mm)
                 .map_err(|e| Failure::Usage(e.to_string()))?;
-            let moves = run::ProgramMoves::open(&setup)?;
+            let mut moves = run::ProgramMoves::open(&setup)?;
+            let state_tx = state_tx.clone();
             std::thread::Builder::new()
                 .name("kerf-reader".into())
                 .spawn(move || {
-                    for m in moves {
-                        let Ok(mut m) = m else { break };
+                    while let Some(m) = moves.next() {
+                        let Ok(mut m) = m else { return };
                         loop {
                             match feeder.try_push(m) {
                                 Ok(()) => break,
@@ -276,6 +285,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
                             }
                         }
                     }
+                    let _ = state_tx.send(moves.machine().clone());
                     feeder.finish();
                 })
                 .map_err(|e| Failure::Usage(format!("cannot start the reader: {e}")))?;
@@ -348,6 +358,18 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
         .map_err(|e| Failure::Usage(format!("stdout: {e}")))?;
+    drop(state_tx);
+    if report.outcome.is_completed() {
+        // Offsets and tools the program set are kept (not after an abort: the
+        // interpreter reads ahead of the machine).
+        let machine = match state_rx.try_recv() {
+            Ok(m) => Some(m),
+            Err(_) => check.machine.take(),
+        };
+        if let Some(m) = machine {
+            setup.save_state(&m)?;
+        }
+    }
     Ok(if report.outcome.is_completed() {
         ExitCode::SUCCESS
     } else {
@@ -698,7 +720,25 @@ impl Ui {
                 let bar = std::io::stdout().is_terminal().then(|| progress_bar(total));
                 let mut interrupts = 0;
                 let mut buf = [0u8; 16];
+                let mut tool = control.status().tool;
                 while !flag.load(Ordering::Acquire) {
+                    // M6: the machine holds for a manual tool change.
+                    let st = control.status();
+                    if st.tool != tool {
+                        tool = st.tool;
+                        if raw.is_some() {
+                            eprintln!(
+                                "kerf run: line {}: change to tool {tool}, then press space (or ~) to resume",
+                                st.line
+                            );
+                        } else {
+                            eprintln!(
+                                "kerf run: line {}: change to tool {tool} (no terminal to ask on: resuming)",
+                                st.line
+                            );
+                            apply(&control, Key::Resume);
+                        }
+                    }
                     let n = match &raw {
                         Some(r) => r.read(Duration::from_millis(50), &mut buf),
                         None => {

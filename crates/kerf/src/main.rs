@@ -12,6 +12,8 @@ mod plot;
 mod remote;
 mod run;
 mod send;
+mod state;
+mod system_line;
 
 #[derive(Debug, Parser)]
 #[command(

@@ -19,7 +19,7 @@
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use kerf_config::{Config, Interpolator as InterpKind};
@@ -164,6 +164,8 @@ pub struct Setup {
     pub profile: Profile,
     /// Axis names in output order ("x", "y", "z", ...).
     pub axes: Vec<String>,
+    /// The machine's state file and tool table (none for the built-in one).
+    pub files: crate::state::MachineFiles,
 }
 
 impl Setup {
@@ -190,7 +192,9 @@ impl Setup {
             )));
         }
         let axes = config.axes.iter().map(|a| a.name.clone()).collect();
+        let files = crate::state::MachineFiles::load(args.config.as_deref()).map_err(Failure::Usage)?;
         Ok(Self {
+            files,
             program: args.program.clone(),
             interp: args.interp.unwrap_or(config.interpolator),
             profile: args.profile,
@@ -198,6 +202,21 @@ impl Setup {
             config,
             axes,
         })
+    }
+
+    /// The interpreter's settings: the machine's state and tools, its travel,
+    /// the start position.
+    pub fn interp_config(&self) -> kerf_gcode::Config {
+        crate::state::interp_config(Some(&self.config), &self.files, self.start_position())
+    }
+
+    /// Writes the machine state the program left back to its files (when it
+    /// changed it), saying so on standard error.
+    pub fn save_state(&mut self, machine: &kerf_gcode::MachineState) -> Result<(), Failure> {
+        for path in self.files.save(machine).map_err(Failure::Usage)? {
+            eprintln!("kerf: wrote {}", path.display());
+        }
+        Ok(())
     }
 
     /// The machine position before the first move: every axis at home.
@@ -275,17 +294,30 @@ struct Moves {
     pending: std::collections::VecDeque<Move>,
     buffer: Vec<Move>,
     finished: bool,
+    /// The simulated probe's surface (the config's `[probe]`).
+    probe: Option<kerf_config::ProbeSurface>,
+    /// Each axis' home (`$H`), X Y Z A B C.
+    home: [Option<f64>; 6],
+    /// Warnings of `$` lines.
+    system_warnings: Vec<kerf_gcode::Warning>,
 }
 
 impl Moves {
-    fn open(path: &Path, start: Position) -> Result<Self, Failure> {
+    fn open(setup: &Setup) -> Result<Self, Failure> {
+        let path = &setup.program;
         let file =
             File::open(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
-        let config = kerf_gcode::Config {
-            initial_position: start,
-            ..kerf_gcode::Config::default()
-        };
+        let config = setup.interp_config();
+        let mut home = [None; 6];
+        for (axis, index) in setup.config.axes.iter().zip(setup.config.axis_indices()) {
+            if let Some(h) = home.get_mut(index) {
+                *h = Some(axis.home_mm);
+            }
+        }
         Ok(Self {
+            probe: setup.config.probe,
+            home,
+            system_warnings: Vec::new(),
             path: path.display().to_string(),
             reader: LineReader {
                 inner: BufReader::with_capacity(64 * 1024, file),
@@ -314,8 +346,10 @@ impl Moves {
     /// Warnings of the blocks read so far, as messages.
     fn warnings(&mut self) -> Vec<String> {
         let path = self.path.clone();
+        let system: Vec<kerf_gcode::Warning> = self.system_warnings.drain(..).collect();
         self.interp
             .take_warnings()
+            .chain(system)
             .map(|w| {
                 format!(
                     "{path}:{}:{}: warning {}: {}",
@@ -374,9 +408,23 @@ impl Iterator for Moves {
                         max: MAX_LINE_BYTES,
                     },
                 )),
+                Line::Text if crate::system_line::is_system_line(&self.text) => {
+                    crate::system_line::system_line(&self.text, line, &mut self.interp, &self.home)
+                        .map(|(moves, warning)| {
+                            self.buffer = moves;
+                            if let Some(w) = warning {
+                                self.system_warnings.push(w);
+                            }
+                        })
+                }
                 Line::Text => parse_line_into(line, &self.text, &mut self.block).and_then(|()| {
                     self.buffer.clear();
-                    self.interp.block(&self.block, &mut self.buffer)
+                    self.interp.block(&self.block, &mut self.buffer)?;
+                    kerf_interp::sim_world::resolve(
+                        &mut self.buffer,
+                        &mut self.interp,
+                        self.probe.as_ref(),
+                    )
                 }),
             };
             match result {
@@ -393,7 +441,13 @@ pub struct ProgramMoves(Moves);
 
 impl ProgramMoves {
     pub fn open(setup: &Setup) -> Result<Self, Failure> {
-        Ok(Self(Moves::open(&setup.program, setup.start_position())?))
+        Ok(Self(Moves::open(setup)?))
+    }
+
+    /// The machine state after the blocks read so far (all of them once the
+    /// iterator has ended).
+    pub fn machine(&self) -> &kerf_gcode::MachineState {
+        self.0.interp.machine()
     }
 }
 
@@ -415,7 +469,7 @@ const MAX_ERRORS: usize = 100;
 /// Pass 1: every block parses, interprets and converts. Warnings go to
 /// standard error.
 fn validate<const D: usize>(setup: &Setup, converter: &MoveConverter<D>) -> Result<(), Failure> {
-    let mut moves = Moves::open(&setup.program, setup.start_position())?;
+    let mut moves = Moves::open(setup)?;
     let mut errors = Vec::new();
     let mut more = 0usize;
     while let Some(item) = moves.next() {
@@ -521,11 +575,13 @@ impl<const D: usize> Iterator for Segments<D> {
 }
 
 /// What a run did.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
     pub samples: u64,
     pub duration_s: f64,
     pub stats: Stats,
+    /// The machine state the program left (offsets, tools ...).
+    pub machine: kerf_gcode::MachineState,
 }
 
 /// Receives samples: `t`, the source line, one position per configured axis.
@@ -606,7 +662,7 @@ fn sample_d<const D: usize>(
     let start = setup.start_position();
     let on_segment = hook.map(|mut h| Box::new(move |s: &Segment<D>| h(s)) as OnSegment<D>);
     let mut segments = Segments {
-        moves: Moves::open(&setup.program, start)?,
+        moves: Moves::open(setup)?,
         converter: converter.clone(),
         error: None,
         on_segment,
@@ -639,6 +695,7 @@ fn sample_d<const D: usize>(
         samples: last.map_or(0, |s| s.index + 1),
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats,
+        machine: segments.moves.interp.machine().clone(),
     })
 }
 
@@ -681,7 +738,7 @@ fn sample_planned<const D: usize>(
                 last = Some(s);
             }
             Some(PlannedItem::Action {
-                action: kerf_plan::Action::Pause { .. },
+                action: kerf_plan::Action::Pause { .. } | kerf_plan::Action::ToolChange { .. },
                 ..
             }) => {
                 sampler.planner_mut().resume();
@@ -700,6 +757,7 @@ fn sample_planned<const D: usize>(
         samples: last.map_or(0, |s| s.index + 1),
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats: sampler.interpolator().stats(),
+        machine: segments.moves.interp.machine().clone(),
     })
 }
 
@@ -730,7 +788,7 @@ pub fn run(args: &Args) -> ExitCode {
 }
 
 fn run_inner(args: &Args) -> Result<(), Failure> {
-    let setup = Setup::new(&args.sample)?;
+    let mut setup = Setup::new(&args.sample)?;
     let out: Box<dyn Write + Send> = match &args.output {
         None => Box::new(io::stdout()),
         Some(path) => Box::new(
@@ -752,7 +810,7 @@ fn run_inner(args: &Args) -> Result<(), Failure> {
     sink.finish()
         .map_err(|e| io_failure("writing the samples", e))?;
     eprintln!("{}", describe(&setup, &summary));
-    Ok(())
+    setup.save_state(&summary.machine)
 }
 
 /// One line for standard error: what ran and what the interpolator counted.

@@ -57,6 +57,7 @@ pub fn grbl_error(kind: &K) -> E {
         K::CutterComp { .. } | K::Probe { .. } | K::Offsets { .. } => E::InvalidTarget,
         K::SpindleNotReady { .. } | K::ModalState { .. } => E::UnsupportedCommand,
         K::ToolTable { .. } | K::StateFile { .. } => E::SettingReadFail,
+        K::OutsideTravel { .. } => E::TravelExceeded,
     }
 }
 

@@ -86,6 +86,9 @@ impl Outbox {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     pub config: Config,
+    /// The config's file: the state file and tool table are beside it
+    /// (None: the built-in machine, which keeps no state).
+    pub config_path: Option<std::path::PathBuf>,
     /// The simulated machine runs this many times faster than real time
     /// (tests and benchmarks; 1 for a machine).
     pub time_scale: f64,
@@ -95,6 +98,7 @@ impl Options {
     pub fn new(config: Config) -> Self {
         Self {
             config,
+            config_path: None,
             time_scale: 1.0,
         }
     }
@@ -134,6 +138,9 @@ enum Action {
     DwellUntil(Instant),
     /// M0: once stopped, pause reading until cycle start.
     Pause,
+    /// M6: once stopped, ask for the tool (`[MSG:...]`) and pause until
+    /// cycle start, as M0.
+    ToolChange(u32),
     /// M2/M30: once stopped, the program's modal state ends.
     End,
     /// Wait for the job to end (homing).
@@ -214,6 +221,8 @@ struct Inner {
     /// The safety door was opened (0x84) until cycle start.
     door: bool,
     clients: BTreeMap<ConnId, Outbox>,
+    /// The state file and tool table, written when a line changes them.
+    files: crate::state::MachineFiles,
     build_user: String,
     startup_lines: [String; 2],
 }
@@ -225,7 +234,13 @@ pub struct Machine {
     time_scale: f64,
 }
 
-fn interpreter_at(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Interpreter {
+/// An interpreter at `pos_mm` with the machine state `machine` (offsets,
+/// tools). The travel is kerfd's own check (grbl's soft limit: ALARM:2).
+fn interpreter_at(
+    config: &Config,
+    pos_mm: &[f64; MAX_AXES],
+    machine: &kerf_gcode::MachineState,
+) -> Interpreter {
     let mut position = Position::default();
     for (k, &i) in config.axis_indices().iter().enumerate() {
         if let (Some(p), Some(v)) = (position.0.get_mut(i), pos_mm.get(k)) {
@@ -234,6 +249,7 @@ fn interpreter_at(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Interpreter {
     }
     Interpreter::new(kerf_gcode::Config {
         initial_position: position,
+        machine: machine.clone(),
         ..kerf_gcode::Config::default()
     })
 }
@@ -297,9 +313,12 @@ impl Machine {
             }
         }
         let start = [0.0; MAX_AXES];
+        let files = crate::state::MachineFiles::load(options.config_path.as_deref())
+            .map_err(crate::Error::Config)?;
         let inner = Inner {
             settings: Settings::from_config(&config),
-            interp: interpreter_at(&config, &start),
+            interp: interpreter_at(&config, &start, files.machine()),
+            files,
             capacity: motion::capacity(&config),
             base: config.clone(),
             config,
@@ -593,7 +612,7 @@ impl Machine {
         g.feeding = false;
         g.busy = false;
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos);
+        g.interp = interpreter_at(&g.config, &pos, &g.interp.machine().clone());
         g.broadcast(BANNER);
         if self.in_alarm(g) {
             g.broadcast(&Message::AlarmLock.line());
@@ -676,6 +695,26 @@ impl Machine {
             g.send(conn, &response::error(grbl_error(&e.kind)));
             return Step::Done;
         }
+        // What depends on the machine: the simulated probe surface and
+        // inputs; a board has no probe input in kerf-link yet.
+        if g.config.daemon.backend == "sim" {
+            let probe = g.config.probe;
+            if let Err(e) = kerf_interp::sim_world::resolve(&mut moves, &mut g.interp, probe.as_ref())
+            {
+                g.message(conn, &e.kind.to_string());
+                g.send(conn, &response::error(grbl_error(&e.kind)));
+                return Step::Done;
+            }
+        } else if moves
+            .iter()
+            .any(|m| matches!(m.kind, MoveKind::Probe { .. } | MoveKind::Io(kerf_gcode::IoCommand::Wait { .. })))
+        {
+            g.message(conn, "probing and M66 need inputs, which kerf-link boards do not report yet");
+            g.send(conn, &response::error(ErrorCode::UnsupportedCommand));
+            return Step::Done;
+        }
+        let machine = g.interp.machine().clone();
+        g.files.save(&machine);
         let warnings: Vec<String> = g.interp.take_warnings().map(|w| w.to_string()).collect();
         for w in warnings {
             g.message(conn, &w);
@@ -703,6 +742,7 @@ impl Machine {
                 // M1: kerf has no optional-stop switch; it is off.
                 MoveKind::Pause { optional: true } => None,
                 MoveKind::End => Some(Action::End),
+                MoveKind::ToolChange { tool } => Some(Action::ToolChange(tool)),
                 _ => Some(Action::Push(m, JobKind::Program)),
             })
             .collect();
@@ -732,7 +772,7 @@ impl Machine {
 
     fn end_program(&self, g: &mut Inner, conn: ConnId) {
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos);
+        g.interp = interpreter_at(&g.config, &pos, &g.interp.machine().clone());
         g.send(conn, &Message::ProgramEnd.line());
     }
 
@@ -776,6 +816,18 @@ impl Machine {
                     if g.job.is_some() {
                         work.actions.push_front(Action::Pause);
                         return Step::Wait(work);
+                    }
+                    g.paused = true;
+                }
+                Action::ToolChange(tool) => {
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::ToolChange(tool));
+                        return Step::Wait(work);
+                    }
+                    if let Some(m) = response::custom_message(&format!(
+                        "Change to tool {tool}, then cycle start"
+                    )) {
+                        g.broadcast(&m);
                     }
                     g.paused = true;
                 }
@@ -1271,8 +1323,12 @@ fn parameters(interp: &Interpreter) -> Parameters {
     for (i, w) in m.coordinate_systems.iter().take(6).enumerate() {
         p.coord_systems[i] = w.xyz();
     }
+    p.g28 = m.g28.xyz();
+    p.g30 = m.g30.xyz();
     p.g92 = m.g92_in_effect().xyz();
     p.tlo = m.tool_offset.0[2];
+    p.probe = m.probe.machine.xyz();
+    p.probe_succeeded = m.probe.tripped;
     p
 }
 
@@ -1330,7 +1386,10 @@ fn move_box(m: &Move) -> Option<([f64; 6], [f64; 6])> {
         }
     };
     match &m.kind {
-        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => {
+        MoveKind::Rapid(g)
+        | MoveKind::Line { geometry: g, .. }
+        | MoveKind::Probe { geometry: g, .. }
+        | MoveKind::Tap { geometry: g, .. } => {
             add(&g.from.0);
             add(&g.to.0);
         }

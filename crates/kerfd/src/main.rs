@@ -61,6 +61,7 @@ async fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let listener = server::bind(&config.daemon).await?;
     let options = Options {
         config,
+        config_path: args.config.clone(),
         time_scale: args.time_scale,
     };
     server::run(listener, options, shutdown_signal()).await?;

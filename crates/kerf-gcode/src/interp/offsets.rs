@@ -119,10 +119,10 @@ impl Exec<'_> {
         let m = self.m.to_mut();
         let g92 = m.g92_in_effect();
         for (axis, letter) in AXES.iter().enumerate() {
-            let Some(v) =
-                self.codes
-                    .get(*letter)
-                    .map(|(v, _)| if axis < 3 { v * self.unit } else { v })
+            let Some(v) = self
+                .codes
+                .get(*letter)
+                .map(|(v, _)| if axis < 3 { v * self.unit } else { v })
             else {
                 continue;
             };

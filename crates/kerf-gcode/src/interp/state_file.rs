@@ -211,6 +211,30 @@ impl StateFile {
     }
 }
 
+/// The state file of the machine whose config is `config`: `NAME.toml` has
+/// `NAME.state.toml` beside it.
+pub fn state_path(config: &std::path::Path) -> std::path::PathBuf {
+    let stem = config
+        .file_stem()
+        .map_or_else(|| "kerf".into(), |s| s.to_string_lossy().into_owned());
+    config.with_file_name(format!("{stem}.state.toml"))
+}
+
+impl MachineState {
+    /// The fields the state file keeps are equal (tools aside: they are in
+    /// the tool table's file).
+    pub fn same_persistent_state(&self, other: &MachineState) -> bool {
+        self.coordinate_systems == other.coordinate_systems
+            && self.rotation_deg == other.rotation_deg
+            && self.coordinate_system == other.coordinate_system
+            && self.g92_offset == other.g92_offset
+            && self.g92_applied == other.g92_applied
+            && self.g28 == other.g28
+            && self.g30 == other.g30
+            && self.tool_in_spindle == other.tool_in_spindle
+    }
+}
+
 /// A TOML basic string.
 fn toml_string(s: &str) -> String {
     let mut out = String::from("\"");

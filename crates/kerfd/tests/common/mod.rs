@@ -21,6 +21,7 @@ pub fn options(timeout_s: f64, edit: impl FnOnce(&mut kerf_config::Config)) -> O
     edit(&mut config);
     Options {
         config,
+        config_path: None,
         time_scale: 5.0,
     }
 }

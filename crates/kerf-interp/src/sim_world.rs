@@ -1,0 +1,182 @@
+//! The simulated machine's world: what a probe touches and what the inputs
+//! read, so that a program with G38.x or M66 runs the same in `kerf run`'s
+//! passes and in kerfd, without IO.
+//!
+//! [`resolve`] takes one block's canonical moves and rewrites, in place, the
+//! ones whose outcome depends on the machine: a probe move becomes the straight
+//! feed to its contact with [`ProbeSurface`] (the config's `[probe]`), and the
+//! interpreter is told where it stopped (`#5061`-`#5070`); an M66 wait becomes
+//! the dwell it lasts (the simulated machine's inputs are all off: a wait for a
+//! level or an edge times out, `#5399` = -1; a read, or a wait for low, is
+//! immediate, `#5399` = 0).
+
+use kerf_config::ProbeSurface;
+use kerf_gcode::{
+    Error, ErrorKind, Interpreter, IoCommand, Linear, Move, MoveKind, PathControl, Position,
+    WaitMode,
+};
+
+/// Rewrites the moves of the block just interpreted (see the module
+/// documentation). A G38.2 or G38.4 that ends without contact is an error at
+/// its line, as on a machine (LinuxCNC's "probe move finished without
+/// tripping"), and so is a probe move that starts already in the state it
+/// moves towards.
+pub fn resolve(
+    moves: &mut Vec<Move>,
+    interp: &mut Interpreter,
+    probe: Option<&ProbeSurface>,
+) -> Result<(), Error> {
+    let mut i = 0;
+    while i < moves.len() {
+        let line = moves[i].line;
+        match moves[i].kind.clone() {
+            MoveKind::Probe {
+                geometry,
+                feed_mm_s,
+                mode,
+            } => {
+                let tool = interp.machine().tool_offset;
+                let tip = |p: &Position| [p.0[0] - tool.0[0], p.0[1] - tool.0[1], p.0[2] - tool.0[2]];
+                let (from, to) = (tip(&geometry.from), tip(&geometry.to));
+                let name = match (mode.toward, mode.error_if_no_contact) {
+                    (true, true) => "G38.2",
+                    (true, false) => "G38.3",
+                    (false, true) => "G38.4",
+                    (false, false) => "G38.5",
+                };
+                let err = |reason: String| {
+                    Error::new(
+                        line,
+                        1,
+                        ErrorKind::Probe {
+                            code: name.into(),
+                            reason,
+                        },
+                    )
+                };
+                let touching = probe.is_some_and(|s| s.inside(from));
+                if touching == mode.toward {
+                    return Err(err(if mode.toward {
+                        "the probe is already touching where the move starts".into()
+                    } else {
+                        "the probe is not touching where the move starts".into()
+                    }));
+                }
+                let t = probe.and_then(|s| s.contact(from, to, mode.toward));
+                let end = match t {
+                    Some(t) => {
+                        let mut p = geometry.from;
+                        for k in 0..6 {
+                            p.0[k] += t * (geometry.to.0[k] - geometry.from.0[k]);
+                        }
+                        p
+                    }
+                    None if mode.error_if_no_contact => {
+                        return Err(err(format!(
+                            "the move ended without the probe {} (no contact with the config's [probe] surface)",
+                            if mode.toward { "touching" } else { "losing contact" }
+                        )));
+                    }
+                    None => geometry.to,
+                };
+                moves[i].kind = MoveKind::Line {
+                    geometry: Linear {
+                        from: geometry.from,
+                        to: end,
+                    },
+                    feed_mm_s,
+                    path: PathControl::ExactStop,
+                };
+                interp.probe_result(t.map(|_| end), end);
+                // Moves after it in the block start where it stopped.
+                for m in moves.iter_mut().skip(i + 1) {
+                    if let MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } = &mut m.kind {
+                        g.from = end;
+                        break;
+                    }
+                }
+            }
+            MoveKind::Io(IoCommand::Wait {
+                mode,
+                timeout_s,
+                ..
+            }) => {
+                let met = matches!(mode, WaitMode::Immediate | WaitMode::Low);
+                interp.input_result(if met { 0.0 } else { -1.0 });
+                if met {
+                    moves.remove(i);
+                    continue;
+                }
+                moves[i].kind = MoveKind::Dwell { seconds: timeout_s };
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kerf_gcode::parse_line;
+
+    fn run(lines: &[&str], probe: Option<&ProbeSurface>) -> (Vec<Move>, Interpreter) {
+        let mut interp = Interpreter::default();
+        let mut all = Vec::new();
+        for (n, l) in lines.iter().enumerate() {
+            let mut moves = Vec::new();
+            interp
+                .block(&parse_line(n as u32 + 1, l).unwrap(), &mut moves)
+                .unwrap();
+            resolve(&mut moves, &mut interp, probe).unwrap();
+            all.extend(moves);
+        }
+        (all, interp)
+    }
+
+    #[test]
+    fn a_probe_stops_on_the_plane_and_sets_the_parameters() {
+        let plane = ProbeSurface {
+            plane_z_mm: Some(-3.0),
+            box_mm: None,
+        };
+        let (moves, interp) = run(
+            &["G21 G90 G0 X0 Y0 Z10", "G10 L2 P1 Z-1", "G38.2 Z-20 F100", "G0 Z5"],
+            Some(&plane),
+        );
+        let MoveKind::Line { geometry, .. } = &moves[1].kind else {
+            panic!("{moves:?}")
+        };
+        assert_eq!(geometry.to.0[2], -3.0);
+        assert_eq!(interp.parameter(5063), Some(-2.0)); // work Z
+        assert_eq!(interp.parameter(5070), Some(1.0));
+        let MoveKind::Rapid(g) = &moves[2].kind else {
+            panic!()
+        };
+        assert_eq!((g.from.0[2], g.to.0[2]), (-3.0, 4.0));
+    }
+
+    #[test]
+    fn no_contact_is_an_error_for_g38_2_only() {
+        let mut interp = Interpreter::default();
+        let mut moves = Vec::new();
+        interp
+            .block(&parse_line(1, "G38.2 Z-1 F100").unwrap(), &mut moves)
+            .unwrap();
+        assert_eq!(resolve(&mut moves, &mut interp, None).unwrap_err().code(), "E0228");
+        let (moves, interp) = run(&["G38.3 Z-1 F100"], None);
+        assert_eq!(moves.len(), 1);
+        assert_eq!(interp.parameter(5070), Some(0.0));
+    }
+
+    #[test]
+    fn waits_time_out_on_the_simulated_inputs() {
+        let (moves, interp) = run(&["M66 P0 L3 Q2.5"], None);
+        assert_eq!(moves[0].kind, MoveKind::Dwell { seconds: 2.5 });
+        assert_eq!(interp.parameter(5399), Some(-1.0));
+        let (moves, interp) = run(&["M66 P0 L4 Q2.5", "M66 E1"], None);
+        assert!(moves.is_empty());
+        assert_eq!(interp.parameter(5399), Some(0.0));
+    }
+}
