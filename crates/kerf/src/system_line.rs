@@ -1,4 +1,5 @@
-//! grbl's `$` system lines inside a program file (`$H`, `$X`, `$$` ...):
+//! grbl's `$` system lines inside a program file (`$H`, `$X`, `$$` ...),
+//! and lines of realtime characters (`?` a status query, `!`, `~`):
 //! grbl senders send them as lines, and programs written for them carry them.
 //! `kerf check` and `kerf run` read them as kerfd does: `$H` homes (a rapid
 //! to every axis' `home_mm`, or one axis'), `$X` and the reports (`$$ $# $G
@@ -10,9 +11,19 @@
 use kerf_gcode::{Error, ErrorKind, Interpreter, Linear, Move, MoveKind, Warning, WarningKind};
 use kerf_grbl::command::{LineKind, SystemCommand, classify};
 
-/// The line starts (after blanks) with `$`.
+/// The line starts (after blanks) with `$`, or holds only grbl's realtime
+/// characters (`?` `!` `~`, a sender's status query, hold, resume) before a
+/// comment.
 pub fn is_system_line(text: &[u8]) -> bool {
-    text.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'$')
+    let first = text.iter().find(|b| !b.is_ascii_whitespace());
+    if first == Some(&b'$') {
+        return true;
+    }
+    let body = text.split(|b| *b == b';' || *b == b'(').next().unwrap_or(&[]);
+    body.iter().any(|b| matches!(b, b'?' | b'!' | b'~'))
+        && body
+            .iter()
+            .all(|b| b.is_ascii_whitespace() || matches!(b, b'?' | b'!' | b'~'))
 }
 
 /// What a `$` line does to the program: moves (for `$H`), a warning, or an
@@ -25,6 +36,10 @@ pub fn system_line(
     home: &[Option<f64>; 6],
 ) -> Result<(Vec<Move>, Option<Warning>), Error> {
     let s = String::from_utf8_lossy(text);
+    if !s.trim_start().starts_with('$') {
+        // `?`, `!`, `~`: a sender's realtime commands; nothing to a program.
+        return Ok((Vec::new(), None));
+    }
     let column = text.iter().position(|b| *b == b'$').map_or(1, |k| k as u32 + 1);
     let refuse = |what: &str| {
         Err(Error::new(
