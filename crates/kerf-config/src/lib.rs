@@ -369,7 +369,8 @@ impl Config {
             match (p.plane_z_mm, p.box_mm) {
                 (Some(z), None) if z.is_finite() => {}
                 (None, Some([lo, hi]))
-                    if (0..3).all(|k| lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]) => {}
+                    if (0..3).all(|k| lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]) => {
+                }
                 (Some(_), Some(_)) | (None, None) => {
                     return bad("[probe]: give plane_z_mm or box_mm (one of them)".into());
                 }
@@ -466,18 +467,29 @@ mod tests {
             plane_z_mm: Some(-5.0),
             box_mm: None,
         };
-        assert_eq!(plane.contact([0.0, 0.0, 10.0], [0.0, 0.0, -10.0], true), Some(0.75));
+        assert_eq!(
+            plane.contact([0.0, 0.0, 10.0], [0.0, 0.0, -10.0], true),
+            Some(0.75)
+        );
         assert_eq!(plane.contact([0.0, 0.0, 10.0], [0.0, 0.0, 0.0], true), None);
         // Away: from inside the material up.
-        assert_eq!(plane.contact([0.0, 0.0, -6.0], [0.0, 0.0, 4.0], false), Some(0.1));
+        assert_eq!(
+            plane.contact([0.0, 0.0, -6.0], [0.0, 0.0, 4.0], false),
+            Some(0.1)
+        );
         let b = ProbeSurface {
             plane_z_mm: None,
             box_mm: Some([[0.0, 0.0, -10.0], [10.0, 10.0, 0.0]]),
         };
         // Across the box: entering its side.
-        let t = b.contact([-10.0, 5.0, -5.0], [20.0, 5.0, -5.0], true).unwrap();
+        let t = b
+            .contact([-10.0, 5.0, -5.0], [20.0, 5.0, -5.0], true)
+            .unwrap();
         assert!((t - 1.0 / 3.0).abs() < 1e-12);
-        assert_eq!(b.contact([-10.0, 20.0, -5.0], [20.0, 20.0, -5.0], true), None);
+        assert_eq!(
+            b.contact([-10.0, 20.0, -5.0], [20.0, 20.0, -5.0], true),
+            None
+        );
         let toml = "[[axis]]\nname = \"x\"\ntravel_mm = [0, 1]\nmax_velocity_mm_s = 1\nmax_accel_mm_s2 = 1\nmax_jerk_mm_s3 = 1\n[probe]\nplane_z_mm = -1\nbox_mm = [[0,0,0],[1,1,1]]\n";
         assert!(Config::parse(toml).is_err());
     }

@@ -28,7 +28,7 @@ mod nurbs;
 mod offsets;
 pub mod state_file;
 
-use std::borrow::Cow;
+use std::ops::Deref;
 
 use crate::block::Block;
 use crate::canonical::{
@@ -266,6 +266,13 @@ pub struct ModalState {
     pub comp_side: CompSide,
     /// Set by M2, M30 or a closing `%`.
     pub ended: Option<&'static str>,
+}
+
+/// What canned cycles and cutter compensation carry between blocks: kept
+/// apart from [`ModalState`] (and copied only by the blocks that change it)
+/// so a plain move copies less.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Extra {
     pub(crate) cycle: CycleMemory,
     pub(crate) comp: CompState,
 }
@@ -297,6 +304,7 @@ pub(crate) struct SavedContext {
 pub struct Interpreter {
     config: Config,
     state: ModalState,
+    extra: Extra,
     machine: MachineState,
     nurbs: Option<NurbsBuild>,
     comp: CompQueue,
@@ -339,6 +347,8 @@ impl Interpreter {
             },
             comp_side: CompSide::Off,
             ended: None,
+        };
+        let extra = Extra {
             cycle: CycleMemory::default(),
             comp: CompState {
                 first_move: true,
@@ -349,6 +359,7 @@ impl Interpreter {
             machine: config.machine.clone(),
             config,
             state,
+            extra,
             nurbs: None,
             comp: CompQueue::default(),
             contexts: Vec::new(),
@@ -426,7 +437,7 @@ impl Interpreter {
     /// no longer where the tool is.
     pub fn set_position(&mut self, position: Position) {
         self.state.position = position;
-        self.state.comp.programmed = position;
+        self.extra.comp.programmed = position;
         if self.nurbs.take().is_some() {
             self.state.motion = Motion::None;
         }
@@ -471,15 +482,12 @@ impl Interpreter {
             let saved = self.contexts.remove(i);
             if saved.auto_restore {
                 let mut s = self.state;
-                let mut m = Cow::Borrowed(&self.machine);
+                let mut m = Staged::new(&self.machine);
                 restore_context(&saved, &mut s, &mut m, line, out);
-                let m = match m {
-                    Cow::Owned(m) => Some(m),
-                    Cow::Borrowed(_) => None,
-                };
+                let m = m.changed();
                 self.state = s;
                 if let Some(m) = m {
-                    self.machine = m;
+                    self.machine = *m;
                 }
             }
         }
@@ -564,15 +572,116 @@ impl Interpreter {
         if self.nurbs.is_some() {
             return self.nurbs_continue(block, &codes, out);
         }
+        if self.plain_straight(block, &codes, out) {
+            return Ok(());
+        }
+        self.execute_steps(block, &codes, out)
+    }
+
+    /// The common block of CAM output, `G1 X.. Y.. Z.. F..` (or G0, or the
+    /// axis words alone in G0/G1): the same result as [`Exec::run`] with less
+    /// work. False (nothing done) for anything else, errors included.
+    #[inline]
+    fn plain_straight(&mut self, block: &Block, codes: &Codes, out: &mut Vec<Move>) -> bool {
+        const PLAIN: u32 = letter_bits(b"XYZABCF");
+        let s = &self.state;
+        let motion = match codes.g {
+            [
+                None,
+                m,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+            ] => m,
+            _ => return false,
+        };
+        let rapid = match motion.map(|(c, _)| c) {
+            Some(G_0) => true,
+            Some(G_1) => false,
+            None if s.motion == Motion::Rapid => true,
+            None if s.motion == Motion::Linear => false,
+            _ => return false,
+        };
+        if codes.m.iter().any(Option::is_some)
+            || !codes.has_axis()
+            || codes.has_any(!PLAIN)
+            || s.feed_mode != FeedMode::UnitsPerMinute
+            || s.comp_side != CompSide::Off
+            || self.extra.comp.exiting
+            || self.extra.cycle.initial_mm.is_some()
+            || !self.comp.is_empty()
+            || self.config.travel.iter().any(Option::is_some)
+        {
+            return false;
+        }
+        let feed = match codes.get('F') {
+            Some((f, _)) if f < 0.0 => return false,
+            Some((f, _)) => Some(f),
+            None => s.feed,
+        };
+        if !rapid && !feed.is_some_and(|f| f > 0.0) {
+            return false;
+        }
+        let unit = if s.inches { MM_PER_INCH } else { 1.0 };
+        let from = s.position;
+        let mut to = from;
+        for (axis, &letter) in AXES.iter().enumerate() {
+            if let Some((v, _)) = codes.get(letter) {
+                let v = if axis < 3 { v * unit } else { v };
+                to.0[axis] = if s.absolute {
+                    v + self.machine.offset(axis)
+                } else {
+                    from.0[axis] + v
+                };
+            }
+        }
+        let geometry = Linear { from, to };
+        let kind = if rapid {
+            MoveKind::Rapid(geometry)
+        } else {
+            MoveKind::Line {
+                geometry,
+                feed_mm_s: feed.unwrap_or(0.0) * unit / 60.0,
+                path: s.path,
+            }
+        };
+        out.push(Move {
+            line: block.line,
+            kind,
+        });
+        let s = &mut self.state;
+        s.feed = feed;
+        s.position = to;
+        s.motion = if rapid { Motion::Rapid } else { Motion::Linear };
+        true
+    }
+
+    /// A block through every step of the order of execution.
+    fn execute_steps(
+        &mut self,
+        block: &Block,
+        codes: &Codes,
+        out: &mut Vec<Move>,
+    ) -> Result<(), Error> {
+        let saved = self.state;
         let mut x = Exec {
             config: &self.config,
-            codes: &codes,
+            codes,
             line: block.line,
             first_col: block.words.first().map_or(1, |w| w.column),
-            s: self.state,
-            m: Cow::Borrowed(&self.machine),
-            q: Cow::Borrowed(&self.comp),
-            contexts: Cow::Borrowed(&self.contexts[..]),
+            s: &mut self.state,
+            x: Staged::new(&self.extra),
+            m: Staged::new(&self.machine),
+            q: Staged::new(&self.comp),
+            contexts: Staged::new(&self.contexts),
             call_level: self.call_level,
             out,
             warnings: &mut self.warnings,
@@ -585,48 +694,50 @@ impl Interpreter {
         };
         x.start_moves = x.out.len();
         let start = x.start_moves;
-        x.run()?;
+        if let Err(e) = x.run() {
+            self.state = saved;
+            return Err(e);
+        }
         let Exec {
-            s,
+            x: extra,
             m,
             q,
             contexts,
             nurbs,
             ..
         } = x;
-        let machine = match m {
-            Cow::Owned(m) => Some(m),
-            Cow::Borrowed(_) => None,
-        };
-        let queue = match q {
-            Cow::Owned(q) => Some(q),
-            Cow::Borrowed(_) => None,
-        };
-        let contexts: Option<Vec<SavedContext>> = match contexts {
-            Cow::Owned(c) => Some(c),
-            Cow::Borrowed(_) => None,
-        };
+        let (extra, machine, queue, contexts) = (
+            extra.changed(),
+            m.changed(),
+            q.changed(),
+            contexts.changed(),
+        );
         if self.config.travel.iter().any(Option::is_some) {
             for mv in &out[start..] {
-                check_travel(
+                if let Err(e) = check_travel(
                     &self.config.travel,
                     mv,
                     block.words.first().map_or(1, |w| w.column),
-                )?;
+                ) {
+                    self.state = saved;
+                    return Err(e);
+                }
             }
         }
-        self.state = s;
+        if let Some(e) = extra {
+            self.extra = *e;
+        }
         if let Some(m) = machine {
-            self.machine = m;
+            self.machine = *m;
         }
         if let Some(q) = queue {
-            self.comp = q;
+            self.comp = *q;
         }
         if let Some(c) = contexts {
-            self.contexts = c;
+            self.contexts = *c;
         }
         if nurbs.is_some() {
-            self.nurbs = nurbs;
+            self.nurbs = nurbs.map(|b| *b);
         }
         Ok(())
     }
@@ -640,23 +751,16 @@ impl Interpreter {
 fn restore_context(
     saved: &SavedContext,
     s: &mut ModalState,
-    m: &mut Cow<'_, MachineState>,
+    m: &mut Staged<'_, MachineState>,
     line: u32,
     out: &mut Vec<Move>,
 ) {
     let old = *s;
-    let keep_position = s.position;
-    let keep_motion = s.motion;
-    let keep_comp = s.comp;
-    let keep_cycle = s.cycle;
-    let keep_ended = s.ended;
     *s = saved.state;
-    s.position = keep_position;
-    s.motion = keep_motion;
-    s.comp = keep_comp;
+    s.position = old.position;
+    s.motion = old.motion;
     s.comp_side = old.comp_side;
-    s.cycle = keep_cycle;
-    s.ended = keep_ended;
+    s.ended = old.ended;
     if m.coordinate_system != saved.coordinate_system || m.g92_applied != saved.g92_applied {
         let m = m.to_mut();
         m.coordinate_system = saved.coordinate_system;
@@ -691,6 +795,38 @@ fn restore_context(
     }
 }
 
+/// Copy on write, boxed: the base until the first change, then an owned copy
+/// (a `Cow` of the machine state would move its whole size around with every
+/// block).
+pub(crate) struct Staged<'a, T: Clone> {
+    base: &'a T,
+    owned: Option<Box<T>>,
+}
+
+impl<'a, T: Clone> Staged<'a, T> {
+    fn new(base: &'a T) -> Self {
+        Self { base, owned: None }
+    }
+
+    fn to_mut(&mut self) -> &mut T {
+        let base = self.base;
+        self.owned.get_or_insert_with(|| Box::new(base.clone()))
+    }
+
+    /// The changed value, if it was changed.
+    fn changed(self) -> Option<Box<T>> {
+        self.owned
+    }
+}
+
+impl<T: Clone> Deref for Staged<'_, T> {
+    type Target = T;
+    #[inline]
+    fn deref(&self) -> &T {
+        self.owned.as_deref().unwrap_or(self.base)
+    }
+}
+
 /// One block being executed: the working copies of the state, and what the
 /// block asks for. Each step of the order of execution is one method.
 pub(crate) struct Exec<'a> {
@@ -699,19 +835,22 @@ pub(crate) struct Exec<'a> {
     line: u32,
     /// Column of the block's first word (for errors of the block as a whole).
     first_col: u32,
-    /// The modal state as this block leaves it.
-    s: ModalState,
+    /// The modal state, changed in place (the caller keeps a copy to undo a
+    /// failed block).
+    s: &'a mut ModalState,
+    /// Cycle memory and cutter compensation, copied on the first change.
+    x: Staged<'a, Extra>,
     /// The machine state, copied on the first change.
-    m: Cow<'a, MachineState>,
+    m: Staged<'a, MachineState>,
     /// Moves held by cutter compensation, copied on the first change.
-    q: Cow<'a, CompQueue>,
+    q: Staged<'a, CompQueue>,
     /// M70/M73 contexts, copied on the first change.
-    contexts: Cow<'a, [SavedContext]>,
+    contexts: Staged<'a, Vec<SavedContext>>,
     call_level: usize,
     out: &'a mut Vec<Move>,
     warnings: &'a mut Vec<Warning>,
     /// A NURBS definition this block starts.
-    nurbs: Option<NurbsBuild>,
+    nurbs: Option<Box<NurbsBuild>>,
     /// The motion mode after this block's motion code.
     motion_after: Motion,
     /// The block moves the machine (axis words, or a code that moves).
@@ -746,37 +885,115 @@ impl Exec<'_> {
         Error::new(self.line, col, kind)
     }
 
+    /// Cutter compensation between blocks.
+    #[inline]
+    fn comp(&self) -> &CompState {
+        &self.x.comp
+    }
+
+    #[inline]
+    fn comp_mut(&mut self) -> &mut CompState {
+        &mut self.x.to_mut().comp
+    }
+
+    /// Canned cycle memory.
+    #[inline]
+    fn cycle_memory(&self) -> &CycleMemory {
+        &self.x.cycle
+    }
+
+    #[inline]
+    fn cycle_memory_mut(&mut self) -> &mut CycleMemory {
+        &mut self.x.to_mut().cycle
+    }
+
+    /// A move ended at `to`: the programmed point follows while compensation
+    /// is on, and the exit after G40 is over.
+    #[inline]
+    fn moved_to_programmed(&mut self, to: Position) {
+        if self.comp_on() || self.comp().exiting {
+            let c = self.comp_mut();
+            c.programmed = to;
+            c.exiting = false;
+            c.arc_not_allowed = false;
+        }
+    }
+
     /// The order of execution (RS274NGC 3, section 3.8; LinuxCNC's
     /// `execute_block`, `convert_m` and `convert_g`).
     fn run(&mut self) -> Result<(), Error> {
         self.check_words()?;
-        self.spindle_mode()?;
-        self.feed_mode();
-        self.feed_rate()?;
-        self.spindle_speed()?;
-        self.tool_select()?;
-        self.io()?;
-        self.tool_change()?;
-        self.spindle()?;
-        self.modal_context()?;
-        self.coolant();
-        self.dwell()?;
-        self.set_plane()?;
+        // Each step runs when the block has its words (LinuxCNC's
+        // `if (block->g_modes[...] != -1) convert_...`): a plain G1 block
+        // skips all but units and motion.
+        let c = self.codes;
+        let g = |group: usize| c.g[group].is_some();
+        let any_m = c.m.iter().any(Option::is_some);
+        if g(group::SPINDLE_MODE) {
+            self.spindle_mode()?;
+        }
+        if g(group::FEED_MODE) {
+            self.feed_mode();
+        }
+        if c.has('F') {
+            self.feed_rate()?;
+        }
+        if c.has('S') {
+            self.spindle_speed()?;
+        }
+        if c.has('T') {
+            self.tool_select()?;
+        }
+        if any_m {
+            self.io()?;
+            self.tool_change()?;
+        }
+        if any_m || self.speed_changed {
+            self.spindle()?;
+        }
+        if any_m {
+            self.modal_context()?;
+            self.coolant();
+        }
+        let modal_0 = g(group::MODAL_0);
+        if modal_0 {
+            self.dwell()?;
+        }
+        if g(group::PLANE) {
+            self.set_plane()?;
+        }
         self.length_units();
-        self.cutter_compensation()?;
-        self.tool_length_offset()?;
-        self.coordinate_system()?;
-        self.control_mode()?;
-        self.distance_mode();
-        self.retract_mode();
-        self.modal_0()?;
+        if g(group::CUTTER_COMP) {
+            self.cutter_compensation()?;
+        }
+        if g(group::TOOL_LENGTH) {
+            self.tool_length_offset()?;
+        }
+        if g(group::COORD_SYSTEM) {
+            self.coordinate_system()?;
+        }
+        if g(group::CONTROL_MODE) {
+            self.control_mode()?;
+        }
+        if g(group::DISTANCE) || g(group::ARC_DISTANCE) {
+            self.distance_mode();
+        }
+        if g(group::RETRACT_MODE) {
+            self.retract_mode();
+        }
+        if modal_0 {
+            self.modal_0()?;
+        }
         self.motion()?;
-        self.stop();
+        if any_m {
+            self.stop();
+        }
         Ok(())
     }
 
     /// Pushes a move, or queues it behind moves held by cutter compensation
     /// (so the order is kept).
+    #[inline]
     fn emit(&mut self, kind: MoveKind) {
         let mv = Move {
             line: self.line,
@@ -831,6 +1048,7 @@ impl Exec<'_> {
         }
     }
 
+    #[inline]
     fn comp_on(&self) -> bool {
         self.s.comp_side != CompSide::Off
     }
@@ -920,6 +1138,11 @@ impl Exec<'_> {
                 col,
                 ErrorKind::AxisWordsWithoutMotion { mode: "G80 (none)" },
             ));
+        }
+        // Most blocks (G0/G1 with axis words and F) have none of the words
+        // read by a particular code: nothing more to check.
+        if !codes.has_any(letter_bits(b"PQRLHDEIJK")) {
+            return Ok(());
         }
         let moves = self.moves;
         let arc = moves && matches!(motion_after, Motion::ArcCw | Motion::ArcCcw);
@@ -1045,6 +1268,7 @@ impl Exec<'_> {
     }
 
     /// Step: spindle speed mode (G96 S D, G97).
+    #[inline]
     fn spindle_mode(&mut self) -> Result<(), Error> {
         match self.codes.g(group::SPINDLE_MODE) {
             Some(G_96) => {
@@ -1069,6 +1293,7 @@ impl Exec<'_> {
 
     /// Step: feed rate mode (G93, G94, G95). G94 and G95 clear F (LinuxCNC);
     /// a change to or from G93 too.
+    #[inline]
     fn feed_mode(&mut self) {
         if let Some(code) = self.codes.g(group::FEED_MODE) {
             self.s.feed_mode = match code {
@@ -1091,6 +1316,7 @@ impl Exec<'_> {
     }
 
     /// Step: set feed rate (F).
+    #[inline]
     fn feed_rate(&mut self) -> Result<(), Error> {
         if let Some((f, col)) = self.codes.get('F') {
             if f < 0.0 {
@@ -1108,6 +1334,7 @@ impl Exec<'_> {
     }
 
     /// Step: set spindle speed (S).
+    #[inline]
     fn spindle_speed(&mut self) -> Result<(), Error> {
         if let Some((speed, col)) = self.codes.get('S') {
             if speed < 0.0 {
@@ -1127,6 +1354,7 @@ impl Exec<'_> {
     }
 
     /// Step: select tool (T). The tool must be in the table (LinuxCNC).
+    #[inline]
     fn tool_select(&mut self) -> Result<(), Error> {
         if let Some((t, col)) = self.codes.get('T') {
             let tool = whole(t).ok_or_else(|| {
@@ -1148,6 +1376,7 @@ impl Exec<'_> {
     }
 
     /// Step: I/O (M62 ... M68).
+    #[inline]
     fn io(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.m[m_group::IO] else {
             return Ok(());
@@ -1260,6 +1489,7 @@ impl Exec<'_> {
 
     /// Step: change tool (M6: a manual change, the spindle stopped first;
     /// M61 Q: set the tool in the spindle without a change).
+    #[inline]
     fn tool_change(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.m[m_group::TOOL_CHANGE] else {
             return Ok(());
@@ -1341,6 +1571,7 @@ impl Exec<'_> {
 
     /// Step: spindle on or off (M3, M4, M5); a new S while it turns emits the
     /// new speed.
+    #[inline]
     fn spindle(&mut self) -> Result<(), Error> {
         let (code, col) = match self.codes.m[m_group::SPINDLE] {
             Some((c, col)) if matches!(c, M_3 | M_4 | M_5) => (Some(c), col),
@@ -1376,6 +1607,7 @@ impl Exec<'_> {
     /// Step: save and restore the modal state (M70 save, M71 invalidate, M72
     /// restore, M73 save and restore on return; LinuxCNC's contexts, one per
     /// call level).
+    #[inline]
     fn modal_context(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.m[m_group::SPINDLE] else {
             return Ok(());
@@ -1392,7 +1624,7 @@ impl Exec<'_> {
                 }
                 let saved = SavedContext {
                     level,
-                    state: self.s,
+                    state: *self.s,
                     coordinate_system: self.m.coordinate_system,
                     g92_applied: self.m.g92_applied,
                     auto_restore: code == M_73 && level > 0,
@@ -1417,7 +1649,7 @@ impl Exec<'_> {
                     ));
                 };
                 let mut moves = Vec::new();
-                restore_context(&saved, &mut self.s, &mut self.m, self.line, &mut moves);
+                restore_context(&saved, self.s, &mut self.m, self.line, &mut moves);
                 for mv in moves {
                     self.emit(mv.kind);
                 }
@@ -1428,6 +1660,7 @@ impl Exec<'_> {
     }
 
     /// Step: coolant (M7, M8, M9).
+    #[inline]
     fn coolant(&mut self) {
         if let Some(code) = self.codes.m(m_group::COOLANT) {
             let s = &mut self.s;
@@ -1443,6 +1676,7 @@ impl Exec<'_> {
     }
 
     /// Step: dwell (G4 P seconds).
+    #[inline]
     fn dwell(&mut self) -> Result<(), Error> {
         if self.codes.g(group::MODAL_0) != Some(G_4) {
             return Ok(());
@@ -1466,6 +1700,7 @@ impl Exec<'_> {
     }
 
     /// Step: set active plane (G17, G18, G19).
+    #[inline]
     fn set_plane(&mut self) -> Result<(), Error> {
         if let Some(code) = self.codes.g(group::PLANE) {
             let plane = match code {
@@ -1484,6 +1719,7 @@ impl Exec<'_> {
 
     /// Step: length units (G20, G21). F keeps its physical feed (LinuxCNC
     /// and grbl): it is converted to the new units.
+    #[inline]
     fn length_units(&mut self) {
         if let Some(code) = self.codes.g(group::UNITS) {
             let inches = code == G_20;
@@ -1506,6 +1742,7 @@ impl Exec<'_> {
 
     /// Step: cutter radius compensation (G40, G41 [D], G42 [D], G41.1 D [L],
     /// G42.1 D [L]).
+    #[inline]
     fn cutter_compensation(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.g[group::CUTTER_COMP] else {
             return Ok(());
@@ -1593,14 +1830,17 @@ impl Exec<'_> {
             };
         }
         self.s.comp_side = side;
-        self.s.comp.side = side;
-        self.s.comp.radius_mm = radius;
-        self.s.comp.first_move = true;
-        self.s.comp.programmed = self.s.position;
+        let position = self.s.position;
+        let c = self.comp_mut();
+        c.side = side;
+        c.radius_mm = radius;
+        c.first_move = true;
+        c.programmed = position;
         Ok(())
     }
 
     /// Step: tool length offset (G43 [H], G43.1 axes, G43.2 H or axes, G49).
+    #[inline]
     fn tool_length_offset(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.g[group::TOOL_LENGTH] else {
             return Ok(());
@@ -1686,6 +1926,7 @@ impl Exec<'_> {
     }
 
     /// Step: coordinate system selection (G54 ... G59.3).
+    #[inline]
     fn coordinate_system(&mut self) -> Result<(), Error> {
         if let Some((code, col)) = self.codes.g[group::COORD_SYSTEM] {
             let system = match code {
@@ -1703,6 +1944,7 @@ impl Exec<'_> {
     }
 
     /// Step: path control mode (G61, G61.1, G64 [P] [Q]).
+    #[inline]
     fn control_mode(&mut self) -> Result<(), Error> {
         match self.codes.g(group::CONTROL_MODE) {
             Some(G_61) | Some(G_61_1) => self.s.path = PathControl::ExactStop,
@@ -1735,6 +1977,7 @@ impl Exec<'_> {
     }
 
     /// Step: distance modes (G90, G91; G90.1, G91.1).
+    #[inline]
     fn distance_mode(&mut self) {
         if let Some(code) = self.codes.g(group::DISTANCE) {
             self.s.absolute = code == G_90;
@@ -1745,6 +1988,7 @@ impl Exec<'_> {
     }
 
     /// Step: canned cycle return mode (G98, G99).
+    #[inline]
     fn retract_mode(&mut self) {
         if let Some(code) = self.codes.g(group::RETRACT_MODE) {
             self.s.retract = if code == G_98 {
@@ -1757,6 +2001,7 @@ impl Exec<'_> {
 
     /// Step: the non-modal codes that change offsets or go home (G10, G28,
     /// G28.1, G30, G30.1, G52, G92, G92.1, G92.2, G92.3): [`offsets`].
+    #[inline]
     fn modal_0(&mut self) -> Result<(), Error> {
         let Some((code, col)) = self.codes.g[group::MODAL_0] else {
             return Ok(());
@@ -1784,8 +2029,11 @@ impl Exec<'_> {
             return Err(self.at(col, ErrorKind::G53WithoutLinear));
         }
         // Any other motion (G80 included) ends a series of cycles.
-        if (explicit || self.moves) && !matches!(self.s.motion, Motion::Cycle(_)) {
-            self.s.cycle.initial_mm = None;
+        if (explicit || self.moves)
+            && !matches!(self.s.motion, Motion::Cycle(_))
+            && self.cycle_memory().initial_mm.is_some()
+        {
+            self.cycle_memory_mut().initial_mm = None;
         }
         if !self.moves {
             return Ok(());
@@ -1814,8 +2062,9 @@ impl Exec<'_> {
     /// The point the block's coordinates are relative to: the programmed
     /// point while cutter compensation is on (and for the move after G40),
     /// else where the tool is.
+    #[inline]
     fn base(&self) -> Position {
-        let c = &self.s.comp;
+        let c = self.comp();
         if (self.comp_on() && !c.first_move) || c.exiting {
             c.programmed
         } else {
@@ -1825,17 +2074,18 @@ impl Exec<'_> {
 
     /// The machine position the axis words of this block ask for, from the
     /// programmed point (G53: machine coordinates).
+    #[inline]
     fn target(&self, machine: bool) -> Position {
-        let s = &self.s;
         let base = self.base();
         let mut to = base;
+        let (absolute, unit, m) = (self.s.absolute, self.unit, &*self.m);
         for (axis, &letter) in AXES.iter().enumerate() {
             if let Some((v, _)) = self.codes.get(letter) {
-                let v = if axis < 3 { v * self.unit } else { v };
+                let v = if axis < 3 { v * unit } else { v };
                 to.0[axis] = if machine {
                     v
-                } else if s.absolute {
-                    v + self.m.offset(axis)
+                } else if absolute {
+                    v + m.offset(axis)
                 } else {
                     base.0[axis] + v
                 };
@@ -1855,9 +2105,7 @@ impl Exec<'_> {
         let kind = self.straight_kind(rapid, from, to, motion_col)?;
         self.emit(kind);
         self.s.position = to;
-        self.s.comp.programmed = to;
-        self.s.comp.exiting = false;
-        self.s.comp.arc_not_allowed = false;
+        self.moved_to_programmed(to);
         Ok(())
     }
 
@@ -1888,7 +2136,7 @@ impl Exec<'_> {
 
     /// G2 / G3.
     fn arc_move(&mut self, motion_col: u32) -> Result<(), Error> {
-        if self.s.comp.arc_not_allowed {
+        if self.comp().arc_not_allowed {
             return Err(self.at(
                 motion_col,
                 ErrorKind::CutterComp {
@@ -1914,7 +2162,6 @@ impl Exec<'_> {
             path,
         });
         self.s.position = to;
-        self.s.comp.programmed = to;
         Ok(())
     }
 
@@ -1975,13 +2222,14 @@ impl Exec<'_> {
             tripped: true,
         };
         self.s.position = to;
-        self.s.comp.programmed = to;
+        self.moved_to_programmed(to);
         Ok(())
     }
 
     /// Step: stop (M0, M1, M60 pause; M2, M30 end and reset as LinuxCNC
     /// does: coordinate system G54, spindle and coolant off, cutter
     /// compensation off). Moves held by cutter compensation come out first.
+    #[inline]
     fn stop(&mut self) {
         let Some(code) = self.codes.m(m_group::STOP) else {
             return;
@@ -2010,9 +2258,12 @@ impl Exec<'_> {
                 if self.m.coordinate_system != 0 {
                     self.m.to_mut().coordinate_system = 0;
                 }
-                self.s.comp_side = CompSide::Off;
-                self.s.comp.side = CompSide::Off;
-                self.s.comp.first_move = true;
+                if self.comp_on() {
+                    self.s.comp_side = CompSide::Off;
+                    let c = self.comp_mut();
+                    c.side = CompSide::Off;
+                    c.first_move = true;
+                }
                 MoveKind::End
             }
         };
@@ -2319,4 +2570,71 @@ fn line_length(from: &Position, to: &Position) -> f64 {
         |r: std::ops::Range<usize>| r.map(|i| (to.0[i] - from.0[i]).powi(2)).sum::<f64>().sqrt();
     let xyz = d(0..3);
     if xyz > 0.0 { xyz } else { d(3..6) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::parse_line;
+
+    /// The plain-straight shortcut gives what the full order of execution
+    /// gives, in every state it is taken in.
+    #[test]
+    fn the_plain_straight_shortcut_agrees_with_the_full_steps() {
+        let setups = [
+            "G21 G90",
+            "G20 G90",
+            "G21 G91",
+            "G21 G90 G10 L2 P1 X10 Y-5 Z3 G55",
+            "G21 G90 G0 X5 Y5;G92 X0 Y0",
+        ];
+        let blocks = [
+            "G1 X1 Y2 Z-0.5 F300",
+            "G0 X4 Y-3",
+            "X7.5 A30",
+            "G1 Z-1",
+            "G01 X-2.25 Y0.5 Z0.125 F1200",
+            "Y3 F0",
+            "G1 X1 F-5",
+            "G0 Z10 F100",
+        ];
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut shortcuts = 0;
+        for setup in setups {
+            for _ in 0..40 {
+                let mut a = Interpreter::default();
+                let mut out = Vec::new();
+                for part in setup.split(';') {
+                    a.block(&parse_line(1, part).unwrap(), &mut out).unwrap();
+                }
+                let mut b = a.clone();
+                for n in 0..12 {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    let text = blocks[(seed % blocks.len() as u64) as usize];
+                    let block = parse_line(n + 2, text).unwrap();
+                    let codes = sort_words(&block).unwrap();
+                    let (mut oa, mut ob) = (Vec::new(), Vec::new());
+                    let ra = if a.plain_straight(&block, &codes, &mut oa) {
+                        shortcuts += 1;
+                        Ok(())
+                    } else {
+                        a.execute_steps(&block, &codes, &mut oa)
+                    };
+                    let rb = b.execute_steps(&block, &codes, &mut ob);
+                    assert_eq!(ra.is_ok(), rb.is_ok(), "{setup} / {text}");
+                    if rb.is_err() {
+                        // execute_steps leaves the state as it was on error.
+                        a = b.clone();
+                        continue;
+                    }
+                    assert_eq!(oa, ob, "{setup} / {text}");
+                    assert_eq!(a.state, b.state, "{setup} / {text}");
+                    assert_eq!(a.machine, b.machine, "{setup} / {text}");
+                }
+            }
+        }
+        assert!(shortcuts > 500, "the shortcut was taken {shortcuts} times");
+    }
 }

@@ -36,7 +36,8 @@ pub fn resolve(
                 mode,
             } => {
                 let tool = interp.machine().tool_offset;
-                let tip = |p: &Position| [p.0[0] - tool.0[0], p.0[1] - tool.0[1], p.0[2] - tool.0[2]];
+                let tip =
+                    |p: &Position| [p.0[0] - tool.0[0], p.0[1] - tool.0[1], p.0[2] - tool.0[2]];
                 let (from, to) = (tip(&geometry.from), tip(&geometry.to));
                 let name = match (mode.toward, mode.error_if_no_contact) {
                     (true, true) => "G38.2",
@@ -74,7 +75,11 @@ pub fn resolve(
                     None if mode.error_if_no_contact => {
                         return Err(err(format!(
                             "the move ended without the probe {} (no contact with the config's [probe] surface)",
-                            if mode.toward { "touching" } else { "losing contact" }
+                            if mode.toward {
+                                "touching"
+                            } else {
+                                "losing contact"
+                            }
                         )));
                     }
                     None => geometry.to,
@@ -97,9 +102,7 @@ pub fn resolve(
                 }
             }
             MoveKind::Io(IoCommand::Wait {
-                mode,
-                timeout_s,
-                ..
+                mode, timeout_s, ..
             }) => {
                 let met = matches!(mode, WaitMode::Immediate | WaitMode::Low);
                 interp.input_result(if met { 0.0 } else { -1.0 });
@@ -142,7 +145,12 @@ mod tests {
             box_mm: None,
         };
         let (moves, interp) = run(
-            &["G21 G90 G0 X0 Y0 Z10", "G10 L2 P1 Z-1", "G38.2 Z-20 F100", "G0 Z5"],
+            &[
+                "G21 G90 G0 X0 Y0 Z10",
+                "G10 L2 P1 Z-1",
+                "G38.2 Z-20 F100",
+                "G0 Z5",
+            ],
             Some(&plane),
         );
         let MoveKind::Line { geometry, .. } = &moves[1].kind else {
@@ -164,7 +172,10 @@ mod tests {
         interp
             .block(&parse_line(1, "G38.2 Z-1 F100").unwrap(), &mut moves)
             .unwrap();
-        assert_eq!(resolve(&mut moves, &mut interp, None).unwrap_err().code(), "E0228");
+        assert_eq!(
+            resolve(&mut moves, &mut interp, None).unwrap_err().code(),
+            "E0228"
+        );
         let (moves, interp) = run(&["G38.3 Z-1 F100"], None);
         assert_eq!(moves.len(), 1);
         assert_eq!(interp.parameter(5070), Some(0.0));

@@ -192,7 +192,8 @@ impl Setup {
             )));
         }
         let axes = config.axes.iter().map(|a| a.name.clone()).collect();
-        let files = crate::state::MachineFiles::load(args.config.as_deref()).map_err(Failure::Usage)?;
+        let files =
+            crate::state::MachineFiles::load(args.config.as_deref()).map_err(Failure::Usage)?;
         Ok(Self {
             files,
             program: args.program.clone(),

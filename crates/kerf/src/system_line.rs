@@ -19,7 +19,10 @@ pub fn is_system_line(text: &[u8]) -> bool {
     if first == Some(&b'$') {
         return true;
     }
-    let body = text.split(|b| *b == b';' || *b == b'(').next().unwrap_or(&[]);
+    let body = text
+        .split(|b| *b == b';' || *b == b'(')
+        .next()
+        .unwrap_or(&[]);
     body.iter().any(|b| matches!(b, b'?' | b'!' | b'~'))
         && body
             .iter()
@@ -40,7 +43,10 @@ pub fn system_line(
         // `?`, `!`, `~`: a sender's realtime commands; nothing to a program.
         return Ok((Vec::new(), None));
     }
-    let column = text.iter().position(|b| *b == b'$').map_or(1, |k| k as u32 + 1);
+    let column = text
+        .iter()
+        .position(|b| *b == b'$')
+        .map_or(1, |k| k as u32 + 1);
     let refuse = |what: &str| {
         Err(Error::new(
             line,
@@ -103,8 +109,8 @@ pub fn system_line(
         SystemCommand::Sleep => refuse("$SLP"),
         SystemCommand::Restore(_) => refuse("$RST"),
         SystemCommand::CheckMode => refuse("$C"),
-        SystemCommand::SetBuildInfo(_) | SystemCommand::SetStartupLine { .. } | SystemCommand::StartupLines => {
-            refuse("a grbl build-info or startup line")
-        }
+        SystemCommand::SetBuildInfo(_)
+        | SystemCommand::SetStartupLine { .. }
+        | SystemCommand::StartupLines => refuse("a grbl build-info or startup line"),
     }
 }

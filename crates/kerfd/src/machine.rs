@@ -699,17 +699,23 @@ impl Machine {
         // inputs; a board has no probe input in kerf-link yet.
         if g.config.daemon.backend == "sim" {
             let probe = g.config.probe;
-            if let Err(e) = kerf_interp::sim_world::resolve(&mut moves, &mut g.interp, probe.as_ref())
+            if let Err(e) =
+                kerf_interp::sim_world::resolve(&mut moves, &mut g.interp, probe.as_ref())
             {
                 g.message(conn, &e.kind.to_string());
                 g.send(conn, &response::error(grbl_error(&e.kind)));
                 return Step::Done;
             }
-        } else if moves
-            .iter()
-            .any(|m| matches!(m.kind, MoveKind::Probe { .. } | MoveKind::Io(kerf_gcode::IoCommand::Wait { .. })))
-        {
-            g.message(conn, "probing and M66 need inputs, which kerf-link boards do not report yet");
+        } else if moves.iter().any(|m| {
+            matches!(
+                m.kind,
+                MoveKind::Probe { .. } | MoveKind::Io(kerf_gcode::IoCommand::Wait { .. })
+            )
+        }) {
+            g.message(
+                conn,
+                "probing and M66 need inputs, which kerf-link boards do not report yet",
+            );
             g.send(conn, &response::error(ErrorCode::UnsupportedCommand));
             return Step::Done;
         }

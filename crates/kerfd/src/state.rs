@@ -26,11 +26,14 @@ impl MachineFiles {
             return Ok(Self::default());
         };
         let state_path = kerf_gcode::interp::state_file::state_path(config);
-        let dir = state_path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let dir = state_path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
         let (mut machine, tools_name) = match std::fs::read_to_string(&state_path) {
             Ok(text) => {
-                let f = StateFile::parse(&text)
-                    .map_err(|e| format!("{}:{e}", state_path.display()))?;
+                let f =
+                    StateFile::parse(&text).map_err(|e| format!("{}:{e}", state_path.display()))?;
                 (f.machine, f.tool_table)
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => (MachineState::default(), None),

@@ -33,8 +33,14 @@ fn g10_from_a_sender_is_reported_by_dollar_hash_and_kept_across_a_restart() {
         assert_eq!(c.command("G28.1").1, "ok");
         let (report, ok) = c.command("$#");
         assert_eq!(ok, "ok");
-        assert!(report.iter().any(|l| l == "[G55:10.000,-20.000,5.000]"), "{report:?}");
-        assert!(report.iter().any(|l| l == "[G28:30.000,40.000,0.000]"), "{report:?}");
+        assert!(
+            report.iter().any(|l| l == "[G55:10.000,-20.000,5.000]"),
+            "{report:?}"
+        );
+        assert!(
+            report.iter().any(|l| l == "[G28:30.000,40.000,0.000]"),
+            "{report:?}"
+        );
     }
     let text = std::fs::read_to_string(dir.join("mill.state.toml")).unwrap();
     assert!(text.contains("G55 = [10.0, -20.0, 5.0"), "{text}");
@@ -42,8 +48,14 @@ fn g10_from_a_sender_is_reported_by_dollar_hash_and_kept_across_a_restart() {
         let d = start();
         let mut c = Client::connect(d.addr);
         let (report, _) = c.command("$#");
-        assert!(report.iter().any(|l| l == "[G55:10.000,-20.000,5.000]"), "{report:?}");
-        assert!(report.iter().any(|l| l == "[G28:30.000,40.000,0.000]"), "{report:?}");
+        assert!(
+            report.iter().any(|l| l == "[G55:10.000,-20.000,5.000]"),
+            "{report:?}"
+        );
+        assert!(
+            report.iter().any(|l| l == "[G28:30.000,40.000,0.000]"),
+            "{report:?}"
+        );
         // G55 X0 Y0 goes to the stored origin.
         assert_eq!(c.command("G55 G0 X0 Y0 Z0").1, "ok");
         let end = c.wait_state(MachineState::Idle);
@@ -67,7 +79,9 @@ fn a_tool_change_pauses_with_a_message_until_cycle_start() {
     let held = c.wait_state(MachineState::Hold { complete: true });
     assert!(near(mpos(&held), [5.0, 0.0, 0.0]), "{held:?}");
     assert!(
-        c.log.iter().any(|l| l == "[MSG:Change to tool 3, then cycle start]"),
+        c.log
+            .iter()
+            .any(|l| l == "[MSG:Change to tool 3, then cycle start]"),
         "{:?}",
         c.log
     );
@@ -96,7 +110,10 @@ fn g38_2_stops_on_the_probe_surface_and_dollar_hash_reports_it() {
     let end = c.wait_state(MachineState::Idle);
     assert!(near(mpos(&end), [1.0, 2.0, -4.0]), "{end:?}");
     let (report, _) = c.command("$#");
-    assert!(report.iter().any(|l| l == "[PRB:1.000,2.000,-4.000:1]"), "{report:?}");
+    assert!(
+        report.iter().any(|l| l == "[PRB:1.000,2.000,-4.000:1]"),
+        "{report:?}"
+    );
     // G38.2 that touches nothing is refused before it moves.
     let (_, answer) = c.command("G38.2 X50 F300");
     assert!(answer.starts_with("error:"), "{answer}");

@@ -243,6 +243,8 @@ pub(crate) struct Codes {
     pub flood_on: Option<u32>,
     /// Value words by letter A..Z: (value, column).
     v: [Option<(f64, u32)>; 26],
+    /// Bit `letter - 'A'` set for each value word present.
+    letters: u32,
 }
 
 fn idx(letter: char) -> usize {
@@ -250,6 +252,19 @@ fn idx(letter: char) -> usize {
 }
 
 pub(crate) const AXES: [char; 6] = ['X', 'Y', 'Z', 'A', 'B', 'C'];
+
+/// The bits of `letters` in [`Codes`] for these letters.
+pub(crate) const fn letter_bits(letters: &[u8]) -> u32 {
+    let mut bits = 0;
+    let mut i = 0;
+    while i < letters.len() {
+        bits |= 1 << (letters[i] - b'A');
+        i += 1;
+    }
+    bits
+}
+
+const AXIS_BITS: u32 = letter_bits(b"XYZABC");
 
 /// Reads a block's words into [`Codes`], refusing repeats, unknown codes and
 /// two codes of one modal group.
@@ -261,6 +276,7 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
         mist_on: None,
         flood_on: None,
         v: [None; 26],
+        letters: 0,
     };
     for w in &block.words {
         let here = |kind| Error::new(line, w.column, kind);
@@ -341,6 +357,7 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
                     return Err(here(ErrorKind::RepeatedWord { letter }));
                 }
                 c.v[i] = Some((w.value, w.column));
+                c.letters |= 1 << i;
             }
         }
     }
@@ -374,7 +391,12 @@ impl Codes {
         self.m[group].map(|(c, _)| c)
     }
     pub fn has_axis(&self) -> bool {
-        AXES.iter().any(|&l| self.has(l))
+        self.letters & AXIS_BITS != 0
+    }
+
+    /// The block has one of these value words (a mask of [`letter_bits`]).
+    pub fn has_any(&self, mask: u32) -> bool {
+        self.letters & mask != 0
     }
     pub fn first_axis_column(&self) -> Option<u32> {
         AXES.iter()

@@ -121,17 +121,21 @@ impl Exec<'_> {
     /// the compensated point to a programmed one.
     pub(super) fn comp_off(&mut self) {
         if self.s.comp_side != CompSide::Off
-            && self.s.comp.radius_mm > 0.0
-            && !self.s.comp.first_move
+            && self.comp().radius_mm > 0.0
+            && !self.comp().first_move
         {
             let at = self.s.position;
             self.flush_comp_at(at);
-            self.s.comp.exiting = true;
-            self.s.comp.arc_not_allowed = true;
+            let c = self.comp_mut();
+            c.exiting = true;
+            c.arc_not_allowed = true;
         }
-        self.s.comp_side = CompSide::Off;
-        self.s.comp.side = CompSide::Off;
-        self.s.comp.first_move = true;
+        if self.s.comp_side != CompSide::Off {
+            self.s.comp_side = CompSide::Off;
+            let c = self.comp_mut();
+            c.side = CompSide::Off;
+            c.first_move = true;
+        }
     }
 
     /// Moves the held moves' end to `at` (no gouge check needed: it is their
@@ -318,15 +322,15 @@ impl Exec<'_> {
         to: Position,
         col: u32,
     ) -> Result<(), Error> {
-        if self.s.comp.radius_mm <= 0.0 {
+        if self.comp().radius_mm <= 0.0 {
             let from = self.s.position;
             let kind = self.straight_kind(rapid, from, to, col)?;
             self.emit(kind);
             self.s.position = to;
-            self.s.comp.programmed = to;
+            self.comp_mut().programmed = to;
             return Ok(());
         }
-        if self.s.comp.first_move {
+        if self.comp().first_move {
             self.straight_comp1(rapid, to, col)
         } else {
             self.straight_comp2(rapid, to, col)
@@ -337,7 +341,7 @@ impl Exec<'_> {
     /// programmed end, square to the move.
     fn straight_comp1(&mut self, rapid: bool, to: Position, col: u32) -> Result<(), Error> {
         let (a, b, _) = self.plane_ab();
-        let radius = self.s.comp.radius_mm;
+        let radius = self.comp().radius_mm;
         let (cx, cy) = (self.s.position.0[a], self.s.position.0[b]);
         let (px, py) = (to.0[a], to.0[b]);
         let distance = (px - cx).hypot(py - cy);
@@ -360,19 +364,20 @@ impl Exec<'_> {
         end.0[b] = py + radius * alpha.sin();
         self.set_endpoint(cx, cy);
         self.enqueue_straight(rapid, end, [alpha.cos(), alpha.sin()], col)?;
-        self.s.comp.first_move = false;
-        self.s.comp.programmed = to;
+        self.comp_mut().first_move = false;
+        self.comp_mut().programmed = to;
         Ok(())
     }
 
     /// A straight move after the entry: the corner with the held move.
     fn straight_comp2(&mut self, rapid: bool, to: Position, col: u32) -> Result<(), Error> {
         let (a, b, n) = self.plane_ab();
-        let radius = self.s.comp.radius_mm;
+        let radius = self.comp().radius_mm;
         let side = self.s.comp_side;
         let (cx, cy) = (self.s.position.0[a], self.s.position.0[b]);
         let cz = self.s.position.0[n];
-        let (opx, opy) = (self.s.comp.programmed.0[a], self.s.comp.programmed.0[b]);
+        let programmed = self.comp().programmed;
+        let (opx, opy) = (programmed.0[a], programmed.0[b]);
         let (px, py) = (to.0[a], to.0[b]);
         if px == opx && py == opy {
             // No motion in the plane.
@@ -380,7 +385,7 @@ impl Exec<'_> {
             end.0[a] = cx;
             end.0[b] = cy;
             self.enqueue_straight(rapid, end, [0.0, 0.0], col)?;
-            self.s.comp.programmed = to;
+            self.comp_mut().programmed = to;
             return Ok(());
         }
         let mut theta = (cy - opy).atan2(cx - opx);
@@ -490,7 +495,7 @@ impl Exec<'_> {
         end.0[a] = end_x;
         end.0[b] = end_y;
         self.enqueue_straight(rapid, end, [px - opx, py - opy], col)?;
-        self.s.comp.programmed = to;
+        self.comp_mut().programmed = to;
         Ok(())
     }
 
@@ -512,7 +517,7 @@ impl Exec<'_> {
 
     /// An arc with compensation on (G2 / G3).
     pub(super) fn arc_comp(&mut self, to: Position, col: u32) -> Result<(), Error> {
-        if self.s.comp.radius_mm <= 0.0 {
+        if self.comp().radius_mm <= 0.0 {
             let (geometry, length) = self.arc(self.s.position, to, col)?;
             let name = if self.s.motion == Motion::ArcCw {
                 "G2"
@@ -527,10 +532,10 @@ impl Exec<'_> {
                 path,
             });
             self.s.position = to;
-            self.s.comp.programmed = to;
+            self.comp_mut().programmed = to;
             return Ok(());
         }
-        if self.s.comp.first_move {
+        if self.comp().first_move {
             self.arc_comp1(to, col)
         } else {
             self.arc_comp2(to, col)
@@ -538,7 +543,7 @@ impl Exec<'_> {
     }
 
     fn check_tool_fits(&self, arc_radius: f64, turn: i32, col: u32) -> Result<(), Error> {
-        let radius = self.s.comp.radius_mm;
+        let radius = self.comp().radius_mm;
         if arc_radius <= radius && tool_inside_arc(self.s.comp_side, turn) {
             return Err(self.comp_error(
                 col,
@@ -551,7 +556,7 @@ impl Exec<'_> {
     /// The entry arc.
     fn arc_comp1(&mut self, to: Position, col: u32) -> Result<(), Error> {
         let (a, b, _) = self.plane_ab();
-        let radius = self.s.comp.radius_mm;
+        let radius = self.comp().radius_mm;
         let side = self.s.comp_side;
         let (cx, cy) = (self.s.position.0[a], self.s.position.0[b]);
         let (mut end_x, mut end_y) = (to.0[a], to.0[b]);
@@ -565,8 +570,8 @@ impl Exec<'_> {
         } else {
             (end_y - center_y).atan2(end_x - center_x)
         };
-        self.s.comp.first_move = false;
-        self.s.comp.programmed = to;
+        self.comp_mut().first_move = false;
+        self.comp_mut().programmed = to;
         end_x += radius * gamma.cos();
         end_y += radius * gamma.sin();
         // The compensated arc runs from the current point to the moved end;
@@ -595,9 +600,9 @@ impl Exec<'_> {
     /// An arc after the entry: the corner with the held move.
     fn arc_comp2(&mut self, to: Position, col: u32) -> Result<(), Error> {
         let (a, b, n) = self.plane_ab();
-        let radius = self.s.comp.radius_mm;
+        let radius = self.comp().radius_mm;
         let side = self.s.comp_side;
-        let programmed = self.s.comp.programmed;
+        let programmed = self.comp().programmed;
         let (opx, opy) = (programmed.0[a], programmed.0[b]);
         let (cx, cy) = (self.s.position.0[a], self.s.position.0[b]);
         let cz = self.s.position.0[n];
@@ -735,7 +740,7 @@ impl Exec<'_> {
             self.set_endpoint(cx, cy);
             self.enqueue_arc(end, [centerx, centery], turn, original, col)?;
         }
-        self.s.comp.programmed = to;
+        self.comp_mut().programmed = to;
         Ok(())
     }
 }

@@ -121,7 +121,7 @@ impl Exec<'_> {
         let unit = self.unit;
         let r_word = match self.codes.get('R') {
             Some((r, _)) => r,
-            None if !first => self.s.cycle.r,
+            None if !first => self.cycle_memory().r,
             None => {
                 return Err(self.cycle_error(
                     code,
@@ -147,7 +147,7 @@ impl Exec<'_> {
         let normal = AXES[n];
         let z_word = match self.codes.get(normal) {
             Some((z, _)) => z,
-            None if !first => self.s.cycle.z,
+            None if !first => self.cycle_memory().z,
             None => {
                 return Err(self.cycle_error(
                     code,
@@ -157,7 +157,10 @@ impl Exec<'_> {
             }
         };
         let current_cc0 = self.s.position.0[n];
-        let old_cc0 = *self.s.cycle.initial_mm.get_or_insert(current_cc0);
+        let old_cc0 = *self
+            .cycle_memory_mut()
+            .initial_mm
+            .get_or_insert(current_cc0);
         let (mut aa, mut bb, aa_inc, bb_inc, r, cc);
         if self.s.absolute {
             r = r_word * unit + self.m.offset(n);
@@ -203,7 +206,7 @@ impl Exec<'_> {
                     ));
                 }
                 Some((p, _)) => p,
-                None if !first || matches!(code, G_74 | G_84) => self.s.cycle.p,
+                None if !first || matches!(code, G_74 | G_84) => self.cycle_memory().p,
                 None => {
                     return Err(self.cycle_error(
                         code,
@@ -218,7 +221,7 @@ impl Exec<'_> {
         let (peck, clearance) = if matches!(code, G_73 | G_83) {
             let q = match self.codes.get('Q') {
                 Some((q, _)) => q,
-                None if !first => self.s.cycle.q,
+                None if !first => self.cycle_memory().q,
                 None => {
                     return Err(self.cycle_error(
                         code,
@@ -376,7 +379,7 @@ impl Exec<'_> {
             }
             self.check_expansion(col)?;
         }
-        let c = &mut self.s.cycle;
+        let c = self.cycle_memory_mut();
         c.r = r_word;
         c.z = z_word;
         if matches!(code, G_82 | G_86 | G_88 | G_89 | G_74 | G_84) {
@@ -385,7 +388,6 @@ impl Exec<'_> {
         if matches!(code, G_73 | G_83) {
             c.q = peck / unit;
         }
-        self.s.comp.programmed = self.s.position;
         Ok(())
     }
 }

@@ -300,6 +300,7 @@ fn slot(k: u32) -> Result<usize, char> {
 impl MachineState {
     /// The program-to-machine offset of an axis: the active work offset, the
     /// G92 offset if applied, and the tool offset in effect.
+    #[inline]
     pub fn offset(&self, axis: usize) -> f64 {
         let work = self
             .coordinate_systems

@@ -186,7 +186,7 @@ impl Exec<'_> {
                 .push((line, codes.first_axis_column().unwrap_or(col)));
             b.knot_sites.push((line, kcol));
         }
-        self.nurbs = Some(b);
+        self.nurbs = Some(Box::new(b));
         Ok(())
     }
 }

@@ -228,9 +228,10 @@ impl Exec<'_> {
         }
         self.emit(MoveKind::Rapid(Linear { from: waypoint, to }));
         self.s.position = to;
-        self.s.comp.programmed = to;
-        self.s.comp.exiting = false;
-        self.s.cycle.initial_mm = None;
+        self.moved_to_programmed(to);
+        if self.cycle_memory().initial_mm.is_some() {
+            self.cycle_memory_mut().initial_mm = None;
+        }
         Ok(())
     }
 
