@@ -30,6 +30,11 @@ pub struct Args {
     /// Print the result as one JSON document on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Check against this machine: its travel (E0233), its state file and
+    /// tool table (tools it lacks are errors, E0219). Without it, tools are
+    /// unknown and taken as zero (warning W0005) and travel is not checked.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -44,6 +49,7 @@ struct MoveCounts {
     tool_change: u64,
     pause: u64,
     end: u64,
+    io: u64,
 }
 
 #[derive(Debug, Serialize)]
@@ -119,8 +125,15 @@ pub fn run(args: &Args) -> ExitCode {
             }
         }
     }
+    let machine = match load_machine(args.config.as_deref()) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("kerf check: {e}");
+            return ExitCode::from(2);
+        }
+    };
     for f in &files {
-        let report = check_file(f);
+        let report = check_file(f, &machine);
         if report.io_error.is_some() {
             usage_error = true;
         }
@@ -188,7 +201,48 @@ fn collect(path: &Path, files: &mut Vec<PathBuf>) -> io::Result<usize> {
     Ok(n)
 }
 
-fn check_file(path: &Path) -> FileReport {
+/// What `kerf check` knows of the machine.
+struct Machine {
+    config: Config,
+    /// Each axis' home (`$H`), X Y Z A B C.
+    home: [Option<f64>; 6],
+}
+
+/// The interpreter's settings for `--config FILE` (or none).
+fn load_machine(config: Option<&Path>) -> Result<Machine, String> {
+    let files = crate::state::MachineFiles::load(config)?;
+    let machine = match config {
+        None => None,
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Some(
+                kerf_config::Config::parse(&text)
+                    .map_err(|e| format!("{}: {e}", path.display()))?,
+            )
+        }
+    };
+    let mut start = kerf_gcode::Position::default();
+    let mut home = [Some(0.0); 6];
+    if let Some(m) = &machine {
+        home = [None; 6];
+        for (axis, index) in m.axes.iter().zip(m.axis_indices()) {
+            if let Some(slot) = start.0.get_mut(index) {
+                *slot = axis.home_mm;
+            }
+            if let Some(h) = home.get_mut(index) {
+                *h = Some(axis.home_mm);
+            }
+        }
+    }
+    Ok(Machine {
+        config: crate::state::interp_config(machine.as_ref(), &files, start),
+        home,
+    })
+}
+
+fn check_file(path: &Path, machine: &Machine) -> FileReport {
+    let config = &machine.config;
     let mut report = FileReport {
         path: path.display().to_string(),
         ..FileReport::default()
@@ -201,7 +255,8 @@ fn check_file(path: &Path) -> FileReport {
         }
     };
     let mut reader = LineReader::with_capacity(64 * 1024, file);
-    let mut interp = Interpreter::new(Config::default());
+    let mut interp = Interpreter::new(config.clone());
+    let home = machine.home;
     let mut block = Block::default();
     let mut moves: Vec<Move> = Vec::new();
     let mut text = Vec::with_capacity(256);
@@ -224,6 +279,25 @@ fn check_file(path: &Path) -> FileReport {
                     max: MAX_LINE_BYTES,
                 },
             )),
+            Line::Text if crate::system_line::is_system_line(&text) => {
+                moves.clear();
+                report.blocks += 1;
+                crate::system_line::system_line(&text, line, &mut interp, &home).map(
+                    |(m, warning)| {
+                        moves = m;
+                        if let Some(w) = warning {
+                            report.warnings.push(diagnostic(
+                                "warning",
+                                w.kind.code(),
+                                w.line,
+                                w.column,
+                                w.kind.to_string(),
+                                Some(String::from_utf8_lossy(&text).into_owned()),
+                            ));
+                        }
+                    },
+                )
+            }
             Line::Text => parse_line_into(line, &text, &mut block).and_then(|()| {
                 if !block.words.is_empty() {
                     report.blocks += 1;
@@ -353,7 +427,10 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
 fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
     let c = &mut report.moves;
     match &m.kind {
-        MoveKind::Rapid(g) | MoveKind::Line { geometry: g, .. } => {
+        MoveKind::Rapid(g)
+        | MoveKind::Line { geometry: g, .. }
+        | MoveKind::Probe { geometry: g, .. }
+        | MoveKind::Tap { geometry: g, .. } => {
             if matches!(m.kind, MoveKind::Rapid(_)) {
                 c.rapid += 1;
             } else {
@@ -362,6 +439,7 @@ fn count(report: &mut FileReport, extent: &mut Extent, m: &Move) {
             extent.include(g.from.xyz());
             extent.include(g.to.xyz());
         }
+        MoveKind::Io(_) => c.io += 1,
         MoveKind::Arc { geometry, .. } => {
             c.arc += 1;
             extent.include_arc(geometry);
@@ -516,7 +594,7 @@ fn fmt_mm(v: f64) -> String {
 
 fn summary(r: &FileReport) -> String {
     let m = &r.moves;
-    let other = m.dwell + m.spindle + m.coolant + m.tool_change + m.pause + m.end;
+    let other = m.dwell + m.spindle + m.coolant + m.tool_change + m.pause + m.end + m.io;
     let total = m.rapid + m.line + m.arc + m.nurbs + other;
     let mut s = format!(
         "{}: ok: {} blocks, {} moves (rapid {}, line {}, arc {}, nurbs {}, other {}), {} NURBS curve{} ({} control points)",
