@@ -1,7 +1,8 @@
 //! The crate's one error type and its warnings, each with a stable code.
 //!
 //! Codes are grouped by stage: `E01xx` lexical (reading a line into a
-//! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS. Warnings
+//! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS,
+//! `E04xx` the language (parameters, expressions, O-words). Warnings
 //! are `W0xxx`. A code never changes meaning once released; docs/gcode.md has an
 //! entry and an example for each.
 
@@ -15,14 +16,82 @@ pub struct Error {
     /// 1-based byte column in the line (the CLI turns it into a character column).
     pub column: u32,
     pub kind: ErrorKind,
+    /// Where the line is when it is not simply the line just read: a
+    /// subroutine file, a line kept in a structure, the calls that led there.
+    pub context: Option<Box<Context>>,
+}
+
+/// The place of an error raised on a line the language layer kept: inside
+/// a structure, a subroutine, a subroutine file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Context {
+    /// The subroutine file the line is in; None for the program itself.
+    pub file: Option<String>,
+    /// The source line, for the caret.
+    pub source: Option<String>,
+    /// The calls that led to the line, outermost first.
+    pub calls: Vec<CallSite>,
+}
+
+/// A subroutine call on the way to an error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallSite {
+    /// `o<name>`, `o100` or `O100` (Fanuc).
+    pub name: String,
+    /// The file of the calling line (None: the program).
+    pub file: Option<String>,
+    pub line: u32,
+    pub column: u32,
 }
 
 impl Error {
     pub fn new(line: u32, column: u32, kind: ErrorKind) -> Self {
-        Self { line, column, kind }
+        Self {
+            line,
+            column,
+            kind,
+            context: None,
+        }
     }
     pub fn code(&self) -> &'static str {
         self.kind.code()
+    }
+    /// The subroutine file of the error (None: the program itself).
+    pub fn file(&self) -> Option<&str> {
+        self.context.as_ref().and_then(|c| c.file.as_deref())
+    }
+    /// The source line, when the error carries it.
+    pub fn source(&self) -> Option<&str> {
+        self.context.as_ref().and_then(|c| c.source.as_deref())
+    }
+    /// The calls that led to the error, outermost first.
+    pub fn calls(&self) -> &[CallSite] {
+        self.context.as_ref().map_or(&[], |c| c.calls.as_slice())
+    }
+    /// `in o<inner> called at 12:1, called from o<outer> at sub.ngc:3:5`
+    /// (innermost first), or None outside subroutines. `program` names the
+    /// program's own file.
+    pub fn call_chain(&self, program: &str) -> Option<String> {
+        let calls = self.calls();
+        if calls.is_empty() {
+            return None;
+        }
+        let mut s = String::new();
+        for (k, c) in calls.iter().rev().enumerate() {
+            let file = c.file.as_deref().unwrap_or(program);
+            if k == 0 {
+                s.push_str(&format!(
+                    "in {} called at {file}:{}:{}",
+                    c.name, c.line, c.column
+                ));
+            } else {
+                s.push_str(&format!(
+                    ", in {} called at {file}:{}:{}",
+                    c.name, c.line, c.column
+                ));
+            }
+        }
+        Some(s)
     }
 }
 
@@ -66,6 +135,8 @@ pub enum ErrorKind {
     BadLineNumber,
     #[error("'%' (program delimiter) must stand alone on its line")]
     PercentNotAlone,
+    #[error("an O-word must come first on its line (after N)")]
+    OWordNotFirst,
 
     // --- E02xx: modal interpretation ------------------------------------
     #[error(
@@ -146,6 +217,77 @@ pub enum ErrorKind {
     #[error("inverse time (G93) needs F on every feed move")]
     InverseTimeNoF,
 
+    // --- E04xx: the language (parameters, expressions, O-words) ----------
+    #[error("expected {expected}, found {found}")]
+    ExpressionSyntax {
+        expected: &'static str,
+        found: String,
+    },
+    #[error("'[' is not closed: expected ']' before the end of the line")]
+    UnclosedExpression,
+    #[error(
+        "unknown operator {found}: expected + - * / ** MOD EQ NE GT GE LT LE AND OR XOR, or ']'"
+    )]
+    UnknownOperator { found: String },
+    #[error(
+        "unknown function {name}: expected ABS ACOS ASIN ATAN COS EXP EXISTS FIX FUP LN ROUND SIN SQRT or TAN"
+    )]
+    UnknownFunction { name: String },
+    #[error("expression nested more than {max} deep")]
+    ExpressionTooDeep { max: u32 },
+    #[error("{reason}")]
+    BadName { reason: &'static str },
+    #[error("{reason}")]
+    Arithmetic { reason: String },
+    #[error("a parameter number must be a whole number from 1 to 5601 (found {value})")]
+    BadParameterNumber { value: f64 },
+    #[error("named parameter #<{name}> is not defined (set it first, or test EXISTS[#<{name}>])")]
+    UndefinedParameter { name: String },
+    #[error("parameter {name} is read-only")]
+    ReadOnlyParameter { name: String },
+    #[error("{reason}")]
+    MachineParameter { reason: String },
+    #[error("{reason}")]
+    OWordSyntax { reason: String },
+    #[error("an O-word number must be a whole number, 0 or more (found {value})")]
+    BadOWordNumber { value: f64 },
+    #[error("{reason}")]
+    Structure { reason: String },
+    #[error("{what} is not closed by {end} before the end of the program")]
+    Unterminated { what: String, end: String },
+    #[error(
+        "subroutine o{name} is not defined (define it in the program, or put {file} on [gcode] subroutine_path)"
+    )]
+    NotDefined { name: String, file: String },
+    #[error("{reason}")]
+    SubroutineFile { reason: String },
+    #[error("subroutine calls nest more than {max} deep (LinuxCNC's limit)")]
+    CallDepth { max: usize },
+    #[error("more than {max} arguments in a call (#1 to #{max})")]
+    TooManyArguments { max: usize },
+    #[error(
+        "more than {max} blocks executed by one statement: {what} does not end (the limit is [gcode] max_blocks)"
+    )]
+    BlockLimit { max: u64, what: String },
+    #[error("program aborted: {message}")]
+    Abort { message: String },
+    #[error("{reason}")]
+    Fanuc { reason: String },
+    #[error("{what} was not executed: it has an error at line {line}")]
+    NotExecuted { what: String, line: u32 },
+    #[error("subroutine o{name} is already defined at line {line}{}", file.as_ref().map(|f| format!(" of {f}")).unwrap_or_default())]
+    Redefined {
+        name: String,
+        line: u32,
+        file: Option<String>,
+    },
+    #[error("subroutine o{name} has an error at line {line}{}, so it cannot be called", file.as_ref().map(|f| format!(" of {f}")).unwrap_or_default())]
+    SubroutineHasErrors {
+        name: String,
+        line: u32,
+        file: Option<String>,
+    },
+
     // --- E03xx: NURBS ---------------------------------------------------
     #[error("invalid NURBS: {0}")]
     Nurbs(NurbsError),
@@ -224,6 +366,7 @@ impl ErrorKind {
             LineTooLong { .. } => "E0112",
             BadLineNumber => "E0113",
             PercentNotAlone => "E0114",
+            OWordNotFirst => "E0115",
             ModalGroupConflict { .. } => "E0201",
             RepeatedWord { .. } => "E0202",
             UnknownGCode { .. } => "E0203",
@@ -248,6 +391,31 @@ impl ErrorKind {
             G92NoAxes => "E0222",
             UnsupportedAxis { .. } => "E0223",
             InverseTimeNoF => "E0224",
+            ExpressionSyntax { .. } => "E0401",
+            UnclosedExpression => "E0402",
+            UnknownOperator { .. } => "E0403",
+            UnknownFunction { .. } => "E0404",
+            ExpressionTooDeep { .. } => "E0405",
+            BadName { .. } => "E0406",
+            Arithmetic { .. } => "E0407",
+            BadParameterNumber { .. } => "E0408",
+            UndefinedParameter { .. } => "E0409",
+            ReadOnlyParameter { .. } => "E0410",
+            MachineParameter { .. } => "E0411",
+            OWordSyntax { .. } => "E0412",
+            BadOWordNumber { .. } => "E0413",
+            Structure { .. } => "E0414",
+            Unterminated { .. } => "E0415",
+            NotDefined { .. } => "E0416",
+            SubroutineFile { .. } => "E0417",
+            CallDepth { .. } => "E0418",
+            TooManyArguments { .. } => "E0419",
+            BlockLimit { .. } => "E0420",
+            Abort { .. } => "E0421",
+            Fanuc { .. } => "E0422",
+            NotExecuted { .. } => "E0423",
+            Redefined { .. } => "E0424",
+            SubroutineHasErrors { .. } => "E0425",
             Nurbs(_) => "E0301",
             NurbsUnterminated { .. } => "E0302",
             NurbsPointAfterKnots { .. } => "E0303",
@@ -271,11 +439,13 @@ impl ErrorKind {
 /// Every error code, in order (docs and fixtures are checked against this list).
 pub const ERROR_CODES: &[&str] = &[
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
-    "E0111", "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206",
-    "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
-    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301", "E0302",
-    "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312",
-    "E0313", "E0314", "E0315", "E0316",
+    "E0111", "E0112", "E0113", "E0114", "E0115", "E0201", "E0202", "E0203", "E0204", "E0205",
+    "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215",
+    "E0216", "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301",
+    "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311",
+    "E0312", "E0313", "E0314", "E0315", "E0316", "E0401", "E0402", "E0403", "E0404", "E0405",
+    "E0406", "E0407", "E0408", "E0409", "E0410", "E0411", "E0412", "E0413", "E0414", "E0415",
+    "E0416", "E0417", "E0418", "E0419", "E0420", "E0421", "E0422", "E0423", "E0424", "E0425",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -300,6 +470,10 @@ pub enum WarningKind {
     AfterProgramEnd { end: &'static str },
     #[error("G64 Q{value} (naive CAM tolerance) is ignored")]
     G64QIgnored { value: f64 },
+    #[error(
+        "({what},...) comments are ignored: kerf writes no log or probe files and runs no Python (reported once)"
+    )]
+    ActiveCommentIgnored { what: String },
 }
 
 impl WarningKind {
@@ -309,9 +483,10 @@ impl WarningKind {
             WarningKind::G52LowOrderIgnored { .. } => "W0002",
             WarningKind::AfterProgramEnd { .. } => "W0003",
             WarningKind::G64QIgnored { .. } => "W0004",
+            WarningKind::ActiveCommentIgnored { .. } => "W0005",
         }
     }
 }
 
 /// Every warning code, in order.
-pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004"];
+pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004", "W0005"];

@@ -12,6 +12,9 @@
 //! - [`parse`]: the nom parser, one line at a time or a whole program.
 //! - [`interp`]: the RS274NGC modal interpreter ([`Interpreter`], [`Config`]),
 //!   Fanuc G06.2, LinuxCNC G6.2 and G5.2/G5.3 NURBS included.
+//! - [`lang`]: the RS274NGC language (parameters, expressions, O-word
+//!   control flow, subroutines, messages): [`Program`] evaluates each line
+//!   into a concrete [`Block`] for the interpreter.
 //! - [`error`]: the one error type ([`Error`], [`ErrorKind`] with stable codes)
 //!   and the warnings.
 
@@ -19,6 +22,7 @@ pub mod block;
 pub mod canonical;
 pub mod error;
 pub mod interp;
+pub mod lang;
 pub mod parse;
 
 pub use block::{Block, Comment, CommentKind, Word};
@@ -26,6 +30,12 @@ pub use canonical::{
     ArcMove, Axis, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl, Plane, Position,
     Spindle,
 };
-pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
+pub use error::{
+    CallSite, Context, ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind,
+};
 pub use interp::{Config, Interpreter, ModalState, Motion, linuxcnc_g52_knots};
+pub use lang::{
+    Collect, Event, Machine, MemorySubroutines, Message, MessageKind, NoSubroutines, Options,
+    Parameters, Program, Sink, SubroutineFile, Subroutines,
+};
 pub use parse::{MAX_LINE_BYTES, lines, parse, parse_line, parse_line_into};

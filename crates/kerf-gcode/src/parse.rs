@@ -136,6 +136,44 @@ fn number(letter: char) -> impl Fn(&[u8]) -> PResult<'_, f64> {
     }
 }
 
+/// An unsigned number without white space (`12`, `1.5`, `.5`, `1.`) at the
+/// start of `i`: its correctly rounded value and its length in bytes. The
+/// language layer reads numbers inside expressions with it.
+pub(crate) fn scan_number(i: &[u8]) -> Option<(f64, usize)> {
+    let mut mantissa: u64 = 0;
+    let mut exact = true;
+    let mut digits = 0usize;
+    let mut frac_digits = 0usize;
+    let mut point = false;
+    let mut end = 0;
+    for &b in i {
+        match b {
+            b'0'..=b'9' => {
+                digits += 1;
+                if point {
+                    frac_digits += 1;
+                }
+                if exact {
+                    mantissa = mantissa * 10 + u64::from(b - b'0');
+                    exact = mantissa <= (1u64 << 53);
+                }
+            }
+            b'.' if !point => point = true,
+            _ => break,
+        }
+        end += 1;
+    }
+    if digits == 0 {
+        return None;
+    }
+    let value = if exact && frac_digits < POW10.len() {
+        mantissa as f64 / POW10[frac_digits]
+    } else {
+        slow_number(&i[..end])
+    };
+    Some((value, end))
+}
+
 /// The digits and point of `body` (no sign, no spaces) through the standard
 /// library's correctly rounded parser.
 fn slow_number(body: &[u8]) -> f64 {
@@ -386,6 +424,49 @@ fn parse_checksum(text: &[u8], star: &[u8], block: &mut Block) -> Result<(), Fai
     }
     block.checksum = Some(computed);
     Ok(())
+}
+
+/// Reads and verifies the `*NN` checksum at byte `star` of `text` into
+/// `block` (the language layer's lines end the same way as plain ones).
+pub(crate) fn checksum_at(
+    line: u32,
+    text: &[u8],
+    star: usize,
+    block: &mut Block,
+) -> Result<(), Error> {
+    let at = |remaining: usize| (text.len() - remaining.min(text.len()) + 1) as u32;
+    parse_checksum(text, &text[star..], block)
+        .map_err(|f| Error::new(line, at(f.remaining), f.kind))
+}
+
+/// True when [`parse_line_into`] refused `text` for something only the
+/// language layer reads: `#`, `[`, an O-word, a function name as a value.
+pub(crate) fn needs_language(e: &Error, text: &[u8]) -> bool {
+    match e.kind {
+        ErrorKind::ParametersUnsupported
+        | ErrorKind::ExpressionsUnsupported
+        | ErrorKind::OWordUnsupported => true,
+        ErrorKind::ExpectedNumber { .. } => {
+            // `X sin[30]`, `X-#1`, `X--1`: the plain parser stops at the
+            // function name or the second sign.
+            let at = (e.column as usize).saturating_sub(1);
+            let rest: Vec<u8> = text
+                .get(at..)
+                .unwrap_or(&[])
+                .iter()
+                .filter(|b| !matches!(b, b' ' | b'\t' | b'\r'))
+                .map(u8::to_ascii_lowercase)
+                .take(8)
+                .collect();
+            const FUNCTIONS: [&[u8]; 14] = [
+                b"abs[", b"acos[", b"asin[", b"atan[", b"cos[", b"exp[", b"exists[", b"fix[",
+                b"fup[", b"ln[", b"round[", b"sin[", b"sqrt[", b"tan[",
+            ];
+            matches!(rest.first(), Some(b'+' | b'-'))
+                || FUNCTIONS.iter().any(|f| rest.starts_with(f))
+        }
+        _ => false,
+    }
 }
 
 /// Parses one line into a new block.

@@ -13,7 +13,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use kerf_gcode::{
-    Block, CommentKind, Config, Interpreter, Move, MoveKind, Position, lines, parse_line_into,
+    Block, Collect, CommentKind, Config, Event, Interpreter, MemorySubroutines, Move, MoveKind,
+    Options, Parameters, Position, Program, lines, parse_line_into,
 };
 
 fn fixtures(dir: &str) -> Vec<PathBuf> {
@@ -139,7 +140,9 @@ fn render_move(m: &Move) -> String {
 
 /// Settings from `;kerf-config ...` lines of a fixture:
 /// `work N X.. Y.. Z..` (G54 is 1), `tool N LENGTH_MM`, `max_nurbs_points N`,
-/// `skip_deleted_blocks`.
+/// `skip_deleted_blocks`, `plain` (no language layer, see [`run`]),
+/// `max_blocks N` ([`Options`]), `subroutine NAME LINE|LINE|...` (a
+/// subroutine file).
 fn config(text: &[u8]) -> Config {
     let mut c = Config::default();
     for (_, line) in lines(text) {
@@ -164,14 +167,82 @@ fn config(text: &[u8]) -> Config {
             }
             ["max_nurbs_points", n] => c.max_nurbs_points = n.parse().unwrap(),
             ["skip_deleted_blocks"] => c.skip_deleted_blocks = true,
+            ["plain"] | ["max_blocks", _] | ["subroutine", ..] => {}
             other => panic!("unknown ;kerf-config {other:?}"),
         }
     }
     c
 }
 
-/// Runs a whole program and renders moves, warnings and errors in order.
+/// Runs a whole program and renders moves, messages, warnings and errors in
+/// order: through the language layer ([`Program`]), or, with
+/// `;kerf-config plain`, through the parser and the interpreter alone (as
+/// kerfd's grbl jogs and startup blocks are read).
 fn run(text: &[u8]) -> String {
+    let plain = lines(text).any(|(_, l)| l == b";kerf-config plain");
+    if plain {
+        return run_plain(text);
+    }
+    let mut options = Options::default();
+    let mut subs = MemorySubroutines::default();
+    for (_, line) in lines(text) {
+        let Some(rest) = std::str::from_utf8(line)
+            .ok()
+            .and_then(|l| l.strip_prefix(";kerf-config "))
+        else {
+            continue;
+        };
+        if let Some(n) = rest.strip_prefix("max_blocks ") {
+            options.max_blocks = n.trim().parse().unwrap();
+        } else if let Some(file) = rest.strip_prefix("subroutine ") {
+            let (name, body) = file.split_once(' ').unwrap();
+            subs.files.push((name.to_string(), body.replace('|', "\n")));
+        }
+    }
+    let mut program = Program::new(Interpreter::new(config(text)), Parameters::new(), options);
+    let mut sink = Collect::default();
+    for (n, line) in lines(text) {
+        program.line(n, line, &mut subs, &mut sink);
+    }
+    program.finish(&mut subs, &mut sink);
+    let mut out = String::new();
+    for e in &sink.events {
+        match e {
+            Event::Move(m) => {
+                let _ = writeln!(out, "{}", render_move(m));
+            }
+            Event::Message(m) => {
+                let _ = writeln!(out, "message {} at {}: {:?}", m.kind.name(), m.line, m.text);
+            }
+            Event::Warning(w) => {
+                let _ = writeln!(
+                    out,
+                    "warning {} at {}:{}: {}",
+                    w.kind.code(),
+                    w.line,
+                    w.column,
+                    w.kind
+                );
+            }
+            Event::Error(e) => {
+                let _ = writeln!(
+                    out,
+                    "error {} at {}:{}: {}",
+                    e.code(),
+                    e.line,
+                    e.column,
+                    e.kind
+                );
+                if let Some(chain) = e.call_chain("program") {
+                    let _ = writeln!(out, "    {chain}");
+                }
+            }
+        }
+    }
+    out
+}
+
+fn run_plain(text: &[u8]) -> String {
     let mut interp = Interpreter::new(config(text));
     let mut out = String::new();
     let mut block = Block::default();
