@@ -77,18 +77,24 @@ impl Error {
             return None;
         }
         let mut s = String::new();
-        for (k, c) in calls.iter().rev().enumerate() {
+        let mut frames = calls.iter().rev().peekable();
+        while let Some(c) = frames.next() {
+            // A recursion prints as one frame and a count.
+            let mut times = 1;
+            while frames.peek().is_some_and(|n| *n == c) {
+                frames.next();
+                times += 1;
+            }
+            if !s.is_empty() {
+                s.push_str(", ");
+            }
             let file = c.file.as_deref().unwrap_or(program);
-            if k == 0 {
-                s.push_str(&format!(
-                    "in {} called at {file}:{}:{}",
-                    c.name, c.line, c.column
-                ));
-            } else {
-                s.push_str(&format!(
-                    ", in {} called at {file}:{}:{}",
-                    c.name, c.line, c.column
-                ));
+            s.push_str(&format!(
+                "in {} called at {file}:{}:{}",
+                c.name, c.line, c.column
+            ));
+            if times > 1 {
+                s.push_str(&format!(" ({times} times)"));
             }
         }
         Some(s)
@@ -269,7 +275,7 @@ pub enum ErrorKind {
         "more than {max} blocks executed by one statement: {what} does not end (the limit is [gcode] max_blocks)"
     )]
     BlockLimit { max: u64, what: String },
-    #[error("program aborted: {message}")]
+    #[error("program aborted: {}", message.trim())]
     Abort { message: String },
     #[error("{reason}")]
     Fanuc { reason: String },

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use kerf_gcode::{
     Block, Collect, CommentKind, Config, Event, Interpreter, MemorySubroutines, Move, MoveKind,
-    Options, Parameters, Position, Program, lines, parse_line_into,
+    Options, Parameters, Position, Program, Tool, lines, parse_line_into,
 };
 
 fn fixtures(dir: &str) -> Vec<PathBuf> {
@@ -158,12 +158,13 @@ fn config(text: &[u8]) -> Config {
                 let i: usize = n.parse().unwrap();
                 for a in axes {
                     let k = "XYZABC".find(&a[..1]).unwrap();
-                    c.work_offsets[i - 1].0[k] = a[1..].parse().unwrap();
+                    c.machine.coordinate_systems[i - 1].0[k] = a[1..].parse().unwrap();
                 }
             }
             ["tool", n, len] => {
-                c.tool_lengths_mm
-                    .insert(n.parse().unwrap(), len.parse().unwrap());
+                let mut tool = Tool::default();
+                tool.offset.0[2] = len.parse().unwrap();
+                c.machine.tools.insert(n.parse().unwrap(), tool);
             }
             ["max_nurbs_points", n] => c.max_nurbs_points = n.parse().unwrap(),
             ["skip_deleted_blocks"] => c.skip_deleted_blocks = true,

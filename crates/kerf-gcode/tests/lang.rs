@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use kerf_gcode::{
     Collect, Config, Event, Interpreter, MessageKind, MoveKind, Options, Parameters, Program,
-    SubroutineFile, Subroutines, lines,
+    SubroutineFile, Subroutines, Tool, lines,
 };
 
 #[derive(Debug, Clone, PartialEq)]
@@ -126,8 +126,14 @@ impl Subroutines for Dir {
 /// The tool table oracle.sh gives LinuxCNC (inches there, mm here).
 fn config() -> Config {
     let mut c = Config::default();
-    for (t, inch) in [(1, 0.5), (2, 1.0), (3, 0.25)] {
-        c.tool_lengths_mm.insert(t, inch * 25.4);
+    for (t, inch, dia) in [(1, 0.5, 0.125), (2, 1.0, 0.25), (3, 0.25, 0.0625)] {
+        let mut tool = Tool {
+            pocket: t,
+            diameter_mm: dia * 25.4,
+            ..Tool::default()
+        };
+        tool.offset.0[2] = inch * 25.4;
+        c.machine.tools.insert(t, tool);
     }
     c
 }

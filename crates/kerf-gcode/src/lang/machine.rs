@@ -5,6 +5,7 @@
 use crate::block::Block;
 use crate::canonical::{Move, Plane, Spindle};
 use crate::error::{Error, ErrorKind, Warning};
+use crate::interp::machine::{MachineState, ParameterError};
 use crate::interp::{Interpreter, Motion};
 
 const MM_PER_INCH: f64 = 25.4;
@@ -55,30 +56,57 @@ impl Machine for Interpreter {
         let units = if s.inches { MM_PER_INCH } else { 1.0 };
         let linear = |axis: usize, v: f64| if axis < 3 { v / units } else { v };
         match number {
-            // Machine position (G53), program units.
+            // The machine position (G53, no offset), program units.
             5021..=5026 => {
                 let a = number - 5021;
                 Some(linear(a, s.position.0[a]))
             }
-            5027..=5029 | 5427..=5428 | 5426 => Some(0.0),
-            5400 => Some(f64::from(s.tool)),
-            5420..=5425 => {
-                let a = number - 5420;
-                Some(linear(a, s.position.0[a] - self.program_offset(a)))
+            5027..=5029 | 5087..=5089 => Some(0.0),
+            // The tool offset in effect (G43), program units.
+            5081..=5086 => {
+                let a = number - 5081;
+                Some(linear(a, self.machine().tool_offset.0[a]))
             }
-            _ => None,
+            _ => Interpreter::parameter(self, u32::try_from(number).ok()?),
         }
     }
 
-    fn set_parameter(&mut self, _number: usize, _value: f64) -> Result<bool, ErrorKind> {
-        Ok(false)
+    fn set_parameter(&mut self, number: usize, value: f64) -> Result<bool, ErrorKind> {
+        let Ok(n) = u32::try_from(number) else {
+            return Ok(false);
+        };
+        if !MachineState::is_parameter(n) {
+            return Ok(false);
+        }
+        let reason = match self.machine_mut().set_parameter(n, value) {
+            Ok(()) => return Ok(true),
+            Err(ParameterError::NotMachineState) => return Ok(false),
+            Err(ParameterError::ReadOnly) => {
+                return Err(ErrorKind::ReadOnlyParameter {
+                    name: format!("#{n}"),
+                });
+            }
+            Err(ParameterError::NoSuchAxis { letter }) => format!(
+                "#{n} is the {letter} axis of {}: kerf machines have X Y Z A B C, so it can only be 0",
+                group_name(n)
+            ),
+            Err(ParameterError::BadCoordinateSystem) => format!(
+                "#5220 (the coordinate system) must be 1 to 9, for G54 to G59.3 (found {value})"
+            ),
+            Err(ParameterError::RotationUnsupported) => format!(
+                "#{n} is the XY rotation of {}: kerf does not rotate coordinate systems, so it can only be 0",
+                group_name(n)
+            ),
+        };
+        Err(ErrorKind::MachineParameter { reason })
     }
 
     fn named_parameter(&self, name: &str) -> Option<f64> {
         let s = self.state();
+        let m = self.machine();
         let b = |c: bool| f64::from(u8::from(c));
-        let axis = |a: usize| self.parameter(5420 + a);
-        let abs = |a: usize| self.parameter(5021 + a);
+        let rel = |a: usize| Machine::parameter(self, 5420 + a);
+        let abs = |a: usize| Machine::parameter(self, 5021 + a);
         Some(match name {
             "_motion_mode" => match s.motion {
                 Motion::None => 800.0,
@@ -102,8 +130,12 @@ impl Machine for Interpreter {
             "_inverse_time" => b(s.inverse_time),
             "_units_per_minute" => b(!s.inverse_time),
             "_units_per_rev" => 0.0,
-            "_coord_system" => 540.0 + 10.0 * s.work_offset as f64,
-            "_tool_offset" => b(s.tool_length_mm != 0.0),
+            // G54 540 ... G59 590, G59.1 591, G59.2 592, G59.3 593.
+            "_coord_system" => match m.coordinate_system {
+                i @ 0..=5 => 540.0 + 10.0 * i as f64,
+                i => 585.0 + i as f64,
+            },
+            "_tool_offset" => b(m.tool_offset.0.iter().any(|&v| v != 0.0)),
             "_retract_r_plane" => 1.0,
             "_retract_old_z" => 0.0,
             "_spindle_rpm_mode" => 1.0,
@@ -119,16 +151,20 @@ impl Machine for Interpreter {
             "_adaptive_feed" | "_feed_hold" => 0.0,
             "_feed" => s.feed.unwrap_or(0.0),
             "_rpm" => s.speed_rpm,
-            "_current_tool" => f64::from(s.tool),
-            "_selected_tool" => f64::from(s.selected_tool),
-            "_current_pocket" | "_selected_pocket" => -1.0,
+            "_current_tool" => f64::from(m.tool_in_spindle),
+            "_selected_tool" => f64::from(m.selected_tool),
+            "_current_pocket" => m.spindle_tool().map_or(-1.0, |t| f64::from(t.pocket)),
+            "_selected_pocket" => m
+                .tools
+                .get(m.selected_tool)
+                .map_or(-1.0, |t| f64::from(t.pocket)),
             "_metric_machine" => 1.0,
-            "_x" => axis(0)?,
-            "_y" => axis(1)?,
-            "_z" => axis(2)?,
-            "_a" => axis(3)?,
-            "_b" => axis(4)?,
-            "_c" => axis(5)?,
+            "_x" => rel(0)?,
+            "_y" => rel(1)?,
+            "_z" => rel(2)?,
+            "_a" => rel(3)?,
+            "_b" => rel(4)?,
+            "_c" => rel(5)?,
             "_u" | "_v" | "_w" | "_abs_u" | "_abs_v" | "_abs_w" => 0.0,
             "_abs_x" => abs(0)?,
             "_abs_y" => abs(1)?,
@@ -160,16 +196,17 @@ impl Machine for Interpreter {
     }
 }
 
-impl Interpreter {
-    /// The program-to-machine offset of an axis (mm, degrees): work offset,
-    /// G92 offset and, on Z, the tool length.
-    fn program_offset(&self, axis: usize) -> f64 {
-        let s = self.state();
-        let work = self
-            .config()
-            .work_offsets
-            .get(s.work_offset)
-            .map_or(0.0, |p| p.0[axis]);
-        work + s.g92_offset[axis] + if axis == 2 { s.tool_length_mm } else { 0.0 }
+/// The coordinate system or stored position a parameter belongs to.
+fn group_name(n: u32) -> String {
+    const SYSTEMS: [&str; 9] = [
+        "G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3",
+    ];
+    match n {
+        5161..=5169 => "the G28 position".into(),
+        5181..=5189 => "the G30 position".into(),
+        5211..=5219 => "the G92 offset".into(),
+        5221..=5390 => SYSTEMS[((n - 5221) / 20) as usize].into(),
+        5061..=5069 => "the probe result".into(),
+        _ => format!("#{n}"),
     }
 }

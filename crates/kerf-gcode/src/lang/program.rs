@@ -1790,7 +1790,8 @@ impl<M: Machine> Program<M> {
             return fail(
                 self,
                 ErrorKind::CallDepth {
-                    max: self.options.max_call_depth,
+                    // The main program is the first of LinuxCNC's levels.
+                    max: self.options.max_call_depth.saturating_sub(1),
                 },
             );
         }
