@@ -4,8 +4,8 @@
 //! `cargo run -p kerf-gcode --example lang_events -- PROGRAM [SUBROUTINE_DIR]`
 
 use kerf_gcode::{
-    Collect, Event, Interpreter, MoveKind, Options, Parameters, Program, SubroutineFile,
-    Subroutines, lines,
+    Collect, Config, Event, Interpreter, MessageKind, MoveKind, Options, Parameters, Program,
+    SubroutineFile, Subroutines, Tool, lines,
 };
 
 struct Dir(Option<std::path::PathBuf>);
@@ -35,31 +35,55 @@ fn main() {
     };
     let mut dir = Dir(args.next().map(Into::into));
     let text = std::fs::read(&file).expect("readable program");
-    let mut program = Program::new(
-        Interpreter::default(),
-        Parameters::new(),
-        Options::default(),
-    );
+    // The tool table of the LinuxCNC fixtures (tests/fixtures/lang/oracle.sh).
+    let mut config = Config::default();
+    for (t, inch) in [(1, 0.5), (2, 1.0), (3, 0.25)] {
+        let mut tool = Tool {
+            pocket: t,
+            ..Tool::default()
+        };
+        tool.offset.0[2] = inch * 25.4;
+        config.machine.tools.insert(t, tool);
+    }
+    let options = Options {
+        task: false,
+        ..Options::default()
+    };
+    let mut program = Program::new(Interpreter::new(config), Parameters::new(), options);
     let mut sink = Collect::default();
     for (n, line) in lines(&text) {
         program.line(n, line, &mut dir, &mut sink);
     }
     program.finish(&mut dir, &mut sink);
+    let p = |v: &[f64; 6]| {
+        v.iter()
+            .map(|x| format!("{x:.4}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     for e in &sink.events {
         match e {
             Event::Move(m) => match &m.kind {
-                MoveKind::Rapid(l) => println!("{} rapid {:?}", m.line, l.to.0),
-                MoveKind::Line { geometry, .. } => println!("{} line {:?}", m.line, geometry.to.0),
-                MoveKind::Arc { geometry, .. } => println!(
-                    "{} arc {:?} centre {:?} cw {}",
-                    m.line, geometry.to.0, geometry.center, geometry.clockwise
+                MoveKind::Rapid(l) => println!("rapid {}", p(&l.to.0)),
+                MoveKind::Line { geometry, .. } => println!("feed {}", p(&geometry.to.0)),
+                MoveKind::Arc { geometry: a, .. } => println!(
+                    "arc {} {:.4} {:.4} {}",
+                    p(&a.to.0),
+                    a.center[0],
+                    a.center[1],
+                    if a.clockwise { "cw" } else { "ccw" }
                 ),
-                other => println!("{} {other:?}", m.line),
+                MoveKind::Dwell { seconds } => println!("dwell {seconds:.4}"),
+                MoveKind::Nurbs { geometry: n, .. } => println!("nurbs {}", p(&n.to.0)),
+                _ => {}
             },
-            Event::Message(msg) => println!("{} {:?} {:?}", msg.line, msg.kind, msg.text),
-            Event::Warning(w) => println!("{w}"),
+            Event::Message(m) => match m.kind {
+                MessageKind::Print => println!("print {}", m.text),
+                _ => println!("message {}", m.text),
+            },
+            Event::Warning(w) => println!("warning {w}"),
             Event::Error(e) => println!(
-                "{e}{}{}",
+                "error {e}{}{}",
                 e.file().map(|f| format!(" [{f}]")).unwrap_or_default(),
                 e.call_chain(&file)
                     .map(|c| format!(" ({c})"))

@@ -147,8 +147,9 @@ impl Machine for Interpreter {
             "_spindle_cw" => b(matches!(s.spindle, Spindle::Clockwise { .. })),
             "_mist" => b(s.mist),
             "_flood" => b(s.flood),
-            "_speed_override" | "_feed_override" => 1.0,
-            "_adaptive_feed" | "_feed_hold" => 0.0,
+            // LinuxCNC's defaults: overrides and feed hold enabled.
+            "_speed_override" | "_feed_override" | "_feed_hold" => 1.0,
+            "_adaptive_feed" => 0.0,
             "_feed" => s.feed.unwrap_or(0.0),
             "_rpm" => s.speed_rpm,
             "_current_tool" => f64::from(m.tool_in_spindle),
