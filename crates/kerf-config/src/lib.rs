@@ -56,6 +56,8 @@ pub struct Config {
     pub board: Board,
     #[serde(default)]
     pub grbl: Grbl,
+    #[serde(default)]
+    pub gcode: Gcode,
 }
 
 /// The interpolator: how the next curve parameter is found for a step length.
@@ -245,7 +247,39 @@ impl Default for Grbl {
     }
 }
 
+/// The G-code language: subroutine files and the executed-block limit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gcode {
+    /// Most blocks one top-level statement of a program may execute inside
+    /// its loops and subroutine calls; past it the statement stops with an
+    /// error at the loop (an endless loop).
+    #[serde(default = "defaults::max_blocks")]
+    pub max_blocks: u64,
+    /// Directories searched, in order, for the file of a subroutine called by
+    /// `o<name> call` (`name.ngc`, `123.ngc` for `o123`); a relative one is
+    /// relative to the configuration file's directory. The program's own
+    /// directory is searched after them.
+    #[serde(default)]
+    pub subroutine_path: Vec<String>,
+}
+
+impl Default for Gcode {
+    fn default() -> Self {
+        Self {
+            max_blocks: defaults::max_blocks(),
+            subroutine_path: Vec::new(),
+        }
+    }
+}
+
+/// Range of `gcode.max_blocks`.
+pub const MAX_BLOCKS_RANGE: std::ops::RangeInclusive<u64> = 1..=1_000_000_000_000;
+
 mod defaults {
+    pub fn max_blocks() -> u64 {
+        10_000_000
+    }
     pub fn period_s() -> f64 {
         0.001
     }
@@ -358,6 +392,24 @@ impl Config {
         }
         if self.axes.len() < 3 {
             return bad("kerf needs at least the x, y and z axes".into());
+        }
+        if !MAX_BLOCKS_RANGE.contains(&self.gcode.max_blocks) {
+            return bad(format!(
+                "gcode.max_blocks = {} is outside {} .. {}",
+                self.gcode.max_blocks,
+                MAX_BLOCKS_RANGE.start(),
+                MAX_BLOCKS_RANGE.end()
+            ));
+        }
+        if let Some(d) = self
+            .gcode
+            .subroutine_path
+            .iter()
+            .find(|d| d.trim().is_empty())
+        {
+            return bad(format!(
+                "gcode.subroutine_path holds an empty directory name {d:?}"
+            ));
         }
         if !(self.realtime.lead_s.is_finite() && self.realtime.lead_s > 0.0) {
             return bad(format!(

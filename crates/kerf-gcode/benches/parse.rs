@@ -1,6 +1,8 @@
-//! Throughput (MB/s) of kerf's parser, kerf's parser + interpreter, and the
+//! Throughput (MB/s) of kerf's parser, kerf's parser + interpreter, the same
+//! through the language layer (`Program`, what `kerf check` runs), and the
 //! `gcode` crate 0.7 (`gcode::core::parse`, its zero-allocation visitor path)
-//! on the same generated ~10 MB CAM-style program, in the same run.
+//! on the same generated ~10 MB CAM-style program, in the same run; and the
+//! blocks per second of a parametric program (a loop computing its points).
 //!
 //! `cargo bench -p kerf-gcode --bench parse`
 
@@ -11,7 +13,10 @@ use gcode::core::{
     BlockVisitor, CommandVisitor, ControlFlow, HasDiagnostics, Noop, Number, ProgramVisitor, Span,
     Value,
 };
-use kerf_gcode::{Block, Interpreter, lines, parse_line_into};
+use kerf_gcode::{
+    Block, Error, Interpreter, Message, Move, NoSubroutines, Options, Parameters, Program, Sink,
+    Warning, lines, parse_line_into,
+};
 
 /// G1 X Y Z F lines with a comment every few lines, like CAM output.
 pub fn cam_program(bytes: usize) -> String {
@@ -68,6 +73,52 @@ fn kerf_parse_interpret(text: &str) -> usize {
         count += moves.len();
     }
     count
+}
+
+/// Counts the moves of the language layer, as `kerf check` does.
+#[derive(Default)]
+struct CountSink {
+    blocks: usize,
+    moves: usize,
+    errors: usize,
+}
+
+impl Sink for CountSink {
+    fn block(&mut self, _: &Block, moves: &mut Vec<Move>) {
+        self.blocks += 1;
+        self.moves += moves.len();
+        moves.clear();
+    }
+    fn message(&mut self, _: Message) {}
+    fn warning(&mut self, _: Warning) {}
+    fn error(&mut self, _: Error) {
+        self.errors += 1;
+    }
+}
+
+fn kerf_program(text: &str) -> CountSink {
+    let mut program = Program::new(
+        Interpreter::default(),
+        Parameters::new(),
+        Options::default(),
+    );
+    let mut sink = CountSink::default();
+    for (n, line) in lines(text.as_bytes()) {
+        program.line(n, line, &mut NoSubroutines, &mut sink);
+    }
+    program.finish(&mut NoSubroutines, &mut sink);
+    assert_eq!(sink.errors, 0, "the program runs clean");
+    sink
+}
+
+/// A parametric program: a loop of `n` passes, each a G1 to a point it
+/// computes (a spiral), so every block is evaluated from expressions.
+pub fn loop_program(n: u32) -> String {
+    format!(
+        "G21 G90 G94 F1200\n#1 = 0\no100 while [#1 LT {n}]\n  \
+         G1 X[#1 * 0.001 * COS[#1 * 3]] Y[#1 * 0.001 * SIN[#1 * 3]] Z[-#1 MOD 5 / 10]\n  \
+         #1 = [#1 + 1]\no100 endwhile\nM2\n"
+    )
 }
 
 /// Counts words and sums values, so the peer does comparable work.
@@ -150,8 +201,25 @@ fn bench(c: &mut Criterion) {
     g.bench_function("kerf_parse_interpret", |b| {
         b.iter(|| kerf_parse_interpret(black_box(&text)))
     });
+    assert_eq!(kerf_program(&text).moves, kerf_parse_interpret(&text));
+    g.bench_function("kerf_program", |b| {
+        b.iter(|| kerf_program(black_box(&text)).moves)
+    });
     g.bench_function("gcode_0_7_core_parse", |b| {
         b.iter(|| gcode_parse(black_box(&text)))
+    });
+    g.finish();
+
+    // Blocks per second of a loop evaluated by the language layer: each pass
+    // executes the G1 line and the #1 line, and tests the condition.
+    let passes = 100_000;
+    let looped = loop_program(passes);
+    assert_eq!(kerf_program(&looped).moves, passes as usize + 1);
+    let mut g = c.benchmark_group("loop_100k_passes");
+    g.throughput(Throughput::Elements(u64::from(passes) * 3));
+    g.sample_size(20);
+    g.bench_function("kerf_program_loop", |b| {
+        b.iter(|| kerf_program(black_box(&looped)).moves)
     });
     g.finish();
 }

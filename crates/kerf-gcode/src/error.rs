@@ -2,7 +2,7 @@
 //!
 //! Codes are grouped by stage: `E01xx` lexical (reading a line into a
 //! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS,
-//! `E04xx` the language (parameters, expressions, O-words). Warnings
+//! `E05xx` the language (parameters, expressions, O-words). Warnings
 //! are `W0xxx`. A code never changes meaning once released; docs/gcode.md has an
 //! entry and an example for each.
 
@@ -68,36 +68,33 @@ impl Error {
     pub fn calls(&self) -> &[CallSite] {
         self.context.as_ref().map_or(&[], |c| c.calls.as_slice())
     }
-    /// `in o<inner> called at 12:1, called from o<outer> at sub.ngc:3:5`
-    /// (innermost first), or None outside subroutines. `program` names the
-    /// program's own file.
-    pub fn call_chain(&self, program: &str) -> Option<String> {
-        let calls = self.calls();
-        if calls.is_empty() {
-            return None;
-        }
-        let mut s = String::new();
-        let mut frames = calls.iter().rev().peekable();
+    /// The calls that led to the error, innermost first, one text each:
+    /// `in o<inner> called at prog.ngc:12:1`; a recursion is one frame and a
+    /// count. `program` names the program's own file.
+    pub fn call_frames(&self, program: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut frames = self.calls().iter().rev().peekable();
         while let Some(c) = frames.next() {
-            // A recursion prints as one frame and a count.
             let mut times = 1;
             while frames.peek().is_some_and(|n| *n == c) {
                 frames.next();
                 times += 1;
             }
-            if !s.is_empty() {
-                s.push_str(", ");
-            }
             let file = c.file.as_deref().unwrap_or(program);
-            s.push_str(&format!(
-                "in {} called at {file}:{}:{}",
-                c.name, c.line, c.column
-            ));
+            let mut s = format!("in {} called at {file}:{}:{}", c.name, c.line, c.column);
             if times > 1 {
                 s.push_str(&format!(" ({times} times)"));
             }
+            out.push(s);
         }
-        Some(s)
+        out
+    }
+
+    /// [`call_frames`](Self::call_frames) on one line, or None outside
+    /// subroutines.
+    pub fn call_chain(&self, program: &str) -> Option<String> {
+        let frames = self.call_frames(program);
+        (!frames.is_empty()).then(|| frames.join(", "))
     }
 }
 
@@ -223,7 +220,7 @@ pub enum ErrorKind {
     #[error("inverse time (G93) needs F on every feed move")]
     InverseTimeNoF,
 
-    // --- E04xx: the language (parameters, expressions, O-words) ----------
+    // --- E05xx: the language (parameters, expressions, O-words) ----------
     #[error("expected {expected}, found {found}")]
     ExpressionSyntax {
         expected: &'static str,
@@ -372,7 +369,7 @@ impl ErrorKind {
             LineTooLong { .. } => "E0112",
             BadLineNumber => "E0113",
             PercentNotAlone => "E0114",
-            OWordNotFirst => "E0115",
+            OWordNotFirst => "E0526",
             ModalGroupConflict { .. } => "E0201",
             RepeatedWord { .. } => "E0202",
             UnknownGCode { .. } => "E0203",
@@ -397,31 +394,31 @@ impl ErrorKind {
             G92NoAxes => "E0222",
             UnsupportedAxis { .. } => "E0223",
             InverseTimeNoF => "E0224",
-            ExpressionSyntax { .. } => "E0401",
-            UnclosedExpression => "E0402",
-            UnknownOperator { .. } => "E0403",
-            UnknownFunction { .. } => "E0404",
-            ExpressionTooDeep { .. } => "E0405",
-            BadName { .. } => "E0406",
-            Arithmetic { .. } => "E0407",
-            BadParameterNumber { .. } => "E0408",
-            UndefinedParameter { .. } => "E0409",
-            ReadOnlyParameter { .. } => "E0410",
-            MachineParameter { .. } => "E0411",
-            OWordSyntax { .. } => "E0412",
-            BadOWordNumber { .. } => "E0413",
-            Structure { .. } => "E0414",
-            Unterminated { .. } => "E0415",
-            NotDefined { .. } => "E0416",
-            SubroutineFile { .. } => "E0417",
-            CallDepth { .. } => "E0418",
-            TooManyArguments { .. } => "E0419",
-            BlockLimit { .. } => "E0420",
-            Abort { .. } => "E0421",
-            Fanuc { .. } => "E0422",
-            NotExecuted { .. } => "E0423",
-            Redefined { .. } => "E0424",
-            SubroutineHasErrors { .. } => "E0425",
+            ExpressionSyntax { .. } => "E0501",
+            UnclosedExpression => "E0502",
+            UnknownOperator { .. } => "E0503",
+            UnknownFunction { .. } => "E0504",
+            ExpressionTooDeep { .. } => "E0505",
+            BadName { .. } => "E0506",
+            Arithmetic { .. } => "E0507",
+            BadParameterNumber { .. } => "E0508",
+            UndefinedParameter { .. } => "E0509",
+            ReadOnlyParameter { .. } => "E0510",
+            MachineParameter { .. } => "E0511",
+            OWordSyntax { .. } => "E0512",
+            BadOWordNumber { .. } => "E0513",
+            Structure { .. } => "E0514",
+            Unterminated { .. } => "E0515",
+            NotDefined { .. } => "E0516",
+            SubroutineFile { .. } => "E0517",
+            CallDepth { .. } => "E0518",
+            TooManyArguments { .. } => "E0519",
+            BlockLimit { .. } => "E0520",
+            Abort { .. } => "E0521",
+            Fanuc { .. } => "E0522",
+            NotExecuted { .. } => "E0523",
+            Redefined { .. } => "E0524",
+            SubroutineHasErrors { .. } => "E0525",
             Nurbs(_) => "E0301",
             NurbsUnterminated { .. } => "E0302",
             NurbsPointAfterKnots { .. } => "E0303",
@@ -445,13 +442,13 @@ impl ErrorKind {
 /// Every error code, in order (docs and fixtures are checked against this list).
 pub const ERROR_CODES: &[&str] = &[
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
-    "E0111", "E0112", "E0113", "E0114", "E0115", "E0201", "E0202", "E0203", "E0204", "E0205",
-    "E0206", "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215",
-    "E0216", "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301",
-    "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311",
-    "E0312", "E0313", "E0314", "E0315", "E0316", "E0401", "E0402", "E0403", "E0404", "E0405",
-    "E0406", "E0407", "E0408", "E0409", "E0410", "E0411", "E0412", "E0413", "E0414", "E0415",
-    "E0416", "E0417", "E0418", "E0419", "E0420", "E0421", "E0422", "E0423", "E0424", "E0425",
+    "E0111", "E0112", "E0113", "E0114", "E0201", "E0202", "E0203", "E0204", "E0205", "E0206",
+    "E0207", "E0208", "E0209", "E0210", "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
+    "E0217", "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0301", "E0302",
+    "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312",
+    "E0313", "E0314", "E0315", "E0316", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506",
+    "E0507", "E0508", "E0509", "E0510", "E0511", "E0512", "E0513", "E0514", "E0515", "E0516",
+    "E0517", "E0518", "E0519", "E0520", "E0521", "E0522", "E0523", "E0524", "E0525", "E0526",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -489,10 +486,10 @@ impl WarningKind {
             WarningKind::G52LowOrderIgnored { .. } => "W0002",
             WarningKind::AfterProgramEnd { .. } => "W0003",
             WarningKind::G64QIgnored { .. } => "W0004",
-            WarningKind::ActiveCommentIgnored { .. } => "W0005",
+            WarningKind::ActiveCommentIgnored { .. } => "W0101",
         }
     }
 }
 
 /// Every warning code, in order.
-pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004", "W0005"];
+pub const WARNING_CODES: &[&str] = &["W0001", "W0002", "W0003", "W0004", "W0101"];

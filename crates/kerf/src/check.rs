@@ -1,8 +1,9 @@
 //! `kerf check PROGRAM...`: validate part programs.
 //!
-//! Each file is streamed line by line through the parser and the interpreter,
-//! so a program of any size is checked in bounded memory. Exit status: 0 when
-//! every file checks clean, 1 when any has an error, 2 on a usage or IO error.
+//! Each file is streamed line by line through the language layer and the
+//! interpreter (`kerf_gcode::Program`), so a straight-line program of any size
+//! is checked in bounded memory. Exit status: 0 when every file checks clean,
+//! 1 when any has an error, 2 on a usage or IO error.
 
 use std::fmt::Write as _;
 use std::fs::File;
@@ -10,11 +11,16 @@ use std::io::{self, BufRead, BufReader, Read, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use kerf_gcode::{Block, Config, Interpreter, MAX_LINE_BYTES, Move, MoveKind, parse_line_into};
+use kerf_gcode::{
+    Block, Interpreter, MAX_LINE_BYTES, Message, Move, MoveKind, Parameters, Program, Sink, Warning,
+};
 use serde::Serialize;
 
 /// Errors reported per file before the rest are only counted.
 const MAX_ERRORS_PER_FILE: usize = 100;
+
+/// Messages (MSG, DEBUG, PRINT) shown per file before the rest are counted.
+const MAX_MESSAGES_PER_FILE: usize = 1000;
 
 /// File name endings `kerf check DIR` picks up.
 const EXTENSIONS: &[&str] = &["nc", "ngc", "gcode", "tap", "cnc"];
@@ -28,6 +34,10 @@ pub struct Args {
     /// Print the result as one JSON document on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Machine configuration (TOML) for `[gcode]`: the subroutine path and the
+    /// executed-block limit; default: the built-in machine.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Debug, Default, Serialize)]
@@ -54,8 +64,23 @@ struct Diagnostic {
     message: String,
     /// The source line, when it could be read back.
     source: Option<String>,
+    /// The subroutine file the line is in (absent: the program itself).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file: Option<String>,
+    /// The calls that led there, innermost first (`o<name> called at file:line:col`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    calls: Vec<String>,
     #[serde(skip)]
     byte_column: u32,
+}
+
+#[derive(Debug, Serialize)]
+struct MessageReport {
+    kind: &'static str,
+    line: u32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file: Option<String>,
+    text: String,
 }
 
 #[derive(Debug, Serialize)]
@@ -77,6 +102,10 @@ struct FileReport {
     bounding_box: Option<BoundingBox>,
     errors: Vec<Diagnostic>,
     warnings: Vec<Diagnostic>,
+    /// MSG, DEBUG and PRINT messages of the program, in order.
+    messages: Vec<MessageReport>,
+    /// Messages beyond the first MAX_MESSAGES_PER_FILE, counted only.
+    messages_not_shown: u64,
     /// Errors beyond the first MAX_ERRORS_PER_FILE, counted only.
     errors_not_shown: u64,
     /// An IO error that stopped the check of this file.
@@ -90,6 +119,13 @@ struct Report {
 }
 
 pub fn run(args: &Args) -> ExitCode {
+    let config = match crate::convert::load_config(args.config.as_ref()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("kerf check: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let mut files = Vec::new();
     let mut usage_error = false;
     let mut reports = Vec::new();
@@ -118,7 +154,7 @@ pub fn run(args: &Args) -> ExitCode {
         }
     }
     for f in &files {
-        let report = check_file(f);
+        let report = check_file(f, &config, args.config.as_deref());
         if report.io_error.is_some() {
             usage_error = true;
         }
@@ -229,7 +265,67 @@ impl<R: Read> LineReader<R> {
     }
 }
 
-fn check_file(path: &Path) -> FileReport {
+/// What the program produces, into the report as it runs.
+struct CheckSink<'a> {
+    report: &'a mut FileReport,
+    extent: &'a mut Extent,
+    /// The line being read and its text.
+    line: u32,
+    text: &'a [u8],
+}
+
+impl CheckSink<'_> {
+    /// The text of `line` of the program if it is the line being read.
+    fn current(&self, line: u32) -> Option<String> {
+        (line == self.line).then(|| String::from_utf8_lossy(self.text).into_owned())
+    }
+}
+
+impl Sink for CheckSink<'_> {
+    fn block(&mut self, _: &Block, moves: &mut Vec<Move>) {
+        self.report.blocks += 1;
+        for m in moves.iter() {
+            count(self.report, self.extent, m);
+        }
+        moves.clear();
+    }
+
+    fn message(&mut self, m: Message) {
+        if self.report.messages.len() >= MAX_MESSAGES_PER_FILE {
+            self.report.messages_not_shown += 1;
+            return;
+        }
+        self.report.messages.push(MessageReport {
+            kind: m.kind.name(),
+            line: m.line,
+            file: m.file,
+            text: m.text,
+        });
+    }
+
+    fn warning(&mut self, w: Warning) {
+        let source = self.current(w.line);
+        self.report.warnings.push(diagnostic(
+            "warning",
+            w.kind.code(),
+            w.line,
+            w.column,
+            w.kind.to_string(),
+            source,
+        ));
+    }
+
+    fn error(&mut self, e: kerf_gcode::Error) {
+        let source = match e.source() {
+            Some(s) => Some(s.to_string()),
+            None if e.file().is_none() => self.current(e.line),
+            None => None,
+        };
+        push_error(self.report, &e, source);
+    }
+}
+
+fn check_file(path: &Path, config: &kerf_config::Config, config_file: Option<&Path>) -> FileReport {
     let mut report = FileReport {
         path: path.display().to_string(),
         ..FileReport::default()
@@ -245,9 +341,13 @@ fn check_file(path: &Path) -> FileReport {
         inner: BufReader::with_capacity(64 * 1024, file),
         line: 0,
     };
-    let mut interp = Interpreter::new(Config::default());
-    let mut block = Block::default();
-    let mut moves: Vec<Move> = Vec::new();
+    let mut subs = crate::gcode::Dirs::new(config, config_file, path);
+    // Checked, not run: #<_task> is 0 as in LinuxCNC's preview.
+    let mut program = Program::new(
+        Interpreter::new(kerf_gcode::Config::default()),
+        Parameters::new(),
+        crate::gcode::options(config, false),
+    );
     let mut text = Vec::with_capacity(256);
     let mut extent = Extent::default();
     loop {
@@ -259,50 +359,37 @@ fn check_file(path: &Path) -> FileReport {
             }
         };
         let line = reader.line;
-        let result = match kind {
-            Line::Eof => break,
-            Line::TooLong => Err(kerf_gcode::Error::new(
-                line,
-                1,
-                kerf_gcode::ErrorKind::LineTooLong {
-                    max: MAX_LINE_BYTES,
-                },
-            )),
-            Line::Text => parse_line_into(line, &text, &mut block).and_then(|()| {
-                if !block.words.is_empty() {
-                    report.blocks += 1;
-                }
-                moves.clear();
-                interp.block(&block, &mut moves)
-            }),
-        };
         report.lines = u64::from(line);
-        if let Err(e) = result {
-            let source =
-                matches!(kind, Line::Text).then(|| String::from_utf8_lossy(&text).into_owned());
-            let source = if e.line == line { source } else { None };
-            push_error(&mut report, &e, source);
-            continue;
-        }
-        for m in &moves {
-            count(&mut report, &mut extent, m);
-        }
-        for w in interp.take_warnings() {
-            let source = (w.line == line).then(|| String::from_utf8_lossy(&text).into_owned());
-            report.warnings.push(diagnostic(
-                "warning",
-                w.kind.code(),
-                w.line,
-                w.column,
-                w.kind.to_string(),
-                source,
-            ));
+        let mut sink = CheckSink {
+            report: &mut report,
+            extent: &mut extent,
+            line,
+            text: &text,
+        };
+        match kind {
+            Line::Eof => break,
+            Line::TooLong => program.line_error(
+                kerf_gcode::Error::new(
+                    line,
+                    1,
+                    kerf_gcode::ErrorKind::LineTooLong {
+                        max: MAX_LINE_BYTES,
+                    },
+                ),
+                &mut subs,
+                &mut sink,
+            ),
+            Line::Text => program.line(line, &text, &mut subs, &mut sink),
         }
     }
-    if report.io_error.is_none()
-        && let Err(e) = interp.finish()
-    {
-        push_error(&mut report, &e, None);
+    if report.io_error.is_none() {
+        let mut sink = CheckSink {
+            report: &mut report,
+            extent: &mut extent,
+            line: 0,
+            text: &[],
+        };
+        program.finish(&mut subs, &mut sink);
     }
     fill_sources(path, &mut report);
     report.bounding_box = extent.finish();
@@ -316,14 +403,17 @@ fn push_error(report: &mut FileReport, e: &kerf_gcode::Error, source: Option<Str
         report.errors_not_shown += 1;
         return;
     }
-    report.errors.push(diagnostic(
+    let mut d = diagnostic(
         "error",
         e.code(),
         e.line,
         e.column,
         e.kind.to_string(),
         source,
-    ));
+    );
+    d.file = e.file().map(str::to_string);
+    d.calls = e.call_frames(&report.path);
+    report.errors.push(d);
 }
 
 fn diagnostic(
@@ -341,6 +431,8 @@ fn diagnostic(
         column: byte_column,
         message,
         source: None,
+        file: None,
+        calls: Vec::new(),
         byte_column,
     };
     set_source(&mut d, source);
@@ -363,7 +455,7 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
         .errors
         .iter()
         .chain(&report.warnings)
-        .filter(|d| d.source.is_none() && d.line > 0)
+        .filter(|d| d.source.is_none() && d.file.is_none() && d.line > 0)
         .map(|d| d.line)
         .collect();
     if wanted.is_empty() {
@@ -389,6 +481,7 @@ fn fill_sources(path: &Path, report: &mut FileReport) {
     }
     for d in report.errors.iter_mut().chain(report.warnings.iter_mut()) {
         if d.source.is_none()
+            && d.file.is_none()
             && let Ok(k) = found.binary_search_by_key(&d.line, |(l, _)| *l)
         {
             let s = found[k].1.clone();
@@ -501,6 +594,23 @@ impl Extent {
 
 fn print_report(r: &FileReport) {
     let mut err = io::stderr().lock();
+    for m in &r.messages {
+        let _ = writeln!(
+            err,
+            "{}:{}: {}: {}",
+            m.file.as_deref().unwrap_or(&r.path),
+            m.line,
+            m.kind,
+            m.text.trim_start()
+        );
+    }
+    if r.messages_not_shown > 0 {
+        let _ = writeln!(
+            err,
+            "{}: {} more messages not shown",
+            r.path, r.messages_not_shown
+        );
+    }
     for d in r.errors.iter().chain(&r.warnings) {
         let _ = err.write_all(render(&r.path, d).as_bytes());
     }
@@ -529,6 +639,7 @@ fn print_report(r: &FileReport) {
 
 /// `file:line:col: error[E....]: message`, the line, a caret under the column.
 fn render(path: &str, d: &Diagnostic) -> String {
+    let path = d.file.as_deref().unwrap_or(path);
     let mut s = format!(
         "{path}:{}:{}: {}[{}]: {}\n",
         d.line, d.column, d.severity, d.code, d.message
@@ -542,6 +653,9 @@ fn render(path: &str, d: &Diagnostic) -> String {
             .map(|c| if c == '\t' { '\t' } else { ' ' })
             .collect();
         let _ = write!(s, "{pad} |\n{num} | {src}\n{pad} | {under}^\n");
+    }
+    for c in &d.calls {
+        let _ = writeln!(s, "  = {c}");
     }
     s
 }

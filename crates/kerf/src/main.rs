@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod check;
 mod convert;
+mod gcode;
 mod machine;
 mod plot;
 mod remote;

@@ -19,12 +19,12 @@
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use kerf_config::{Config, Interpolator as InterpKind};
 use kerf_gcode::canonical::Position;
-use kerf_gcode::{Block, Interpreter, MAX_LINE_BYTES, Move, parse_line_into};
+use kerf_gcode::{Block, Interpreter, MAX_LINE_BYTES, Move, Parameters, Program};
 use kerf_geom::Point;
 use kerf_interp::{
     AnyInterpolator, ConstantFeed, Interpolator as _, MoveConverter, PlannedItem, PlannedSampler,
@@ -159,6 +159,9 @@ fn io_failure(what: &str, e: io::Error) -> Failure {
 pub struct Setup {
     pub program: PathBuf,
     pub config: Config,
+    /// The configuration file (None: the built-in machine), for the
+    /// directories of `[gcode] subroutine_path`.
+    pub config_file: Option<PathBuf>,
     pub period_s: f64,
     pub interp: InterpKind,
     pub profile: Profile,
@@ -196,6 +199,7 @@ impl Setup {
             profile: args.profile,
             period_s,
             config,
+            config_file: args.config.clone(),
             axes,
         })
     }
@@ -264,68 +268,159 @@ impl<R: Read> LineReader<R> {
     }
 }
 
-/// The canonical moves of a program, streamed: parse, interpret, one block
-/// at a time. Errors come out as items, with file:line:col.
+/// The canonical moves of a program, streamed: the language layer and the
+/// interpreter run on a thread of their own and hand moves over a bounded
+/// channel, so a loop that makes a million moves is never held in memory.
+/// Errors come out as items, with file:line:col.
 struct Moves {
     path: String,
-    reader: LineReader<File>,
-    interp: Interpreter,
-    block: Block,
-    text: Vec<u8>,
-    pending: std::collections::VecDeque<Move>,
-    buffer: Vec<Move>,
-    finished: bool,
+    rx: std::sync::mpsc::Receiver<Out>,
+    warnings: Vec<String>,
+    /// Print the program's MSG, DEBUG and PRINT messages (pass 2).
+    print_messages: bool,
+}
+
+/// What the program thread sends.
+enum Out {
+    Move(Move),
+    Error(String),
+    Io(String),
+    Warning(String),
+    Message(String),
+}
+
+/// Moves waiting in the channel: enough to keep the planner fed.
+const MOVE_CHANNEL: usize = 1024;
+
+/// The program thread's sink: everything into the channel; a closed channel
+/// (the run stopped) stops the thread after the statement.
+struct ChannelSink {
+    tx: std::sync::mpsc::SyncSender<Out>,
+    path: String,
+    closed: bool,
+}
+
+impl ChannelSink {
+    fn send(&mut self, out: Out) {
+        if !self.closed && self.tx.send(out).is_err() {
+            self.closed = true;
+        }
+    }
+}
+
+impl kerf_gcode::Sink for ChannelSink {
+    fn block(&mut self, _: &Block, moves: &mut Vec<Move>) {
+        for m in moves.drain(..) {
+            self.send(Out::Move(m));
+        }
+    }
+    fn message(&mut self, m: kerf_gcode::Message) {
+        let text = crate::gcode::message_line(&self.path, &m);
+        self.send(Out::Message(text));
+    }
+    fn warning(&mut self, w: kerf_gcode::Warning) {
+        let text = format!(
+            "{}:{}:{}: warning {}: {}",
+            self.path,
+            w.line,
+            w.column,
+            w.kind.code(),
+            w.kind
+        );
+        self.send(Out::Warning(text));
+    }
+    fn error(&mut self, e: kerf_gcode::Error) {
+        let text = error_text(&self.path, &e);
+        self.send(Out::Error(text));
+    }
+}
+
+/// `file:line:col: error E....: message (in o<sub> called at ...)`.
+fn error_text(path: &str, e: &kerf_gcode::Error) -> String {
+    let mut s = format!(
+        "{}:{}:{}: error {}: {}",
+        e.file().unwrap_or(path),
+        e.line,
+        e.column,
+        e.code(),
+        e.kind
+    );
+    if let Some(chain) = e.call_chain(path) {
+        s.push_str(&format!(" ({chain})"));
+    }
+    s
 }
 
 impl Moves {
-    fn open(path: &Path, start: Position) -> Result<Self, Failure> {
+    fn open(setup: &Setup, start: Position, print_messages: bool) -> Result<Self, Failure> {
+        let path = setup.program.clone();
         let file =
-            File::open(path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
+            File::open(&path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
         let config = kerf_gcode::Config {
             initial_position: start,
             ..kerf_gcode::Config::default()
         };
+        let name = path.display().to_string();
+        let options = crate::gcode::options(&setup.config, true);
+        let mut subs = crate::gcode::Dirs::new(&setup.config, setup.config_file.as_deref(), &path);
+        let (tx, rx) = std::sync::mpsc::sync_channel(MOVE_CHANNEL);
+        let mut sink = ChannelSink {
+            tx,
+            path: name.clone(),
+            closed: false,
+        };
+        std::thread::Builder::new()
+            .name("kerf-program".into())
+            .spawn(move || {
+                let mut reader = LineReader {
+                    inner: BufReader::with_capacity(64 * 1024, file),
+                    line: 0,
+                };
+                let mut program =
+                    Program::new(Interpreter::new(config), Parameters::new(), options);
+                let mut text = Vec::with_capacity(256);
+                while !sink.closed {
+                    let kind = match reader.next(&mut text) {
+                        Ok(k) => k,
+                        Err(e) => {
+                            let m = format!("{}: line {}: {e}", sink.path, reader.line + 1);
+                            sink.send(Out::Io(m));
+                            return;
+                        }
+                    };
+                    let line = reader.line;
+                    match kind {
+                        Line::Eof => break,
+                        Line::TooLong => program.line_error(
+                            kerf_gcode::Error::new(
+                                line,
+                                1,
+                                kerf_gcode::ErrorKind::LineTooLong {
+                                    max: MAX_LINE_BYTES,
+                                },
+                            ),
+                            &mut subs,
+                            &mut sink,
+                        ),
+                        Line::Text => program.line(line, &text, &mut subs, &mut sink),
+                    }
+                }
+                if !sink.closed {
+                    program.finish(&mut subs, &mut sink);
+                }
+            })
+            .map_err(|e| Failure::Usage(format!("cannot start the program thread: {e}")))?;
         Ok(Self {
-            path: path.display().to_string(),
-            reader: LineReader {
-                inner: BufReader::with_capacity(64 * 1024, file),
-                line: 0,
-            },
-            interp: Interpreter::new(config),
-            block: Block::default(),
-            text: Vec::with_capacity(256),
-            pending: std::collections::VecDeque::new(),
-            buffer: Vec::new(),
-            finished: false,
+            path: name,
+            rx,
+            warnings: Vec::new(),
+            print_messages,
         })
-    }
-
-    fn error(&self, e: &kerf_gcode::Error) -> String {
-        format!(
-            "{}:{}:{}: error {}: {}",
-            self.path,
-            e.line,
-            e.column,
-            e.code(),
-            e.kind
-        )
     }
 
     /// Warnings of the blocks read so far, as messages.
     fn warnings(&mut self) -> Vec<String> {
-        let path = self.path.clone();
-        self.interp
-            .take_warnings()
-            .map(|w| {
-                format!(
-                    "{path}:{}:{}: warning {}: {}",
-                    w.line,
-                    w.column,
-                    w.kind.code(),
-                    w.kind
-                )
-            })
-            .collect()
+        std::mem::take(&mut self.warnings)
     }
 }
 
@@ -341,47 +436,16 @@ impl Iterator for Moves {
 
     fn next(&mut self) -> Option<Item> {
         loop {
-            if let Some(m) = self.pending.pop_front() {
-                return Some(Item::Move(m));
-            }
-            if self.finished {
-                return None;
-            }
-            let kind = match self.reader.next(&mut self.text) {
-                Ok(k) => k,
-                Err(e) => {
-                    self.finished = true;
-                    return Some(Item::Io(format!(
-                        "{}: line {}: {e}",
-                        self.path,
-                        self.reader.line + 1
-                    )));
+            match self.rx.recv().ok()? {
+                Out::Move(m) => return Some(Item::Move(m)),
+                Out::Error(m) => return Some(Item::Error(m)),
+                Out::Io(m) => return Some(Item::Io(m)),
+                Out::Warning(w) => self.warnings.push(w),
+                Out::Message(m) => {
+                    if self.print_messages {
+                        eprintln!("{m}");
+                    }
                 }
-            };
-            let line = self.reader.line;
-            let result = match kind {
-                Line::Eof => {
-                    self.finished = true;
-                    return match self.interp.finish() {
-                        Ok(()) => None,
-                        Err(e) => Some(Item::Error(self.error(&e))),
-                    };
-                }
-                Line::TooLong => Err(kerf_gcode::Error::new(
-                    line,
-                    1,
-                    kerf_gcode::ErrorKind::LineTooLong {
-                        max: MAX_LINE_BYTES,
-                    },
-                )),
-                Line::Text => parse_line_into(line, &self.text, &mut self.block).and_then(|()| {
-                    self.buffer.clear();
-                    self.interp.block(&self.block, &mut self.buffer)
-                }),
-            };
-            match result {
-                Ok(()) => self.pending.extend(self.buffer.drain(..)),
-                Err(e) => return Some(Item::Error(self.error(&e))),
             }
         }
     }
@@ -393,7 +457,7 @@ pub struct ProgramMoves(Moves);
 
 impl ProgramMoves {
     pub fn open(setup: &Setup) -> Result<Self, Failure> {
-        Ok(Self(Moves::open(&setup.program, setup.start_position())?))
+        Ok(Self(Moves::open(setup, setup.start_position(), true)?))
     }
 }
 
@@ -415,7 +479,7 @@ const MAX_ERRORS: usize = 100;
 /// Pass 1: every block parses, interprets and converts. Warnings go to
 /// standard error.
 fn validate<const D: usize>(setup: &Setup, converter: &MoveConverter<D>) -> Result<(), Failure> {
-    let mut moves = Moves::open(&setup.program, setup.start_position())?;
+    let mut moves = Moves::open(setup, setup.start_position(), false)?;
     let mut errors = Vec::new();
     let mut more = 0usize;
     while let Some(item) = moves.next() {
@@ -606,7 +670,7 @@ fn sample_d<const D: usize>(
     let start = setup.start_position();
     let on_segment = hook.map(|mut h| Box::new(move |s: &Segment<D>| h(s)) as OnSegment<D>);
     let mut segments = Segments {
-        moves: Moves::open(&setup.program, start)?,
+        moves: Moves::open(setup, start, true)?,
         converter: converter.clone(),
         error: None,
         on_segment,

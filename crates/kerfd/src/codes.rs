@@ -49,6 +49,35 @@ pub fn grbl_error(kind: &K) -> E {
         K::G92NoAxes | K::NurbsPlaneAxes { .. } | K::NurbsWeightWithoutPoint { .. } => {
             E::NoAxisWords
         }
+        // The language: a value that does not read or compute is grbl's bad
+        // number; the rest has no grbl counterpart (kerfd says what it is in
+        // a [MSG:...] before the error).
+        K::ExpressionSyntax { .. }
+        | K::UnclosedExpression
+        | K::UnknownOperator { .. }
+        | K::UnknownFunction { .. }
+        | K::ExpressionTooDeep { .. }
+        | K::BadName { .. }
+        | K::Arithmetic { .. }
+        | K::UndefinedParameter { .. } => E::BadNumberFormat,
+        K::BadParameterNumber { .. } | K::TooManyArguments { .. } | K::CallDepth { .. } => {
+            E::MaxValueExceeded
+        }
+        K::BadOWordNumber { .. } => E::CommandValueNotInteger,
+        K::OWordNotFirst
+        | K::ReadOnlyParameter { .. }
+        | K::MachineParameter { .. }
+        | K::OWordSyntax { .. }
+        | K::Structure { .. }
+        | K::Unterminated { .. }
+        | K::NotDefined { .. }
+        | K::SubroutineFile { .. }
+        | K::BlockLimit { .. }
+        | K::Abort { .. }
+        | K::Fanuc { .. }
+        | K::NotExecuted { .. }
+        | K::Redefined { .. }
+        | K::SubroutineHasErrors { .. } => E::UnsupportedCommand,
         K::Nurbs(_)
         | K::NurbsUnterminated { .. }
         | K::NurbsPointAfterKnots { .. }

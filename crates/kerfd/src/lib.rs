@@ -29,6 +29,7 @@ pub mod machine;
 pub mod motion;
 pub mod pty;
 pub mod server;
+pub mod subroutines;
 
 pub use error::Error;
 pub use machine::{Machine, Options, RX_BUFFER_BYTES};

@@ -26,7 +26,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use kerf_config::Config;
-use kerf_gcode::{Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Spindle};
+use kerf_gcode::{
+    Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Program, Spindle,
+};
 use kerf_grbl::command::{Restore, SystemCommand};
 use kerf_grbl::response::{self, BANNER, BuildInfo, HELP, Message, OK, Parameters, ParserState};
 use kerf_grbl::status::{Accessories, ReportOptions, Snapshot};
@@ -89,6 +91,9 @@ pub struct Options {
     /// The simulated machine runs this many times faster than real time
     /// (tests and benchmarks; 1 for a machine).
     pub time_scale: f64,
+    /// The configuration file (relative `[gcode] subroutine_path` entries
+    /// are relative to its directory); None: the current directory.
+    pub config_file: Option<std::path::PathBuf>,
 }
 
 impl Options {
@@ -96,6 +101,7 @@ impl Options {
         Self {
             config,
             time_scale: 1.0,
+            config_file: None,
         }
     }
 }
@@ -185,7 +191,14 @@ struct Inner {
     /// The configuration kerfd started with (`$RST=$`).
     base: Config,
     settings: Settings,
-    interp: Interpreter,
+    /// The language layer over the interpreter: parameters, subroutines,
+    /// structures being streamed (their body runs when its end arrives).
+    program: Program<Interpreter>,
+    /// `[gcode] subroutine_path`.
+    subs: crate::subroutines::Dirs,
+    /// Lines of G-code since the program began (the language layer's line
+    /// numbers; `Ln:` is still the N number).
+    program_line: u32,
     mode: Mode,
     /// The daemon's alarm (soft limit, reset in motion, sleep); the loop's
     /// own alarm is in `Control`.
@@ -236,6 +249,21 @@ fn interpreter_at(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Interpreter {
         initial_position: position,
         ..kerf_gcode::Config::default()
     })
+}
+
+/// The language layer for streamed lines: interactive (a statement runs
+/// when its end arrives, a failed one is undone), parameters kept.
+fn new_program(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Program<Interpreter> {
+    let options = kerf_gcode::Options {
+        max_blocks: config.gcode.max_blocks,
+        interactive: true,
+        ..kerf_gcode::Options::default()
+    };
+    Program::new(
+        interpreter_at(config, pos_mm),
+        kerf_gcode::Parameters::new(),
+        options,
+    )
 }
 
 fn position_of(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Position {
@@ -299,7 +327,9 @@ impl Machine {
         let start = [0.0; MAX_AXES];
         let inner = Inner {
             settings: Settings::from_config(&config),
-            interp: interpreter_at(&config, &start),
+            program: new_program(&config, &start),
+            subs: crate::subroutines::Dirs::new(&config, options.config_file.as_deref()),
+            program_line: 0,
             capacity: motion::capacity(&config),
             base: config.clone(),
             config,
@@ -469,7 +499,7 @@ impl Machine {
     pub fn status_report(&self, reporter: &mut StatusReporter, rx_free: usize) -> String {
         let g = self.lock();
         let st = self.control.status();
-        let offsets = g.interp.machine().offsets();
+        let offsets = g.program.machine().machine().offsets();
         let wco = [offsets.0[0], offsets.0[1], offsets.0[2]];
         let blocks_free = match &g.job {
             Some(j) => j.feed.capacity().saturating_sub(j.feed.queued()),
@@ -593,7 +623,9 @@ impl Machine {
         g.feeding = false;
         g.busy = false;
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos);
+        let interp = interpreter_at(&g.config, &pos);
+        g.program.reset(interp);
+        g.program_line = 0;
         g.broadcast(BANNER);
         if self.in_alarm(g) {
             g.broadcast(&Message::AlarmLock.line());
@@ -603,7 +635,7 @@ impl Machine {
                 if line.is_empty() {
                     continue;
                 }
-                let r = modal_only(&mut g.interp, &line).map(|_| ());
+                let r = modal_only(g.program.machine_mut(), &line).map(|_| ());
                 g.broadcast(&response::startup_line_result(&line, r));
             }
         }
@@ -620,6 +652,12 @@ impl Machine {
             });
         }
         match classify(text) {
+            // A comment-only line is empty to grbl, but the language layer
+            // may need it: inside a structure being streamed, or an active
+            // comment (MSG, DEBUG, PRINT, ABORT).
+            LineKind::Empty if g.program.is_reading() || active_comment(text) => {
+                self.gcode(&mut g, conn, text)
+            }
             LineKind::Empty => {
                 g.send(conn, OK);
                 Step::Done
@@ -659,27 +697,32 @@ impl Machine {
             return Step::Done;
         }
         let mut block = Block::new(0);
-        if let Err(e) = kerf_gcode::parse_line_into(0, text.as_bytes(), &mut block) {
-            g.send(conn, &response::error(grbl_error(&e.kind)));
-            return Step::Done;
-        }
-        if block.percent {
+        if kerf_gcode::parse_line_into(0, text.as_bytes(), &mut block).is_ok() && block.percent {
             // A program delimiter: kerfd streams programs one after another,
             // so it neither opens nor closes anything here.
             g.send(conn, OK);
             return Step::Done;
         }
-        // grbl's `Ln:` is the block's N number.
-        block.line = block.line_number.unwrap_or(0);
-        let mut moves = Vec::new();
-        if let Err(e) = g.interp.block(&block, &mut moves) {
+        g.program_line = g.program_line.saturating_add(1);
+        let line = g.program_line;
+        let mut sink = LineSink::default();
+        g.program
+            .line(line, text.as_bytes(), &mut g.subs, &mut sink);
+        for m in &sink.messages {
+            g.message(conn, m);
+        }
+        if let Some(e) = sink.errors.first() {
+            // The language's own errors have no grbl wording: say it.
+            if e.code().starts_with("E05") {
+                g.message(conn, &e.kind.to_string());
+            }
             g.send(conn, &response::error(grbl_error(&e.kind)));
             return Step::Done;
         }
-        let warnings: Vec<String> = g.interp.take_warnings().map(|w| w.to_string()).collect();
-        for w in warnings {
-            g.message(conn, &w);
+        for w in &sink.warnings {
+            g.message(conn, w);
         }
+        let moves = sink.moves;
         if g.mode == Mode::Check {
             if moves.iter().any(|m| matches!(m.kind, MoveKind::End)) {
                 self.end_program(g, conn);
@@ -732,7 +775,10 @@ impl Machine {
 
     fn end_program(&self, g: &mut Inner, conn: ConnId) {
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos);
+        // Subroutines go with the program, parameters stay (as in LinuxCNC).
+        let interp = interpreter_at(&g.config, &pos);
+        g.program.reset(interp);
+        g.program_line = 0;
         g.send(conn, &Message::ProgramEnd.line());
     }
 
@@ -899,8 +945,8 @@ impl Machine {
         let text = match cmd {
             SystemCommand::Help => HELP.to_string(),
             SystemCommand::Settings => g.settings.format(),
-            SystemCommand::ParserState => parser_state(&g.interp).format(inches),
-            SystemCommand::Parameters => parameters(&g.interp).format(inches),
+            SystemCommand::ParserState => parser_state(g.program.machine()).format(inches),
+            SystemCommand::Parameters => parameters(g.program.machine()).format(inches),
             SystemCommand::BuildInfo => BuildInfo {
                 user: g.build_user.clone(),
                 ..BuildInfo::kerf(g.capacity, RX_BUFFER_BYTES)
@@ -913,7 +959,7 @@ impl Machine {
             SystemCommand::StartupLines => response::startup_lines(&g.startup_lines),
             SystemCommand::SetStartupLine { index, line } => {
                 if !line.is_empty() {
-                    let mut scratch = g.interp.clone();
+                    let mut scratch = g.program.machine().clone();
                     if let Err(e) = modal_only(&mut scratch, &line) {
                         g.send(conn, &response::error(e));
                         return Step::Done;
@@ -1029,7 +1075,7 @@ impl Machine {
         self.control.reset();
         g.alarm = None;
         g.streamer = Some(conn);
-        g.interp.set_position(to);
+        g.program.machine_mut().set_position(to);
         info!("homing to {:?}", &to.0[..3]);
         let mv = Move {
             line: 0,
@@ -1046,7 +1092,7 @@ impl Machine {
     }
 
     fn jog(&self, g: &mut Inner, conn: ConnId, words: &str) -> Step {
-        let mv = match jog_move(&g.interp, words) {
+        let mv = match jog_move(g.program.machine(), words) {
             Ok(m) => m,
             Err(e) => {
                 g.send(conn, &response::error(e));
@@ -1058,7 +1104,7 @@ impl Machine {
             return Step::Done;
         }
         if let MoveKind::Line { geometry, .. } = &mv.kind {
-            g.interp.set_position(geometry.to);
+            g.program.machine_mut().set_position(geometry.to);
         }
         g.streamer = Some(conn);
         self.work(
@@ -1124,14 +1170,18 @@ impl Machine {
                 if let Some(m) = response::custom_message(&format!("job refused: {e}")) {
                     g.broadcast(&m);
                 }
-                g.interp.set_position(position_of(&g.config, &end));
+                g.program
+                    .machine_mut()
+                    .set_position(position_of(&g.config, &end));
                 return;
             }
             Err(_) => {
                 error!("the job thread panicked");
                 g.alarm.get_or_insert(AlarmCode::HardLimit);
                 g.broadcast(&response::alarm(AlarmCode::HardLimit));
-                g.interp.set_position(position_of(&g.config, &end));
+                g.program
+                    .machine_mut()
+                    .set_position(position_of(&g.config, &end));
                 return;
             }
         };
@@ -1143,7 +1193,9 @@ impl Machine {
         }
         let completed = report.outcome.is_completed();
         if !completed || job.kind != JobKind::Program {
-            g.interp.set_position(position_of(&g.config, &end));
+            g.program
+                .machine_mut()
+                .set_position(position_of(&g.config, &end));
         }
         match (&report.outcome, job.aborting) {
             (Outcome::Completed, _) => {}
@@ -1186,6 +1238,45 @@ impl Machine {
     /// No job on the machine.
     pub fn is_idle(&self) -> bool {
         self.lock().job.is_none()
+    }
+}
+
+/// A parenthesis comment LinuxCNC acts on.
+fn active_comment(text: &str) -> bool {
+    text.split('(').skip(1).any(|c| {
+        let c = c.trim_start().to_ascii_lowercase();
+        ["msg,", "debug,", "print,", "abort,"]
+            .iter()
+            .any(|p| c.starts_with(p))
+    })
+}
+
+/// What one streamed line did: its moves (their line is the block's N
+/// number, grbl's `Ln:`), messages and warnings for `[MSG:...]`, errors.
+#[derive(Default)]
+struct LineSink {
+    moves: Vec<Move>,
+    messages: Vec<String>,
+    warnings: Vec<String>,
+    errors: Vec<kerf_gcode::Error>,
+}
+
+impl kerf_gcode::Sink for LineSink {
+    fn block(&mut self, block: &Block, moves: &mut Vec<Move>) {
+        let n = block.line_number.unwrap_or(0);
+        for mut m in moves.drain(..) {
+            m.line = n;
+            self.moves.push(m);
+        }
+    }
+    fn message(&mut self, m: kerf_gcode::Message) {
+        self.messages.push(m.text.trim().to_string());
+    }
+    fn warning(&mut self, w: kerf_gcode::Warning) {
+        self.warnings.push(w.to_string());
+    }
+    fn error(&mut self, e: kerf_gcode::Error) {
+        self.errors.push(e);
     }
 }
 

@@ -60,8 +60,9 @@ async fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     }
     let listener = server::bind(&config.daemon).await?;
     let options = Options {
-        config,
         time_scale: args.time_scale,
+        config_file: args.config.clone(),
+        ..Options::new(config)
     };
     server::run(listener, options, shutdown_signal()).await?;
     Ok(())

@@ -835,6 +835,28 @@ impl<M: Machine> Program<M> {
         }
     }
 
+    /// A line the caller could not read (too long, not text): the error is
+    /// reported, and a structure being read counts it as a line with an
+    /// error (so it does not run without it).
+    pub fn line_error(&mut self, error: Error, subs: &mut dyn Subroutines, sink: &mut dyn Sink) {
+        let line = error.line;
+        sink.error(error);
+        if self.state.recording.is_some() || self.state.waiting.is_some() {
+            let mut env = Env { subs, sink };
+            let s = Stored {
+                file: 0,
+                text: "".into(),
+                line: Line::plain(Block::new(line)),
+                bad: true,
+            };
+            if self.state.waiting.is_some() {
+                self.read_ahead(s, &mut env);
+            } else {
+                self.process(s, &mut env);
+            }
+        }
+    }
+
     /// The end of the program: what waits runs, what is open is an error,
     /// then the machine's own end.
     pub fn finish(&mut self, subs: &mut dyn Subroutines, sink: &mut dyn Sink) {

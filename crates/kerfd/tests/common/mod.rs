@@ -20,8 +20,8 @@ pub fn options(timeout_s: f64, edit: impl FnOnce(&mut kerf_config::Config)) -> O
     config.daemon.client_timeout_s = timeout_s;
     edit(&mut config);
     Options {
-        config,
         time_scale: 5.0,
+        ..Options::new(config)
     }
 }
 
