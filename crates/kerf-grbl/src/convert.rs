@@ -82,22 +82,49 @@ pub fn convert_program(
     convert_moves(&moves, file, options)
 }
 
-/// The canonical moves of a whole program (every line validated).
+/// The canonical moves of a whole program (every line validated), through
+/// kerf's language layer (parameters, expressions, O-words; subroutine
+/// files are not looked up here).
 pub fn interpret(text: &str, file: &str, interp: kerf_gcode::Config) -> Result<Vec<Move>> {
-    let mut it = Interpreter::new(interp);
-    let mut moves = Vec::new();
+    /// Moves in order; the first error.
+    #[derive(Default)]
+    struct Moves {
+        moves: Vec<Move>,
+        error: Option<kerf_gcode::Error>,
+    }
+    impl kerf_gcode::Sink for Moves {
+        fn block(&mut self, _: &kerf_gcode::Block, moves: &mut Vec<Move>) {
+            self.moves.append(moves);
+        }
+        fn message(&mut self, _: kerf_gcode::Message) {}
+        fn warning(&mut self, _: kerf_gcode::Warning) {}
+        fn error(&mut self, e: kerf_gcode::Error) {
+            self.error.get_or_insert(e);
+        }
+    }
     let bad = |e: kerf_gcode::Error| Error::Convert {
         file: file.into(),
         line: e.line,
         message: e.to_string(),
     };
+    let mut program = kerf_gcode::Program::new(
+        Interpreter::new(interp),
+        kerf_gcode::Parameters::new(),
+        kerf_gcode::Options::default(),
+    );
+    let mut sink = Moves::default();
+    let mut subs = kerf_gcode::NoSubroutines;
     for (n, bytes) in kerf_gcode::lines(text.as_bytes()) {
-        let mut block = kerf_gcode::Block::new(n);
-        kerf_gcode::parse_line_into(n, bytes, &mut block).map_err(bad)?;
-        it.block(&block, &mut moves).map_err(bad)?;
+        program.line(n, bytes, &mut subs, &mut sink);
+        if let Some(e) = sink.error.take() {
+            return Err(bad(e));
+        }
     }
-    it.finish().map_err(bad)?;
-    Ok(moves)
+    program.finish(&mut subs, &mut sink);
+    match sink.error {
+        Some(e) => Err(bad(e)),
+        None => Ok(sink.moves),
+    }
 }
 
 /// Converts canonical moves (machine coordinates, emitted as the board's
