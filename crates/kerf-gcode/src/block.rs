@@ -77,6 +77,23 @@ impl Block {
         self.checksum = None;
     }
 
+    /// Makes this block a copy of `other`, reusing its buffers (the language
+    /// layer fills a kept block from each line it executes).
+    pub fn copy_from(&mut self, other: &Block) {
+        self.line = other.line;
+        self.block_delete = other.block_delete;
+        self.percent = other.percent;
+        self.program_number = other.program_number;
+        self.line_number = other.line_number;
+        self.words.clear();
+        self.words.extend_from_slice(&other.words);
+        self.comments.clear();
+        self.comments.extend_from_slice(&other.comments);
+        self.comment_text.clear();
+        self.comment_text.push_str(&other.comment_text);
+        self.checksum = other.checksum;
+    }
+
     pub fn push_word(&mut self, letter: char, value: f64, column: u32) {
         self.words.push(Word {
             letter,

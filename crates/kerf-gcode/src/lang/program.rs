@@ -701,6 +701,7 @@ pub struct Program<M: Machine> {
     state: State,
     // Reused buffers.
     block: Block,
+    numeric: Block,
     moves: Vec<Move>,
     warnings: Vec<Warning>,
     warned_comment: bool,
@@ -742,6 +743,7 @@ impl<M: Machine> Program<M> {
             no_file: HashMap::new(),
             state: State::default(),
             block: Block::default(),
+            numeric: Block::default(),
             moves: Vec::new(),
             warnings: Vec::new(),
             warned_comment: false,
@@ -1894,10 +1896,23 @@ impl<M: Machine> Program<M> {
     /// parameters as they were, settings applied, the comment, then the
     /// block.
     fn exec_words(&mut self, s: &Stored, env: &mut Env<'_>) -> Result<Flow, Error> {
+        // The concrete block is built in a buffer kept between lines.
+        let mut numeric = std::mem::take(&mut self.numeric);
+        numeric.copy_from(&s.line.block);
+        let r = self.exec_words_into(s, &mut numeric, env);
+        self.numeric = numeric;
+        r
+    }
+
+    fn exec_words_into(
+        &mut self,
+        s: &Stored,
+        numeric: &mut Block,
+        env: &mut Env<'_>,
+    ) -> Result<Flow, Error> {
         let line = &s.line;
         let n = line.line();
         let err = |EvalError { column, kind }| Error::new(n, column, kind);
-        let mut numeric = line.block.clone();
         let mut sets: Vec<(SetTarget, f64, u32)> = Vec::new();
         let mut declared: Vec<Box<str>> = Vec::new();
         for item in &line.items {
@@ -1973,7 +1988,7 @@ impl<M: Machine> Program<M> {
                 SetTarget::Named(name) => self.params.set_named(&name, v),
             }
         }
-        self.exec_block_top(&numeric, s.file, env)?;
+        self.exec_block_top(numeric, s.file, env)?;
         Ok(if self.machine.ended() {
             Flow::End
         } else {
