@@ -67,6 +67,8 @@ pub struct Config {
     /// probe never trips.
     #[serde(default)]
     pub probe: Option<ProbeSurface>,
+    #[serde(default)]
+    pub gcode: Gcode,
 }
 
 /// What the simulated probe touches, in machine coordinates of the tool tip
@@ -322,7 +324,39 @@ impl Default for Grbl {
     }
 }
 
+/// The G-code language: subroutine files and the executed-block limit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gcode {
+    /// Most blocks one top-level statement of a program may execute inside
+    /// its loops and subroutine calls; past it the statement stops with an
+    /// error at the loop (an endless loop).
+    #[serde(default = "defaults::max_blocks")]
+    pub max_blocks: u64,
+    /// Directories searched, in order, for the file of a subroutine called by
+    /// `o<name> call` (`name.ngc`, `123.ngc` for `o123`); a relative one is
+    /// relative to the configuration file's directory. The program's own
+    /// directory is searched after them.
+    #[serde(default)]
+    pub subroutine_path: Vec<String>,
+}
+
+impl Default for Gcode {
+    fn default() -> Self {
+        Self {
+            max_blocks: defaults::max_blocks(),
+            subroutine_path: Vec::new(),
+        }
+    }
+}
+
+/// Range of `gcode.max_blocks`.
+pub const MAX_BLOCKS_RANGE: std::ops::RangeInclusive<u64> = 1..=1_000_000_000_000;
+
 mod defaults {
+    pub fn max_blocks() -> u64 {
+        10_000_000
+    }
     pub fn period_s() -> f64 {
         0.001
     }
@@ -502,6 +536,23 @@ impl Config {
             1e-5,
             1.0,
         )?;
+        c.range(
+            &["gcode", "max_blocks"],
+            self.gcode.max_blocks,
+            *MAX_BLOCKS_RANGE.start(),
+            *MAX_BLOCKS_RANGE.end(),
+        )?;
+        if let Some(d) = self
+            .gcode
+            .subroutine_path
+            .iter()
+            .find(|d| d.trim().is_empty())
+        {
+            return Err(c.invalid(
+                &["gcode", "subroutine_path"],
+                format!("holds an empty directory name {d:?}"),
+            ));
+        }
         Ok(())
     }
 }

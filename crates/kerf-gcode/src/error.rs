@@ -1,7 +1,8 @@
 //! The crate's one error type and its warnings, each with a stable code.
 //!
 //! Codes are grouped by stage: `E01xx` lexical (reading a line into a
-//! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS. Warnings
+//! [`Block`](crate::Block)), `E02xx` modal interpretation, `E03xx` NURBS,
+//! `E05xx` the language (parameters, expressions, O-words). Warnings
 //! are `W0xxx`. A code never changes meaning once released; docs/gcode.md has an
 //! entry and an example for each.
 
@@ -15,14 +16,85 @@ pub struct Error {
     /// 1-based byte column in the line (the CLI turns it into a character column).
     pub column: u32,
     pub kind: ErrorKind,
+    /// Where the line is when it is not simply the line just read: a
+    /// subroutine file, a line kept in a structure, the calls that led there.
+    pub context: Option<Box<Context>>,
+}
+
+/// The place of an error raised on a line the language layer kept: inside
+/// a structure, a subroutine, a subroutine file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Context {
+    /// The subroutine file the line is in; None for the program itself.
+    pub file: Option<String>,
+    /// The source line, for the caret.
+    pub source: Option<String>,
+    /// The calls that led to the line, outermost first.
+    pub calls: Vec<CallSite>,
+}
+
+/// A subroutine call on the way to an error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CallSite {
+    /// `o<name>`, `o100` or `O100` (Fanuc).
+    pub name: String,
+    /// The file of the calling line (None: the program).
+    pub file: Option<String>,
+    pub line: u32,
+    pub column: u32,
 }
 
 impl Error {
     pub fn new(line: u32, column: u32, kind: ErrorKind) -> Self {
-        Self { line, column, kind }
+        Self {
+            line,
+            column,
+            kind,
+            context: None,
+        }
     }
     pub fn code(&self) -> &'static str {
         self.kind.code()
+    }
+    /// The subroutine file of the error (None: the program itself).
+    pub fn file(&self) -> Option<&str> {
+        self.context.as_ref().and_then(|c| c.file.as_deref())
+    }
+    /// The source line, when the error carries it.
+    pub fn source(&self) -> Option<&str> {
+        self.context.as_ref().and_then(|c| c.source.as_deref())
+    }
+    /// The calls that led to the error, outermost first.
+    pub fn calls(&self) -> &[CallSite] {
+        self.context.as_ref().map_or(&[], |c| c.calls.as_slice())
+    }
+    /// The calls that led to the error, innermost first, one text each:
+    /// `in o<inner> called at prog.ngc:12:1`; a recursion is one frame and a
+    /// count. `program` names the program's own file.
+    pub fn call_frames(&self, program: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut frames = self.calls().iter().rev().peekable();
+        while let Some(c) = frames.next() {
+            let mut times = 1;
+            while frames.peek().is_some_and(|n| *n == c) {
+                frames.next();
+                times += 1;
+            }
+            let file = c.file.as_deref().unwrap_or(program);
+            let mut s = format!("in {} called at {file}:{}:{}", c.name, c.line, c.column);
+            if times > 1 {
+                s.push_str(&format!(" ({times} times)"));
+            }
+            out.push(s);
+        }
+        out
+    }
+
+    /// [`call_frames`](Self::call_frames) on one line, or None outside
+    /// subroutines.
+    pub fn call_chain(&self, program: &str) -> Option<String> {
+        let frames = self.call_frames(program);
+        (!frames.is_empty()).then(|| frames.join(", "))
     }
 }
 
@@ -66,6 +138,8 @@ pub enum ErrorKind {
     BadLineNumber,
     #[error("'%' (program delimiter) must stand alone on its line")]
     PercentNotAlone,
+    #[error("an O-word must come first on its line (after N)")]
+    OWordNotFirst,
 
     // --- E02xx: modal interpretation ------------------------------------
     #[error(
@@ -172,6 +246,77 @@ pub enum ErrorKind {
         unit: &'static str,
     },
 
+    // --- E05xx: the language (parameters, expressions, O-words) ----------
+    #[error("expected {expected}, found {found}")]
+    ExpressionSyntax {
+        expected: &'static str,
+        found: String,
+    },
+    #[error("'[' is not closed: expected ']' before the end of the line")]
+    UnclosedExpression,
+    #[error(
+        "unknown operator {found}: expected + - * / ** MOD EQ NE GT GE LT LE AND OR XOR, or ']'"
+    )]
+    UnknownOperator { found: String },
+    #[error(
+        "unknown function {name}: expected ABS ACOS ASIN ATAN COS EXP EXISTS FIX FUP LN ROUND SIN SQRT or TAN"
+    )]
+    UnknownFunction { name: String },
+    #[error("expression nested more than {max} deep")]
+    ExpressionTooDeep { max: u32 },
+    #[error("{reason}")]
+    BadName { reason: &'static str },
+    #[error("{reason}")]
+    Arithmetic { reason: String },
+    #[error("a parameter number must be a whole number from 1 to 5601 (found {value})")]
+    BadParameterNumber { value: f64 },
+    #[error("named parameter #<{name}> is not defined (set it first, or test EXISTS[#<{name}>])")]
+    UndefinedParameter { name: String },
+    #[error("parameter {name} is read-only")]
+    ReadOnlyParameter { name: String },
+    #[error("{reason}")]
+    MachineParameter { reason: String },
+    #[error("{reason}")]
+    OWordSyntax { reason: String },
+    #[error("an O-word number must be a whole number, 0 or more (found {value})")]
+    BadOWordNumber { value: f64 },
+    #[error("{reason}")]
+    Structure { reason: String },
+    #[error("{what} is not closed by {end} before the end of the program")]
+    Unterminated { what: String, end: String },
+    #[error(
+        "subroutine o{name} is not defined (define it in the program, or put {file} on [gcode] subroutine_path)"
+    )]
+    NotDefined { name: String, file: String },
+    #[error("{reason}")]
+    SubroutineFile { reason: String },
+    #[error("subroutine calls nest more than {max} deep (LinuxCNC's limit)")]
+    CallDepth { max: usize },
+    #[error("more than {max} arguments in a call (#1 to #{max})")]
+    TooManyArguments { max: usize },
+    #[error(
+        "more than {max} blocks executed by one statement: {what} does not end (the limit is [gcode] max_blocks)"
+    )]
+    BlockLimit { max: u64, what: String },
+    #[error("program aborted: {}", message.trim())]
+    Abort { message: String },
+    #[error("{reason}")]
+    Fanuc { reason: String },
+    #[error("{what} was not executed: it has an error at line {line}")]
+    NotExecuted { what: String, line: u32 },
+    #[error("subroutine o{name} is already defined at line {line}{}", file.as_ref().map(|f| format!(" of {f}")).unwrap_or_default())]
+    Redefined {
+        name: String,
+        line: u32,
+        file: Option<String>,
+    },
+    #[error("subroutine o{name} has an error at line {line}{}, so it cannot be called", file.as_ref().map(|f| format!(" of {f}")).unwrap_or_default())]
+    SubroutineHasErrors {
+        name: String,
+        line: u32,
+        file: Option<String>,
+    },
+
     // --- E03xx: NURBS ---------------------------------------------------
     #[error("invalid NURBS: {0}")]
     Nurbs(NurbsError),
@@ -256,6 +401,7 @@ impl ErrorKind {
             LineTooLong { .. } => "E0112",
             BadLineNumber => "E0113",
             PercentNotAlone => "E0114",
+            OWordNotFirst => "E0526",
             ModalGroupConflict { .. } => "E0201",
             RepeatedWord { .. } => "E0202",
             UnknownGCode { .. } => "E0203",
@@ -291,6 +437,31 @@ impl ErrorKind {
             OutsideTravel { .. } => "E0233",
             ToolTable { .. } => "E0401",
             StateFile { .. } => "E0402",
+            ExpressionSyntax { .. } => "E0501",
+            UnclosedExpression => "E0502",
+            UnknownOperator { .. } => "E0503",
+            UnknownFunction { .. } => "E0504",
+            ExpressionTooDeep { .. } => "E0505",
+            BadName { .. } => "E0506",
+            Arithmetic { .. } => "E0507",
+            BadParameterNumber { .. } => "E0508",
+            UndefinedParameter { .. } => "E0509",
+            ReadOnlyParameter { .. } => "E0510",
+            MachineParameter { .. } => "E0511",
+            OWordSyntax { .. } => "E0512",
+            BadOWordNumber { .. } => "E0513",
+            Structure { .. } => "E0514",
+            Unterminated { .. } => "E0515",
+            NotDefined { .. } => "E0516",
+            SubroutineFile { .. } => "E0517",
+            CallDepth { .. } => "E0518",
+            TooManyArguments { .. } => "E0519",
+            BlockLimit { .. } => "E0520",
+            Abort { .. } => "E0521",
+            Fanuc { .. } => "E0522",
+            NotExecuted { .. } => "E0523",
+            Redefined { .. } => "E0524",
+            SubroutineHasErrors { .. } => "E0525",
             Nurbs(_) => "E0301",
             NurbsUnterminated { .. } => "E0302",
             NurbsPointAfterKnots { .. } => "E0303",
@@ -321,7 +492,9 @@ pub const ERROR_CODES: &[&str] = &[
     "E0218", "E0219", "E0220", "E0221", "E0222", "E0223", "E0224", "E0225", "E0226", "E0227",
     "E0228", "E0229", "E0230", "E0231", "E0232", "E0233", "E0301", "E0302", "E0303", "E0304",
     "E0305", "E0306", "E0307", "E0308", "E0309", "E0310", "E0311", "E0312", "E0313", "E0314",
-    "E0315", "E0316", "E0401", "E0402",
+    "E0315", "E0316", "E0401", "E0402", "E0501", "E0502", "E0503", "E0504", "E0505", "E0506",
+    "E0507", "E0508", "E0509", "E0510", "E0511", "E0512", "E0513", "E0514", "E0515", "E0516",
+    "E0517", "E0518", "E0519", "E0520", "E0521", "E0522", "E0523", "E0524", "E0525", "E0526",
 ];
 
 /// Something accepted but worth telling: the program runs, perhaps not as its
@@ -360,6 +533,9 @@ pub enum WarningKind {
     M73TopLevel,
     #[error("the grbl setting {text:?} is ignored: kerf's settings are its config")]
     GrblLineIgnored { text: String },
+        "({what},...) comments are ignored: kerf writes no log or probe files and runs no Python (reported once)"
+    )]
+    ActiveCommentIgnored { what: String },
 }
 
 impl WarningKind {
@@ -373,11 +549,12 @@ impl WarningKind {
             WarningKind::ConstantSurfaceSpeed { .. } => "W0006",
             WarningKind::M73TopLevel => "W0007",
             WarningKind::GrblLineIgnored { .. } => "W0008",
+            WarningKind::ActiveCommentIgnored { .. } => "W0101",
         }
     }
 }
 
 /// Every warning code, in order.
 pub const WARNING_CODES: &[&str] = &[
-    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007", "W0008",
+    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007", "W0008", "W0101",
 ];

@@ -14,6 +14,9 @@
 //!   Fanuc G06.2, LinuxCNC G6.2 and G5.2/G5.3 NURBS included; its G and M
 //!   codes by name ([`interp::codes`]) and the machine state that outlives a
 //!   program ([`MachineState`]: work offsets, G92, G28/G30, tools, probe).
+//! - [`lang`]: the RS274NGC language (parameters, expressions, O-word
+//!   control flow, subroutines, messages): [`Program`] evaluates each line
+//!   into a concrete [`Block`] for the interpreter.
 //! - [`error`]: the one error type ([`Error`], [`ErrorKind`] with stable codes)
 //!   and the warnings.
 
@@ -21,6 +24,7 @@ pub mod block;
 pub mod canonical;
 pub mod error;
 pub mod interp;
+pub mod lang;
 pub mod parse;
 
 pub use block::{Block, Comment, CommentKind, Word};
@@ -28,7 +32,9 @@ pub use canonical::{
     ArcMove, Axis, Input, IoCommand, Linear, Move, MoveKind, NurbsDialect, NurbsMove, PathControl,
     Plane, Position, ProbeMode, Spindle, WaitMode,
 };
-pub use error::{ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind};
+pub use error::{
+    CallSite, Context, ERROR_CODES, Error, ErrorKind, WARNING_CODES, Warning, WarningKind,
+};
 pub use interp::codes::{GCode, MCode};
 pub use interp::machine::{
     COORDINATE_SYSTEMS, MachineState, ParameterError, ProbeResult, Tool, ToolTable,
@@ -37,5 +43,9 @@ pub use interp::state_file::{STATE_FILE_VERSION, StateFile};
 pub use interp::{
     CompSide, Config, FeedMode, Interpreter, ModalState, Motion, RetractMode, SpindleMode,
     linuxcnc_g52_knots,
+};
+pub use lang::{
+    Collect, Event, Machine, MemorySubroutines, Message, MessageKind, NoSubroutines, Options,
+    Parameters, Program, Sink, SubroutineFile, Subroutines,
 };
 pub use parse::{MAX_LINE_BYTES, lines, parse, parse_line, parse_line_into};

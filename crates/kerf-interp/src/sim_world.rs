@@ -191,3 +191,100 @@ mod tests {
         assert_eq!(interp.parameter(5399), Some(0.0));
     }
 }
+
+/// What gives a program's probe moves and input waits their outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Inputs {
+    /// The simulated machine: its `[probe]` surface (none: the probe never
+    /// trips), its inputs all off ([`resolve`]).
+    Sim(Option<ProbeSurface>),
+    /// A machine that does not report inputs (a kerf-link board today):
+    /// G38.x and M66 waits are refused at their line.
+    Unavailable,
+}
+
+/// The interpreter as the language layer's [`kerf_gcode::Machine`], with the
+/// machine's inputs: each block's probe moves and M66 waits are resolved (or
+/// refused) as the block executes, so the parameters they set (`#5061`-`#5070`,
+/// `#5399`) are there for the program's next line.
+#[derive(Debug, Clone)]
+pub struct WorldInterpreter {
+    pub interp: Interpreter,
+    pub inputs: Inputs,
+}
+
+impl WorldInterpreter {
+    pub fn new(interp: Interpreter, inputs: Inputs) -> Self {
+        Self { interp, inputs }
+    }
+}
+
+impl kerf_gcode::Machine for WorldInterpreter {
+    fn execute(&mut self, block: &kerf_gcode::Block, out: &mut Vec<Move>) -> Result<(), Error> {
+        let first = out.len();
+        self.interp.block(block, out)?;
+        let mut moves = out.split_off(first);
+        let r = match self.inputs {
+            Inputs::Sim(probe) => resolve(&mut moves, &mut self.interp, probe.as_ref()),
+            Inputs::Unavailable => match moves.iter().find(|m| {
+                matches!(
+                    m.kind,
+                    MoveKind::Probe { .. } | MoveKind::Io(IoCommand::Wait { .. })
+                )
+            }) {
+                Some(m) => Err(Error::new(
+                    m.line,
+                    1,
+                    ErrorKind::Unsupported {
+                        what: "probing (G38.x) and input waits (M66) on this machine: \
+                               kerf-link boards do not report inputs yet"
+                            .into(),
+                    },
+                )),
+                None => Ok(()),
+            },
+        };
+        out.append(&mut moves);
+        r
+    }
+
+    fn take_warnings(&mut self, out: &mut Vec<kerf_gcode::Warning>) {
+        kerf_gcode::Machine::take_warnings(&mut self.interp, out)
+    }
+
+    fn parameter(&self, number: usize) -> Option<f64> {
+        kerf_gcode::Machine::parameter(&self.interp, number)
+    }
+
+    fn set_parameter(&mut self, number: usize, value: f64) -> Result<bool, ErrorKind> {
+        kerf_gcode::Machine::set_parameter(&mut self.interp, number, value)
+    }
+
+    fn named_parameter(&self, name: &str) -> Option<f64> {
+        kerf_gcode::Machine::named_parameter(&self.interp, name)
+    }
+
+    fn ended(&self) -> bool {
+        kerf_gcode::Machine::ended(&self.interp)
+    }
+
+    fn skip_deleted(&self) -> bool {
+        kerf_gcode::Machine::skip_deleted(&self.interp)
+    }
+
+    fn finish(&mut self) -> Result<(), Error> {
+        kerf_gcode::Machine::finish(&mut self.interp)
+    }
+
+    fn skipped_after_end(&mut self, line: u32, column: u32) {
+        kerf_gcode::Machine::skipped_after_end(&mut self.interp, line, column)
+    }
+
+    fn enter_call(&mut self) {
+        kerf_gcode::Machine::enter_call(&mut self.interp)
+    }
+
+    fn leave_call(&mut self) -> Result<(), ErrorKind> {
+        kerf_gcode::Machine::leave_call(&mut self.interp)
+    }
+}

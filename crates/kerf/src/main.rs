@@ -19,6 +19,7 @@ macro_rules! report {
 
 mod check;
 mod convert;
+mod gcode;
 mod lines;
 mod machine;
 mod plot;

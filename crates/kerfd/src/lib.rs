@@ -32,6 +32,7 @@ pub mod motion;
 pub mod pty;
 pub mod server;
 pub mod state;
+pub mod subroutines;
 
 pub use error::Error;
 pub use machine::{Machine, Options, RX_BUFFER_BYTES};

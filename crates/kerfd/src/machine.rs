@@ -19,6 +19,7 @@
 //! finished, the status reads Idle, and the next motion starts a new job from
 //! where the machine stands.
 
+use kerf_interp::sim_world::{Inputs, WorldInterpreter};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -26,7 +27,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use kerf_config::Config;
-use kerf_gcode::{Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Spindle};
+use kerf_gcode::{
+    Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Program, Spindle,
+};
 use kerf_grbl::command::{Restore, SystemCommand};
 use kerf_grbl::response::{self, BANNER, BuildInfo, HELP, Message, OK, Parameters, ParserState};
 use kerf_grbl::status::{Accessories, ReportOptions, Snapshot};
@@ -86,8 +89,10 @@ impl Outbox {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     pub config: Config,
-    /// The config's file: the state file and tool table are beside it
-    /// (None: the built-in machine, which keeps no state).
+    /// The config's file: the state file and tool table are beside it, and
+    /// relative `[gcode] subroutine_path` entries are relative to its
+    /// directory (None: the built-in machine, which keeps no state, and the
+    /// current directory).
     pub config_path: Option<std::path::PathBuf>,
     /// The simulated machine runs this many times faster than real time
     /// (tests and benchmarks; 1 for a machine).
@@ -197,7 +202,14 @@ struct Inner {
     /// The configuration kerfd started with (`$RST=$`).
     base: Config,
     settings: Settings,
-    interp: Interpreter,
+    /// The language layer over the interpreter: parameters, subroutines,
+    /// structures being streamed (their body runs when its end arrives).
+    program: Program<WorldInterpreter>,
+    /// `[gcode] subroutine_path`.
+    subs: crate::subroutines::Dirs,
+    /// Lines of G-code since the program began (the language layer's line
+    /// numbers; `Ln:` is still the N number).
+    program_line: u32,
     mode: Mode,
     /// The daemon's alarm (soft limit, reset in motion, sleep); the loop's
     /// own alarm is in `Control`.
@@ -261,6 +273,36 @@ fn interpreter_at(
         machine: machine.clone(),
         ..kerf_gcode::Config::default()
     })
+}
+
+/// The language layer for streamed lines: interactive (a statement runs
+/// when its end arrives, a failed one is undone), parameters kept.
+fn new_program(
+    config: &Config,
+    pos_mm: &[f64; MAX_AXES],
+    machine: &kerf_gcode::MachineState,
+) -> Program<WorldInterpreter> {
+    let options = kerf_gcode::Options {
+        max_blocks: config.gcode.max_blocks,
+        interactive: true,
+        ..kerf_gcode::Options::default()
+    };
+    Program::new(
+        world(config, interpreter_at(config, pos_mm, machine)),
+        kerf_gcode::Parameters::new(),
+        options,
+    )
+}
+
+/// The interpreter with what answers its probe moves and input waits: the
+/// simulated machine's `[probe]` surface; a board reports no inputs yet.
+fn world(config: &Config, interp: Interpreter) -> WorldInterpreter {
+    let inputs = if config.daemon.backend == "sim" {
+        Inputs::Sim(config.probe)
+    } else {
+        Inputs::Unavailable
+    };
+    WorldInterpreter::new(interp, inputs)
 }
 
 fn position_of(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Position {
@@ -360,8 +402,10 @@ impl Machine {
             .map_err(crate::Error::Config)?;
         let inner = Inner {
             settings: Settings::from_config(&config),
-            interp: interpreter_at(&config, &start, files.machine()),
+            program: new_program(&config, &start, files.machine()),
             files,
+            subs: crate::subroutines::Dirs::new(&config, options.config_path.as_deref()),
+            program_line: 0,
             capacity: motion::capacity(&config),
             base: config.clone(),
             config,
@@ -475,7 +519,7 @@ impl Machine {
                 conn,
                 "a line waiting for the queue was dropped with its connection"
             );
-            g.interp.set_position(p);
+            g.program.machine_mut().interp.set_position(p);
         }
     }
 
@@ -562,7 +606,7 @@ impl Machine {
     pub fn status_report(&self, reporter: &mut StatusReporter, rx_free: usize) -> String {
         let g = self.lock();
         let st = self.control.status();
-        let offsets = g.interp.machine().offsets();
+        let offsets = g.program.machine().machine().offsets();
         let wco = [offsets.0[0], offsets.0[1], offsets.0[2]];
         let blocks_free = match &g.job {
             Some(j) => j.feed.capacity().saturating_sub(j.feed.queued()),
@@ -686,7 +730,10 @@ impl Machine {
         g.feeding = false;
         g.busy = false;
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos, &g.interp.machine().clone());
+        let machine = g.program.machine().interp.machine().clone();
+        let interp = interpreter_at(&g.config, &pos, &machine);
+        g.program.reset(world(&g.config, interp));
+        g.program_line = 0;
         g.broadcast(BANNER);
         if self.in_alarm(g) {
             g.broadcast(&Message::AlarmLock.line());
@@ -696,7 +743,7 @@ impl Machine {
                 if line.is_empty() {
                     continue;
                 }
-                let r = modal_only(&mut g.interp, &line).map(|_| ());
+                let r = modal_only(g.program.machine_mut(), &line).map(|_| ());
                 g.broadcast(&response::startup_line_result(&line, r));
             }
         }
@@ -717,6 +764,12 @@ impl Machine {
             });
         }
         match classify(text) {
+            // A comment-only line is empty to grbl, but the language layer
+            // may need it: inside a structure being streamed, or an active
+            // comment (MSG, DEBUG, PRINT, ABORT).
+            LineKind::Empty if g.program.is_reading() || active_comment(text) => {
+                self.gcode(&mut g, conn, text)
+            }
             LineKind::Empty => {
                 g.send(conn, OK);
                 Step::Done
@@ -756,18 +809,12 @@ impl Machine {
             return Step::Done;
         }
         let mut block = Block::new(0);
-        if let Err(e) = kerf_gcode::parse_line_into(0, text.as_bytes(), &mut block) {
-            g.send(conn, &response::error(grbl_error(&e.kind)));
-            return Step::Done;
-        }
-        if block.percent {
+        if kerf_gcode::parse_line_into(0, text.as_bytes(), &mut block).is_ok() && block.percent {
             // A program delimiter: kerfd streams programs one after another,
             // so it neither opens nor closes anything here.
             g.send(conn, OK);
             return Step::Done;
         }
-        // grbl's `Ln:` is the block's N number.
-        block.line = block.line_number.unwrap_or(0);
         if g.mode != Mode::Check
             && g.job.as_ref().is_some_and(|j| {
                 j.finishing
@@ -783,42 +830,29 @@ impl Machine {
             g.fed_at = Instant::now();
             return Step::Retry;
         }
-        let queued_to = g.interp.state().position;
-        let mut moves = Vec::new();
-        if let Err(e) = g.interp.block(&block, &mut moves) {
+        let queued_to = g.program.machine().interp.state().position;
+        g.program_line = g.program_line.saturating_add(1);
+        let line = g.program_line;
+        let mut sink = LineSink::default();
+        g.program
+            .line(line, text.as_bytes(), &mut g.subs, &mut sink);
+        for m in &sink.messages {
+            g.message(conn, m);
+        }
+        if let Some(e) = sink.errors.first() {
+            // The language's own errors have no grbl wording: say it.
+            if e.code().starts_with("E05") {
+                g.message(conn, &e.kind.to_string());
+            }
             g.send(conn, &response::error(grbl_error(&e.kind)));
             return Step::Done;
         }
-        // What depends on the machine: the simulated probe surface and
-        // inputs; a board has no probe input in kerf-link yet.
-        if g.config.daemon.backend == "sim" {
-            let probe = g.config.probe;
-            if let Err(e) =
-                kerf_interp::sim_world::resolve(&mut moves, &mut g.interp, probe.as_ref())
-            {
-                g.message(conn, &e.kind.to_string());
-                g.send(conn, &response::error(grbl_error(&e.kind)));
-                return Step::Done;
-            }
-        } else if moves.iter().any(|m| {
-            matches!(
-                m.kind,
-                MoveKind::Probe { .. } | MoveKind::Io(kerf_gcode::IoCommand::Wait { .. })
-            )
-        }) {
-            g.message(
-                conn,
-                "probing and M66 need inputs, which kerf-link boards do not report yet",
-            );
-            g.send(conn, &response::error(ErrorCode::UnsupportedCommand));
-            return Step::Done;
-        }
-        let machine = g.interp.machine().clone();
+        let machine = g.program.machine().interp.machine().clone();
         g.files.save(&machine);
-        let warnings: Vec<String> = g.interp.take_warnings().map(|w| w.to_string()).collect();
-        for w in warnings {
-            g.message(conn, &w);
+        for w in &sink.warnings {
+            g.message(conn, w);
         }
+        let moves = sink.moves;
         if g.mode == Mode::Check {
             if moves.iter().any(|m| matches!(m.kind, MoveKind::End)) {
                 self.end_program(g, conn);
@@ -874,7 +908,10 @@ impl Machine {
 
     fn end_program(&self, g: &mut Inner, conn: ConnId) {
         let pos = self.control.status().pos_mm;
-        g.interp = interpreter_at(&g.config, &pos, &g.interp.machine().clone());
+        let machine = g.program.machine().interp.machine().clone();
+        let interp = interpreter_at(&g.config, &pos, &machine);
+        g.program.reset(world(&g.config, interp));
+        g.program_line = 0;
         g.send(conn, &Message::ProgramEnd.line());
     }
 
@@ -1055,8 +1092,8 @@ impl Machine {
         let text = match cmd {
             SystemCommand::Help => HELP.to_string(),
             SystemCommand::Settings => g.settings.format(),
-            SystemCommand::ParserState => parser_state(&g.interp).format(inches),
-            SystemCommand::Parameters => parameters(&g.interp).format(inches),
+            SystemCommand::ParserState => parser_state(g.program.machine()).format(inches),
+            SystemCommand::Parameters => parameters(g.program.machine()).format(inches),
             SystemCommand::BuildInfo => BuildInfo {
                 user: g.build_user.clone(),
                 ..BuildInfo::kerf(g.capacity, RX_BUFFER_BYTES)
@@ -1069,7 +1106,7 @@ impl Machine {
             SystemCommand::StartupLines => response::startup_lines(&g.startup_lines),
             SystemCommand::SetStartupLine { index, line } => {
                 if !line.is_empty() {
-                    let mut scratch = g.interp.clone();
+                    let mut scratch = g.program.machine().clone();
                     if let Err(e) = modal_only(&mut scratch, &line) {
                         g.send(conn, &response::error(e));
                         return Step::Done;
@@ -1185,7 +1222,7 @@ impl Machine {
         self.control.reset();
         g.alarm = None;
         g.streamer = Some(conn);
-        g.interp.set_position(to);
+        g.program.machine_mut().interp.set_position(to);
         info!("homing to {:?}", &to.0[..3]);
         let mv = Move {
             line: 0,
@@ -1203,7 +1240,7 @@ impl Machine {
     }
 
     fn jog(&self, g: &mut Inner, conn: ConnId, words: &str) -> Step {
-        let mv = match jog_move(&g.interp, words) {
+        let mv = match jog_move(g.program.machine(), words) {
             Ok(m) => m,
             Err(e) => {
                 g.send(conn, &response::error(e));
@@ -1214,9 +1251,9 @@ impl Machine {
             g.send(conn, &response::error(ErrorCode::TravelExceeded));
             return Step::Done;
         }
-        let from = g.interp.state().position;
+        let from = g.program.machine().interp.state().position;
         if let MoveKind::Line { geometry, .. } = &mv.kind {
-            g.interp.set_position(geometry.to);
+            g.program.machine_mut().interp.set_position(geometry.to);
         }
         g.streamer = Some(conn);
         self.work(
@@ -1281,14 +1318,19 @@ impl Machine {
                 g.alarm.get_or_insert(AlarmCode::HardLimit);
                 g.broadcast(&response::alarm(AlarmCode::HardLimit));
                 g.broadcast_message(&format!("job refused: {e}"));
-                g.interp.set_position(position_of(&g.config, &end));
+                g.program
+                    .machine_mut()
+                    .interp
+                    .set_position(position_of(&g.config, &end));
                 return;
             }
             Err(_) => {
                 error!("the job thread panicked");
                 g.alarm.get_or_insert(AlarmCode::HardLimit);
                 g.broadcast(&response::alarm(AlarmCode::HardLimit));
-                g.interp.set_position(position_of(&g.config, &end));
+                g.program
+                    .machine_mut()
+                    .set_position(position_of(&g.config, &end));
                 return;
             }
         };
@@ -1308,7 +1350,10 @@ impl Machine {
         }
         let completed = report.outcome.is_completed();
         if !completed || job.kind != JobKind::Program {
-            g.interp.set_position(position_of(&g.config, &end));
+            g.program
+                .machine_mut()
+                .interp
+                .set_position(position_of(&g.config, &end));
         }
         match (&report.outcome, job.aborting) {
             (Outcome::Completed, _) => {}
@@ -1365,6 +1410,42 @@ fn move_end(m: &Move) -> Option<Position> {
         MoveKind::Arc { geometry, .. } => Some(geometry.to),
         MoveKind::Nurbs { geometry, .. } => Some(geometry.to),
         _ => None,
+/// A parenthesis comment LinuxCNC acts on.
+fn active_comment(text: &str) -> bool {
+    text.split('(').skip(1).any(|c| {
+        let c = c.trim_start().to_ascii_lowercase();
+        ["msg,", "debug,", "print,", "abort,"]
+            .iter()
+            .any(|p| c.starts_with(p))
+    })
+}
+
+/// What one streamed line did: its moves (their line is the block's N
+/// number, grbl's `Ln:`), messages and warnings for `[MSG:...]`, errors.
+#[derive(Default)]
+struct LineSink {
+    moves: Vec<Move>,
+    messages: Vec<String>,
+    warnings: Vec<String>,
+    errors: Vec<kerf_gcode::Error>,
+}
+
+impl kerf_gcode::Sink for LineSink {
+    fn block(&mut self, block: &Block, moves: &mut Vec<Move>) {
+        let n = block.line_number.unwrap_or(0);
+        for mut m in moves.drain(..) {
+            m.line = n;
+            self.moves.push(m);
+        }
+    }
+    fn message(&mut self, m: kerf_gcode::Message) {
+        self.messages.push(m.text.trim().to_string());
+    }
+    fn warning(&mut self, w: kerf_gcode::Warning) {
+        self.warnings.push(w.to_string());
+    }
+    fn error(&mut self, e: kerf_gcode::Error) {
+        self.errors.push(e);
     }
 }
 
