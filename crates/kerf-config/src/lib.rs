@@ -420,9 +420,8 @@ impl Config {
             match (p.plane_z_mm, p.box_mm) {
                 (Some(z), None) if z.is_finite() && z.abs() <= 1e6 => {}
                 (None, Some([lo, hi]))
-                    if (0..3).all(|k| {
-                        lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]
-                    }) => {}
+                    if (0..3).all(|k| lo[k].is_finite() && hi[k].is_finite() && lo[k] <= hi[k]) => {
+                }
                 (Some(_), Some(_)) | (None, None) => {
                     return Err(c.invalid(&["probe"], "give plane_z_mm or box_mm (one of them)"));
                 }

@@ -533,6 +533,7 @@ pub enum WarningKind {
     M73TopLevel,
     #[error("the grbl setting {text:?} is ignored: kerf's settings are its config")]
     GrblLineIgnored { text: String },
+    #[error(
         "({what},...) comments are ignored: kerf writes no log or probe files and runs no Python (reported once)"
     )]
     ActiveCommentIgnored { what: String },

@@ -382,7 +382,7 @@ fn print(t: &T, level: u8, right: bool, st: &Style, k: &mut usize, out: &mut Str
         }
         T::Bin(op, a, b) => {
             let needed = op.level() < level || (op.level() == level && right);
-            let extra = st.pick(k) % 5 == 0;
+            let extra = st.pick(k).is_multiple_of(5);
             let bracket = needed || extra;
             if bracket {
                 out.push('[');
@@ -406,7 +406,7 @@ fn spaced(text: &str, st: &Style) -> String {
     let mut out = String::with_capacity(text.len() * 2);
     for (i, c) in text.chars().enumerate() {
         out.push(c);
-        if st.bits[(i * 7 + 3) % st.bits.len()] % 11 == 0 {
+        if st.bits[(i * 7 + 3) % st.bits.len()].is_multiple_of(11) {
             out.push(' ');
         }
     }

@@ -159,7 +159,10 @@ pub fn run(args: &Args) -> ExitCode {
             }
         }
     }
-    let machine = match load_machine(args.config.as_deref(), args.config.is_some().then_some(&config)) {
+    let machine = match load_machine(
+        args.config.as_deref(),
+        args.config.is_some().then_some(&config),
+    ) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("kerf check: {e}");

@@ -448,9 +448,10 @@ impl Iterator for Moves {
                 Out::Error(m) => return Some(Item::Error(m)),
                 Out::Io(m) => return Some(Item::Io(m)),
                 Out::Warning(w) => self.warnings.push(w),
+                Out::Machine(m) => self.machine = *m,
                 Out::Message(m) => {
                     if self.print_messages {
-                        eprintln!("{m}");
+                        crate::report!("{m}");
                     }
                 }
             }

@@ -606,7 +606,7 @@ impl Machine {
     pub fn status_report(&self, reporter: &mut StatusReporter, rx_free: usize) -> String {
         let g = self.lock();
         let st = self.control.status();
-        let offsets = g.program.machine().machine().offsets();
+        let offsets = g.program.machine().interp.machine().offsets();
         let wco = [offsets.0[0], offsets.0[1], offsets.0[2]];
         let blocks_free = match &g.job {
             Some(j) => j.feed.capacity().saturating_sub(j.feed.queued()),
@@ -743,7 +743,7 @@ impl Machine {
                 if line.is_empty() {
                     continue;
                 }
-                let r = modal_only(g.program.machine_mut(), &line).map(|_| ());
+                let r = modal_only(&mut g.program.machine_mut().interp, &line).map(|_| ());
                 g.broadcast(&response::startup_line_result(&line, r));
             }
         }
@@ -1092,8 +1092,8 @@ impl Machine {
         let text = match cmd {
             SystemCommand::Help => HELP.to_string(),
             SystemCommand::Settings => g.settings.format(),
-            SystemCommand::ParserState => parser_state(g.program.machine()).format(inches),
-            SystemCommand::Parameters => parameters(g.program.machine()).format(inches),
+            SystemCommand::ParserState => parser_state(&g.program.machine().interp).format(inches),
+            SystemCommand::Parameters => parameters(&g.program.machine().interp).format(inches),
             SystemCommand::BuildInfo => BuildInfo {
                 user: g.build_user.clone(),
                 ..BuildInfo::kerf(g.capacity, RX_BUFFER_BYTES)
@@ -1107,7 +1107,7 @@ impl Machine {
             SystemCommand::SetStartupLine { index, line } => {
                 if !line.is_empty() {
                     let mut scratch = g.program.machine().clone();
-                    if let Err(e) = modal_only(&mut scratch, &line) {
+                    if let Err(e) = modal_only(&mut scratch.interp, &line) {
                         g.send(conn, &response::error(e));
                         return Step::Done;
                     }
@@ -1240,7 +1240,7 @@ impl Machine {
     }
 
     fn jog(&self, g: &mut Inner, conn: ConnId, words: &str) -> Step {
-        let mv = match jog_move(g.program.machine(), words) {
+        let mv = match jog_move(&g.program.machine().interp, words) {
             Ok(m) => m,
             Err(e) => {
                 g.send(conn, &response::error(e));
@@ -1330,6 +1330,7 @@ impl Machine {
                 g.broadcast(&response::alarm(AlarmCode::HardLimit));
                 g.program
                     .machine_mut()
+                    .interp
                     .set_position(position_of(&g.config, &end));
                 return;
             }
@@ -1410,6 +1411,9 @@ fn move_end(m: &Move) -> Option<Position> {
         MoveKind::Arc { geometry, .. } => Some(geometry.to),
         MoveKind::Nurbs { geometry, .. } => Some(geometry.to),
         _ => None,
+    }
+}
+
 /// A parenthesis comment LinuxCNC acts on.
 fn active_comment(text: &str) -> bool {
     text.split('(').skip(1).any(|c| {

@@ -221,8 +221,8 @@ pub(crate) fn normalise(text: &[u8], norm: &mut Vec<u8>, cols: &mut Vec<u32>) ->
                         kind: ErrorKind::CommentNotUtf8,
                     });
                 }
-                for k in start..=j {
-                    norm.push(text[k]);
+                for (k, &c) in text.iter().enumerate().take(j + 1).skip(start) {
+                    norm.push(c);
                     cols.push((k + 1) as u32);
                 }
                 i = j + 1;

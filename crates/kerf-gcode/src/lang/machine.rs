@@ -6,7 +6,7 @@ use crate::block::Block;
 use crate::canonical::{Move, Plane, Spindle};
 use crate::error::{Error, ErrorKind, Warning};
 use crate::interp::machine::{MachineState, ParameterError};
-use crate::interp::{Interpreter, Motion};
+use crate::interp::{CompSide, FeedMode, Interpreter, Motion, RetractMode, SpindleMode};
 
 const MM_PER_INCH: f64 = 25.4;
 
@@ -116,30 +116,36 @@ impl Machine for Interpreter {
                 Motion::ArcCcw => 30.0,
                 Motion::NurbsG62 => 62.0,
                 Motion::NurbsG52 => 52.0,
+                // G38.2 382, G81 810 ... (the code times ten, as LinuxCNC).
+                Motion::Probe(code) | Motion::Cycle(code) => f64::from(code.x10()),
             },
             "_plane" => match s.plane {
                 Plane::XY => 170.0,
                 Plane::ZX => 180.0,
                 Plane::YZ => 190.0,
             },
-            "_ccomp" => 400.0,
+            "_ccomp" => match s.comp_side {
+                CompSide::Off => 400.0,
+                CompSide::Left => 410.0,
+                CompSide::Right => 420.0,
+            },
             "_metric" => b(!s.inches),
             "_imperial" => b(s.inches),
             "_absolute" => b(s.absolute),
             "_incremental" => b(!s.absolute),
-            "_inverse_time" => b(s.inverse_time),
-            "_units_per_minute" => b(!s.inverse_time),
-            "_units_per_rev" => 0.0,
+            "_inverse_time" => b(s.feed_mode == FeedMode::InverseTime),
+            "_units_per_minute" => b(s.feed_mode == FeedMode::UnitsPerMinute),
+            "_units_per_rev" => b(s.feed_mode == FeedMode::UnitsPerRevolution),
             // G54 540 ... G59 590, G59.1 591, G59.2 592, G59.3 593.
             "_coord_system" => match m.coordinate_system {
                 i @ 0..=5 => 540.0 + 10.0 * i as f64,
                 i => 585.0 + i as f64,
             },
             "_tool_offset" => b(m.tool_offset.0.iter().any(|&v| v != 0.0)),
-            "_retract_r_plane" => 1.0,
-            "_retract_old_z" => 0.0,
-            "_spindle_rpm_mode" => 1.0,
-            "_spindle_css_mode" => 0.0,
+            "_retract_r_plane" => b(s.retract == RetractMode::RPlane),
+            "_retract_old_z" => b(s.retract == RetractMode::OldZ),
+            "_spindle_rpm_mode" => b(s.spindle_mode == SpindleMode::Rpm),
+            "_spindle_css_mode" => b(s.spindle_mode != SpindleMode::Rpm),
             "_ijk_absolute_mode" => b(s.arc_absolute),
             "_lathe_diameter_mode" => 0.0,
             "_lathe_radius_mode" => 1.0,

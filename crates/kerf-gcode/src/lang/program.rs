@@ -533,8 +533,7 @@ fn located(mut e: Error, s: &Stored, calls: &[CallSite], file: Option<&str>) -> 
 /// Compiles lines `from..to` of a checked structure into statements.
 fn compile(lines: &[Stored], from: usize, to: usize) -> Vec<Stmt> {
     let mut i = from;
-    let stmts = compile_block(lines, &mut i, to, None);
-    stmts
+    compile_block(lines, &mut i, to, None)
 }
 
 fn label_of(s: &Stored) -> &str {
@@ -657,6 +656,8 @@ fn build_body(lines: Vec<Stored>, from: usize, to: usize) -> Body {
 }
 
 #[derive(Debug)]
+// Nearly every entry is a line: boxing them would cost an allocation each.
+#[allow(clippy::large_enum_variant)]
 enum Pending {
     Line(Stored),
     /// Taken by a definition found while reading ahead.
