@@ -28,6 +28,11 @@ use kerf_rt::MAX_AXES;
 /// Frames past a gap a board may keep: the SACK bitmap has 32 bits.
 pub const MAX_REORDER: u8 = 32;
 
+/// Bytes of answers kept for a transmitter that does not take them (a
+/// UART's transmit buffer); answers beyond are dropped. Requests are asked
+/// again, so nothing is lost that matters.
+const MAX_OUTPUT: usize = 4096;
+
 /// The board's own limits for one axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisLimits {
@@ -197,6 +202,9 @@ pub struct BoardCounters {
     pub acks_sent: u64,
     pub naks_sent: u64,
     pub soft_holds: u64,
+    /// Answers dropped because the transmit buffer was full (a host that
+    /// asks and does not read).
+    pub replies_dropped: u64,
 }
 
 /// The board: protocol state machine and executor.
@@ -204,6 +212,8 @@ pub struct Board {
     spec: BoardSpec,
     decoder: FrameDecoder,
     out: Vec<u8>,
+    /// Answers to requests not yet handed to the transmitter.
+    answers: Vec<BoardMsg>,
     session: Option<Session>,
     stream: Option<Stream>,
     state: BoardState,
@@ -239,6 +249,7 @@ impl Board {
             spec,
             decoder: FrameDecoder::new(),
             out: Vec::new(),
+            answers: Vec::new(),
             session: None,
             stream: None,
             state: BoardState::Idle,
@@ -319,16 +330,36 @@ impl Board {
     pub fn take_applied(&mut self) -> Vec<(u32, BoardEvent)> {
         std::mem::take(&mut self.applied)
     }
-    /// Bytes to send to the host.
+    /// Bytes to send to the host: the answers to requests, then the status
+    /// and acknowledgement that are due, made now with the board's latest
+    /// state.
+    ///
+    /// Call it when the transmitter can take them, not before: acks and
+    /// status reports are state, not events, so the ones that fell due while
+    /// the transmitter was busy go out as one, current, ack. A board that
+    /// queued an ack every 10 ms behind a line slower than that would tell the
+    /// host an ever older state (seconds old after a while: the host waits on
+    /// executed counts from the past and gives the board up).
     pub fn take_output(&mut self) -> Vec<u8> {
+        for m in std::mem::take(&mut self.answers) {
+            self.send(&m);
+        }
+        self.flush_replies();
         std::mem::take(&mut self.out)
+    }
+
+    /// Queues the answer to a request, once: a host that asked again while
+    /// the answer waited for the transmitter gets one copy.
+    fn answer(&mut self, m: BoardMsg) {
+        if !self.answers.contains(&m) {
+            self.answers.push(m);
+        }
     }
 
     /// A hard fault from outside (a driver alarm, a limit switch input, the
     /// emergency stop): the board stops at once and drops the stream.
     pub fn inject_fault(&mut self, fault: Fault, slot: Option<usize>) {
         self.hard_fault(fault, slot.map_or(0xff, |s| s as u8));
-        self.flush_replies();
     }
 
     // -----------------------------------------------------------------------
@@ -343,13 +374,17 @@ impl Board {
             Err(e) => self.on_bad_frame(e),
         });
         self.decoder = decoder;
-        self.flush_replies();
     }
 
     fn on_bad_frame(&mut self, _e: FrameError) {
         self.counters.bad_frames += 1;
         if self.stream.is_some() {
             self.nak_due = true;
+        } else {
+            // Outside a stream there is nothing to NAK, but the host should
+            // know a board is there and its line is noisy (not "no answer"):
+            // a STATUS, one per transmission however many frames came damaged.
+            self.status_due = true;
         }
     }
 
@@ -366,11 +401,11 @@ impl Board {
         match msg {
             HostMsg::Hello { nonce, .. } => {
                 let caps = self.spec.caps(nonce);
-                self.send(&BoardMsg::Caps(caps));
+                self.answer(BoardMsg::Caps(caps));
             }
             HostMsg::Config(c) => {
                 let result = self.configure(&c);
-                self.send(&BoardMsg::ConfigAck {
+                self.answer(BoardMsg::ConfigAck {
                     nonce: c.nonce,
                     result,
                 });
@@ -387,7 +422,7 @@ impl Board {
                 } else {
                     (self.has_position, self.slot_position())
                 };
-                self.send(&BoardMsg::StartAck {
+                self.answer(BoardMsg::StartAck {
                     nonce,
                     epoch,
                     result,
@@ -845,7 +880,6 @@ impl Board {
             tick.commanded = Some(c);
         }
         self.periodic_ack();
-        self.flush_replies();
         tick
     }
 
@@ -867,7 +901,6 @@ impl Board {
         self.now_us = now_us;
         self.watchdog();
         self.periodic_ack();
-        self.flush_replies();
     }
 
     fn watchdog(&mut self) {
@@ -1097,6 +1130,10 @@ impl Board {
     }
 
     fn send(&mut self, msg: &BoardMsg) {
+        if self.out.len() >= MAX_OUTPUT {
+            self.counters.replies_dropped += 1;
+            return;
+        }
         let mut body = Vec::with_capacity(64);
         msg.encode(&mut body);
         // Board messages are all far below the frame limit.

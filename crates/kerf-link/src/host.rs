@@ -28,6 +28,13 @@ use kerf_rt::MAX_AXES;
 /// Bytes of a DATA body before its residuals.
 const DATA_HEADER: usize = 9;
 
+/// The smallest DATA body the frame sizing makes, and the size of the first
+/// frames on a new link: a frame made long is long for all its tries, so
+/// frames start short until the line has shown how it treats them (32
+/// acknowledged frames, `adapt_frames`). 190-byte frames of exact positions
+/// on a line that damages 2 % of its bytes arrive whole one time in 50.
+const MIN_FRAME_BODY: usize = 32;
+
 /// A handshake request whose answers come back damaged is asked again for
 /// up to this many timeouts (a board is there; the line is noisy); a stream
 /// whose board answers but acknowledges nothing is given as long.
@@ -166,11 +173,17 @@ enum Control {
 struct Outgoing {
     seq: u8,
     bytes: Vec<u8>,
+    /// When its latest copy was sent.
     sent_us: Option<u64>,
+    /// When its first copy was sent.
+    first_sent_us: u64,
     sends: u32,
     sacked: bool,
     /// An ack says the frame is missing.
     missing: bool,
+    /// Lost for certain: the board acknowledged a frame whose first copy was
+    /// sent after this frame's latest copy (the line is FIFO).
+    lost: bool,
 }
 
 #[derive(Debug)]
@@ -197,6 +210,18 @@ struct HostStream {
     operator_hold: bool,
     aborting: bool,
     control: Option<(Control, Option<u64>)>,
+    /// The latest first send of a frame the board acknowledged: a frame
+    /// whose latest copy went out before it and is not acknowledged is lost.
+    delivered_horizon_us: u64,
+    /// When the retransmission timer started; `None` while no frame waits.
+    rto_since_us: Option<u64>,
+    /// Timer expiries since a frame was last acknowledged, and the last.
+    expiries: u32,
+    last_expiry_us: u64,
+    /// Since when frames wait with none acknowledged.
+    stalled_since_us: Option<u64>,
+    /// Nothing acknowledged for long enough to call it an outage.
+    outage: bool,
 }
 
 /// The host end of one link.
@@ -288,7 +313,7 @@ impl HostLink {
             rttvar_us: 0.0,
             rto_us: opts.rto_initial_s * 1e6,
             rebased_from: None,
-            frame_budget: MAX_BODY,
+            frame_budget: MIN_FRAME_BODY,
             window_frames: 0,
             window_sends: 0,
             window_bytes: 0,
@@ -452,12 +477,21 @@ impl HostLink {
         self.now_us = now_us;
         self.stats.bytes_received += bytes.len() as u64;
         let mut decoder = std::mem::take(&mut self.decoder);
+        // A damaged frame is life too (the board is there, the line noisy):
+        // silence means an unplugged board; noise is bounded by the stall
+        // limit instead (`poll`), which only acknowledgements reset.
         decoder.push(bytes, |frame| match frame {
             Ok(body) => match BoardMsg::decode(body) {
                 Ok(m) => self.on_msg(m),
-                Err(_) => self.stats.bad_frames_received += 1,
+                Err(_) => {
+                    self.stats.bad_frames_received += 1;
+                    self.last_rx_us = now_us;
+                }
             },
-            Err(_) => self.stats.bad_frames_received += 1,
+            Err(_) => {
+                self.stats.bad_frames_received += 1;
+                self.last_rx_us = now_us;
+            }
         });
         self.decoder = decoder;
     }
@@ -473,6 +507,16 @@ impl HostLink {
     fn on_msg(&mut self, m: BoardMsg) {
         self.last_rx_us = self.now_us;
         self.seen_board = true;
+        // Ending, with every frame acknowledged: what is waited for is the
+        // board's word that it executed the rest, and any whole frame may
+        // carry it.
+        if self
+            .stream
+            .as_ref()
+            .is_some_and(|st| st.end.is_some() && st.outstanding.is_empty())
+        {
+            self.last_progress_us = self.now_us;
+        }
         if self.phase == Phase::Failed {
             return;
         }
@@ -481,7 +525,7 @@ impl HostLink {
                 if let Some((Request::Hello { nonce }, ..)) = self.request
                     && nonce == c.nonce
                 {
-                    self.request = None;
+                    self.request_answered();
                     if c.version != VERSION {
                         self.fail(LinkError::Version {
                             board: c.version,
@@ -498,7 +542,7 @@ impl HostLink {
                 if let Some((Request::Config(c), ..)) = self.request
                     && c.nonce == nonce
                 {
-                    self.request = None;
+                    self.request_answered();
                     if result == Refusal::Ok {
                         self.config = Some(c);
                         self.phase = Phase::Ready;
@@ -529,7 +573,7 @@ impl HostLink {
                     && n == nonce
                     && e == epoch
                 {
-                    self.request = None;
+                    self.request_answered();
                     self.board.position = position;
                     if result == Refusal::Ok {
                         let n = usize::from(start.n).min(MAX_AXES);
@@ -558,6 +602,13 @@ impl HostLink {
             BoardMsg::Ack(a) => self.on_ack(a),
             BoardMsg::Status(s) => self.on_status(s),
         }
+    }
+
+    /// The pending request got its answer. (Its round trip is not a sample
+    /// for the stream's timer: a small frame on an empty line says little
+    /// about full frames behind others.)
+    fn request_answered(&mut self) {
+        self.request = None;
     }
 
     fn begin_stream(&mut self, epoch: u8, start: Axes<i64>) {
@@ -592,6 +643,12 @@ impl HostLink {
             operator_hold: false,
             aborting: false,
             control: None,
+            delivered_horizon_us: 0,
+            rto_since_us: None,
+            expiries: 0,
+            last_expiry_us: 0,
+            stalled_since_us: None,
+            outage: false,
         });
         self.board.state = BoardState::Priming;
         self.board.fault = Fault::None;
@@ -633,10 +690,15 @@ impl HostLink {
             && st.epoch == a.epoch
             && self.phase == Phase::Streaming
         {
+            // The latest first send of a frame this ack covers anew: one of
+            // its copies arrived, so (the line being FIFO) every copy sent
+            // before that one arrived too, or never will.
+            let mut horizon = st.delivered_horizon_us;
             let mut note = |o: &Outgoing| {
                 frames += 1;
                 sends += o.sends;
                 bytes += o.bytes.len() as u64;
+                horizon = horizon.max(o.first_sent_us);
                 if o.sends == 1
                     && let Some(t) = o.sent_us
                 {
@@ -666,11 +728,31 @@ impl HostLink {
                     highest_sacked = Some(i);
                 }
             }
+            st.delivered_horizon_us = horizon;
+            if frames > 0 {
+                st.rto_since_us = (!st.outstanding.is_empty()).then_some(now);
+                st.stalled_since_us = st.rto_since_us;
+                st.expiries = 0;
+                // The first acknowledgement after an outage: what was sent
+                // before the last expiry went nowhere, or the timer would
+                // not have run out again.
+                if std::mem::take(&mut st.outage) {
+                    let since = st.last_expiry_us;
+                    for o in st.outstanding.iter_mut() {
+                        if !o.sacked && o.sent_us.is_some_and(|t| t < since) {
+                            o.lost = true;
+                        }
+                    }
+                }
+            }
             for (i, o) in st.outstanding.iter_mut().enumerate() {
                 let gap_before_sack = highest_sacked.is_some_and(|h| i < h);
                 let nakked = a.nak && (o.seq == a.next_seq || reorder == 0);
                 if !o.sacked && (gap_before_sack || nakked) {
                     o.missing = true;
+                }
+                if !o.sacked && o.sent_us.is_some_and(|t| t < horizon) {
+                    o.lost = true;
                 }
             }
         }
@@ -835,11 +917,26 @@ impl HostLink {
             let best = (h + (h * h + 4.0 * h / e.max(1e-9)).sqrt()) / 2.0;
             (best as usize)
                 .saturating_sub(crate::frame::OVERHEAD)
-                .clamp(32, MAX_BODY)
+                .clamp(MIN_FRAME_BODY, MAX_BODY)
         };
         self.window_frames = 0;
         self.window_sends = 0;
         self.window_bytes = 0;
+    }
+
+    /// The retransmission timeout's ceiling: RFC 6298 allows any above 60 s;
+    /// it is a share of the stall limit here, so a frame is tried a few
+    /// times before the host gives the board up.
+    fn rto_max_us(&self) -> f64 {
+        (REQUEST_PATIENCE * self.opts.timeout_s * 1e6 / 4.0).max(1e6)
+    }
+
+    /// RFC 6298's timeout from the estimate, without backoff.
+    fn rto_estimate_us(&self) -> f64 {
+        match self.srtt_us {
+            Some(s) => (s + (4.0 * self.rttvar_us).max(1000.0)).clamp(5000.0, self.rto_max_us()),
+            None => self.opts.rto_initial_s * 1e6,
+        }
     }
 
     fn rtt_sample(&mut self, r: f64) {
@@ -854,9 +951,8 @@ impl HostLink {
                 self.srtt_us = Some(0.875 * s + 0.125 * r);
             }
         }
-        let s = self.srtt_us.unwrap_or(r);
-        self.rto_us = (s + (4.0 * self.rttvar_us).max(1000.0)).clamp(5000.0, 1e6);
-        self.stats.srtt_s = s * 1e-6;
+        self.rto_us = self.rto_estimate_us();
+        self.stats.srtt_s = self.srtt_us.unwrap_or(r) * 1e-6;
     }
 
     // -----------------------------------------------------------------------
@@ -1071,9 +1167,11 @@ impl HostLink {
             seq: st.next_seq,
             bytes,
             sent_us: None,
+            first_sent_us: 0,
             sends: 0,
             sacked: false,
             missing: false,
+            lost: false,
         });
         st.next_seq = st.next_seq.wrapping_add(1);
     }
@@ -1144,10 +1242,11 @@ impl HostLink {
                 ));
                 return;
             }
-            let waiting = self
-                .stream
-                .as_ref()
-                .is_some_and(|st| !st.outstanding.is_empty());
+            // Frames wait for an acknowledgement, or the end for the board's
+            // last word (not while the operator holds the job).
+            let waiting = self.stream.as_ref().is_some_and(|st| {
+                !st.outstanding.is_empty() || (st.end.is_some() && !st.operator_hold)
+            });
             if !waiting {
                 self.last_progress_us = now_us;
             }
@@ -1221,8 +1320,15 @@ impl HostLink {
             });
             return;
         }
-        // Requests are small and idempotent: ask again soon.
-        let retry_us = self.rto_us.clamp(20_000.0, 50_000.0) as u64;
+        // Requests are small and idempotent: ask again soon (every 20 to
+        // 50 ms), but not before an answer could be back once a round trip
+        // was measured (a slow line would queue copy after copy).
+        let retry_us = match self.srtt_us {
+            Some(_) => self
+                .rto_us
+                .clamp(20_000.0, (self.opts.timeout_s * 0.25e6).max(50_000.0)),
+            None => self.rto_us.clamp(20_000.0, 50_000.0),
+        } as u64;
         if sent.is_some_and(|t| now_us.saturating_sub(t) < retry_us) {
             return;
         }
@@ -1278,16 +1384,45 @@ impl HostLink {
         let mut sent_bytes = 0u64;
         let mut frames = 0u64;
         let mut retransmits = 0u64;
-        let mut timed_out = false;
+        // One retransmission timer for the stream (RFC 6298, 5.1-5.7): it
+        // runs from the last acknowledgement of a new frame (or the first
+        // send after none was waiting), and when it expires the oldest frame
+        // not acknowledged goes again, alone, and the timeout doubles. On a
+        // slow line every frame in flight is older than any sensible
+        // timeout: timing each frame on its own sent them all again, copies
+        // queued behind the first ones. What else was lost shows once that
+        // copy is acknowledged (`lost`).
+        //
+        // Two expiries in a row with nothing acknowledged for longer than
+        // the board's watchdog and four round trips are an outage, not a
+        // slow line: then every frame older than the timeout goes again. So
+        // does a go-back-N board's (R = 0): it dropped whatever came after
+        // the frame it missed.
+        let mut timed_out = st
+            .rto_since_us
+            .is_some_and(|t| now_us.saturating_sub(t) >= rto);
+        if timed_out {
+            st.expiries += 1;
+            st.last_expiry_us = now_us;
+        }
+        // Without a measured round trip nothing tells the two apart.
+        st.outage = st.expiries >= 2
+            && self.srtt_us.is_some_and(|srtt| {
+                let outage_us = (self.opts.watchdog_s * 1e6).max(4.0 * srtt);
+                st.stalled_since_us
+                    .is_some_and(|t| now_us.saturating_sub(t) as f64 >= outage_us)
+            });
+        let go_back = timed_out && (reorder == 0 || st.outage);
+        let mut timer_frame_due = timed_out;
         let mut damaged_often = false;
         for o in st.outstanding.iter_mut() {
             if o.sacked {
                 continue;
             }
             let age = o.sent_us.map_or(u64::MAX, |t| now_us.saturating_sub(t));
-            let timeout = age >= rto;
-            if timeout || (o.missing && age >= gap) {
-                timed_out |= timeout && !o.missing;
+            let evidence = o.lost || (o.missing && age >= gap);
+            let timeout = std::mem::take(&mut timer_frame_due) || (go_back && age >= rto);
+            if evidence || timeout {
                 damaged_often |= o.sends >= 2;
                 out.extend_from_slice(&o.bytes);
                 sent_bytes += o.bytes.len() as u64;
@@ -1296,6 +1431,7 @@ impl HostLink {
                 o.sent_us = Some(now_us);
                 o.sends += 1;
                 o.missing = false;
+                o.lost = false;
             }
         }
         while st.outstanding.len() < window
@@ -1305,9 +1441,17 @@ impl HostLink {
             sent_bytes += o.bytes.len() as u64;
             frames += 1;
             o.sent_us = Some(now_us);
+            o.first_sent_us = now_us;
             o.sends = 1;
             st.outstanding.push_back(o);
         }
+        if st.rto_since_us.is_none() && !st.outstanding.is_empty() {
+            st.stalled_since_us = Some(now_us);
+        }
+        if timed_out || (st.rto_since_us.is_none() && !st.outstanding.is_empty()) {
+            st.rto_since_us = Some(now_us);
+        }
+        timed_out &= !st.outstanding.is_empty();
         // Underrun and watchdog holds resume once the board has its lead again.
         let mut auto_resume = false;
         if !st.operator_hold
@@ -1347,13 +1491,13 @@ impl HostLink {
         }
         if timed_out {
             self.stats.timeouts += 1;
-            self.rto_us = (self.rto_us * 2.0).min(1e6);
+            self.rto_us = (self.rto_us * 2.0).min(self.rto_max_us());
         }
         if damaged_often {
             // Frames need a third try: the frames made from now on are
             // shorter at once (each byte is a chance to be damaged), not
             // only after `adapt_frames` has counted 32 of them.
-            self.frame_budget = (self.frame_budget / 2).max(32);
+            self.frame_budget = (self.frame_budget / 2).max(MIN_FRAME_BODY);
         }
         if let Some(m) = control_msg {
             self.send_msg(&m, out);
@@ -1363,10 +1507,8 @@ impl HostLink {
     /// When `poll` next has something to do, at the latest.
     pub fn next_wakeup_us(&self) -> u64 {
         let mut t = self.now_us + 5_000;
-        if let Some(st) = &self.stream
-            && let Some(first) = st.outstanding.iter().filter_map(|o| o.sent_us).min()
-        {
-            t = t.min(first + self.rto_us as u64);
+        if let Some(since) = self.stream.as_ref().and_then(|st| st.rto_since_us) {
+            t = t.min(since + self.rto_us as u64);
         }
         t
     }

@@ -328,6 +328,7 @@ pub fn serve(
                     board_time_ticks += 1;
                     next_tick_us += tick_us;
                     ticks_now += 1;
+                    fire_scheduled(board, &mut scheduled);
                 }
                 if (now as f64) - next_tick_us > 100_000.0 {
                     next_tick_us = now as f64;
@@ -348,17 +349,10 @@ pub fn serve(
                 );
                 board_time_ticks += 1;
                 ticks_now += 1;
+                fire_scheduled(board, &mut scheduled);
             }
             board.poll(now);
         }
-        scheduled.retain(|f| {
-            if board.streaming() && board.executed() >= f.at_index {
-                board.inject_fault(f.fault, f.slot);
-                false
-            } else {
-                true
-            }
-        });
         if board.streaming() && !was_streaming {
             let names: Vec<&str> = board
                 .axis_ids()
@@ -373,9 +367,14 @@ pub fn serve(
             stream_ended_at = Some(now);
         }
         was_streaming = board.streaming();
-        let out = board.take_output();
-        if !out.is_empty() {
-            tx.push(&out, now);
+        // The board's transmitter takes new bytes once the last ones are
+        // out (a UART's transmit buffer): acks that fell due meanwhile go
+        // out as one, current, ack.
+        if tx.is_empty() && backlog.is_empty() {
+            let out = board.take_output();
+            if !out.is_empty() {
+                tx.push(&out, now);
+            }
         }
         tx.pop_ready(now, &mut backlog);
         if !backlog.is_empty() {
@@ -399,11 +398,14 @@ pub fn serve(
             report.vanished = true;
             break;
         }
+        // Once: the stream ended and the host went quiet; what is still on
+        // its way out is given a second (an ended stream's acks keep coming
+        // on a delaying line, and nobody may read the pty any more).
         if opts.once
             && let Some(t) = stream_ended_at
-            && now.saturating_sub(t.max(last_rx_us)) > 300_000
-            && backlog.is_empty()
-            && tx.is_empty()
+            && let quiet_us = now.saturating_sub(t.max(last_rx_us))
+            && quiet_us > 300_000
+            && ((backlog.is_empty() && tx.is_empty()) || quiet_us > 1_300_000)
         {
             break;
         }
@@ -412,6 +414,20 @@ pub fn serve(
     report.rx = rx.stats;
     report.tx = tx.stats;
     Ok(report)
+}
+
+/// Raises the scheduled faults whose sample the board reached: checked after
+/// every tick, so a fault at sample N stops the board at N even when a late
+/// loop runs many ticks at once.
+fn fire_scheduled(board: &mut Board, scheduled: &mut Vec<ScheduledFault>) {
+    scheduled.retain(|f| {
+        if board.streaming() && board.executed() >= f.at_index {
+            board.inject_fault(f.fault, f.slot);
+            false
+        } else {
+            true
+        }
+    });
 }
 
 fn record(

@@ -193,8 +193,13 @@ impl SimLink {
             self.next_tick_us = now;
             self.board.poll(now);
         }
-        let out = self.board.take_output();
-        self.back.push(&out, now);
+        // The board's transmitter takes new bytes once the line has carried
+        // the last ones (a UART's transmit buffer): acks due meanwhile go out
+        // as one, current, ack.
+        if self.back.is_empty() {
+            let out = self.board.take_output();
+            self.back.push(&out, now);
+        }
         self.back.pop_ready(now, &mut self.buf);
         if !self.buf.is_empty() {
             self.host.receive(&self.buf, now);
@@ -215,7 +220,7 @@ impl SimLink {
     }
 
     fn wait_phase(&mut self, want: Phase) -> Result<(), LinkError> {
-        self.run_until(5.0, |s| {
+        self.run_until(60.0, |s| {
             matches!(s.host.phase(), Phase::Failed) || s.host.phase() == want
         });
         if self.host.phase() == want {

@@ -122,13 +122,15 @@ fn two_percent_damaged_bytes_with_exact_positions_completes() {
     check(&s, 3, Units::Exact, line, 11);
 }
 
-/// Issue 11, item 8: 5 % of the bytes held back 20 ms (a slow, bursty
-/// line): slower than real time, but it should complete. Known to fail: after
-/// 75 samples the board stops accepting the next frame and the host gives up
-/// after ten timeouts with "no frame acknowledged" (bounded and named, no
-/// longer forever); the stall itself is not found yet.
+/// Issue 11, item 8: 5 % of the bytes held back 20 ms both ways (a slow,
+/// bursty line that carries about a byte a millisecond, a quarter of what the
+/// stream needs): slower than real time, the board holding for underrun and
+/// resuming many times, but complete and exact. It used to stall after 75
+/// samples: the host timed every frame on its own with a timeout shorter than
+/// the queue on the line, so it sent each frame again behind its first copy,
+/// and the board queued an ack every 10 ms behind a line slower than that,
+/// telling the host an ever older state (docs/kerf-link.md, "Timers").
 #[test]
-#[ignore = "known failure, issue 11 item 8: the delayed line stalls after 75 samples"]
 fn five_percent_of_bytes_delayed_20_ms_completes() {
     let s = circle(20.0, 100.0, 2000.0, 0.5, PERIOD_S);
     let line = Faults {
@@ -140,14 +142,85 @@ fn five_percent_of_bytes_delayed_20_ms_completes() {
         units: Units::Quantised { bits: 16 },
         ..LinkOptions::default()
     };
-    let mut sim = SimLink::new(spec(), opts, line, line, 12);
-    sim.connect(&setup_for(&s, 3, PERIOD_S)).unwrap();
-    // The line carries about a byte a millisecond, a quarter of what the
-    // stream needs: the board holds for underrun and resumes, many times.
-    sim.stream(&s, 3, 120.0).unwrap();
-    assert_eq!(sim.executed.len(), s.len());
-    for (e, want) in sim.executed.iter().zip(&s) {
-        assert_eq!(e.t_s.to_bits(), want.t_s.to_bits());
+    for seed in [12, 13, 14] {
+        let mut sim = SimLink::new(spec(), opts, line, line, seed);
+        sim.connect(&setup_for(&s, 3, PERIOD_S)).unwrap();
+        sim.stream(&s, 3, 120.0).unwrap();
+        assert_eq!(sim.executed.len(), s.len());
+        for (e, want) in sim.executed.iter().zip(&s) {
+            assert_eq!(e.t_s.to_bits(), want.t_s.to_bits());
+            for a in 0..3 {
+                let q = opts.units.quantise(want.pos_mm[a]).unwrap();
+                assert_eq!(e.pos_mm[a].to_bits(), q.to_bits());
+            }
+        }
+        assert!(
+            sim.board.counters.soft_holds > 0,
+            "the line is slower than the stream"
+        );
+    }
+}
+
+/// The worst lines of issue 11, item 8, several seeds each, both position
+/// units: a job either completes exactly or fails with a reason that names
+/// the line (`Noisy`, or `Lost` with nothing acknowledged), by the host's own
+/// bounds; never "no answer" from a board that answers, never a stream that
+/// goes on without end.
+#[test]
+fn faulty_lines_complete_exactly_or_fail_honestly() {
+    let s = circle(20.0, 100.0, 2000.0, 0.5, PERIOD_S);
+    let f = |corrupt: f64, drop_frame: f64, delay: f64| Faults {
+        corrupt,
+        drop_frame,
+        delay,
+        delay_s: 0.02,
+        ..Faults::default()
+    };
+    let lines = [
+        // (name, line, must complete)
+        ("3 % corrupt", f(0.03, 0.0, 0.0), true),
+        ("5 % corrupt", f(0.05, 0.0, 0.0), true),
+        ("10 % frames dropped", f(0.0, 0.10, 0.0), true),
+        ("5 % delayed, 2 % corrupt", f(0.02, 0.0, 0.05), true),
+        // A CAPS answer (44 bytes) arrives whole 1 time in 100 at 10 %, 1 in
+        // 20 000 at 20 %: the handshake gives up after 10 s, naming the noise.
+        ("10 % corrupt", f(0.10, 0.0, 0.0), false),
+        ("20 % corrupt", f(0.20, 0.0, 0.0), false),
+    ];
+    for (name, line, must_complete) in lines {
+        for units in [Units::Quantised { bits: 16 }, Units::Exact] {
+            for seed in 40..43 {
+                let opts = LinkOptions {
+                    units,
+                    ..LinkOptions::default()
+                };
+                let mut sim = SimLink::new(spec(), opts, line, line, seed);
+                let r = sim
+                    .connect(&setup_for(&s, 3, PERIOD_S))
+                    .and_then(|()| sim.stream(&s, 3, 1000.0));
+                let at_s = sim.now_us as f64 * 1e-6;
+                match r {
+                    Ok(()) => {
+                        assert_eq!(sim.executed.len(), s.len(), "{name} {units:?} {seed}");
+                        let (e, want) = (sim.executed.last().unwrap(), s.last().unwrap());
+                        for a in 0..3 {
+                            let q = units.quantise(want.pos_mm[a]).unwrap();
+                            assert_eq!(e.pos_mm[a].to_bits(), q.to_bits(), "{name} end");
+                        }
+                    }
+                    Err(
+                        e
+                        @ (kerf_link::LinkError::Noisy { .. } | kerf_link::LinkError::Lost { .. }),
+                    ) if !must_complete => {
+                        // The host's own bounds: 10 s of patience for a request,
+                        // 10 s without an acknowledgement in a stream.
+                        assert!(at_s < 100.0, "{name}: failed only after {at_s} s");
+                        eprintln!("{name} {units:?} seed {seed}: failed at {at_s:.1} s: {e}");
+                    }
+                    Err(e) => panic!("{name} {units:?} seed {seed}: at {at_s:.1} s: {e}"),
+                }
+            }
+        }
     }
 }
 
