@@ -5,8 +5,10 @@
 //! [`Backend::start`] clears whatever stream the board had (ABORT), sends the
 //! session (CONFIG) and starts a stream (START), then hands the port to an IO
 //! thread. `execute` checks and converts a sample and passes it to that thread
-//! through a bounded channel: it waits when the board's lead is full, which is
-//! what [`Pacing::OwnClock`] allows. The IO thread reads acks, retransmits,
+//! through a lock-free ring (rtrb): it waits (sleeping 200 us at a time, no
+//! lock, no allocation) when the ring is full because the board's lead is,
+//! which is what [`Pacing::OwnClock`] allows; the wait ends when the IO
+//! thread takes an item or gives the board up (`timeout_s`). The IO thread reads acks, retransmits,
 //! keeps the lead, and answers [`BoardControl`] commands.
 //!
 //! When the board disappears (the device closes, reads fail, or nothing comes
@@ -15,7 +17,6 @@
 //! [`BoardBackend::reopen`] (or the next `start`) opens the device again.
 
 use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -150,7 +151,7 @@ struct IoDone {
 }
 
 struct Io {
-    tx: SyncSender<Item>,
+    tx: rtrb::Producer<Item>,
     handle: JoinHandle<IoDone>,
 }
 
@@ -336,7 +337,7 @@ impl BoardBackend {
             return Err(LinkError::Usage("no link".into()));
         };
         let channel = (link.room() as usize).clamp(16, 4096);
-        let (tx, rx) = mpsc::sync_channel(channel);
+        let (tx, rx) = rtrb::RingBuffer::new(channel);
         let shared = Arc::clone(&self.shared);
         shared.control.store(CTL_NONE, Ordering::Release);
         let clock = self.clock;
@@ -386,7 +387,7 @@ impl BoardBackend {
     }
 
     fn send(&mut self, item: Item) -> Result<(), LinkError> {
-        let Some(io) = &self.io else {
+        let Some(io) = &mut self.io else {
             return Err(match &self.failure {
                 Some(f) => LinkError::Stopped(f.clone()),
                 None => LinkError::Usage(
@@ -394,8 +395,18 @@ impl BoardBackend {
                 ),
             });
         };
-        if io.tx.send(item).is_ok() {
-            return Ok(());
+        let mut item = item;
+        loop {
+            match io.tx.push(item) {
+                Ok(()) => return Ok(()),
+                Err(rtrb::PushError::Full(back)) if !io.tx.is_abandoned() => {
+                    item = back;
+                    // The IO thread takes items as the board's lead frees;
+                    // it ends (abandoning the ring) when it gives up.
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+                Err(_) => break,
+            }
         }
         let e = self
             .collect(false)
@@ -601,7 +612,7 @@ fn pump_until(
 fn io_loop(
     mut port: Box<dyn SerialPort>,
     mut link: HostLink,
-    rx: Receiver<Item>,
+    mut rx: rtrb::Consumer<Item>,
     shared: &Shared,
     clock: Clock,
 ) -> IoDone {
@@ -629,7 +640,7 @@ fn io_loop(
             _ => {}
         }
         while !closed && link.room() > 0 {
-            match rx.try_recv() {
+            match rx.pop() {
                 Ok(Item::Sample(raw)) => {
                     if let Err(e) = link.push_sample(&raw) {
                         link.io_failed(e.to_string());
@@ -642,8 +653,10 @@ fn io_loop(
                 Ok(Item::End) => {
                     let _ = link.end();
                 }
-                Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => {
+                // Everything pushed before the backend let go is read first.
+                Err(_) if !rx.is_abandoned() => break,
+                Err(_) if !rx.is_empty() => continue,
+                Err(_) => {
                     // The backend went away before the end: stop the board.
                     closed = true;
                     link.abort();

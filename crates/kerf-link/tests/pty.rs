@@ -19,6 +19,11 @@ use kerf_rt::{Backend, Control, Item, LoopConfig, Sample, Setup, run_job};
 
 const PERIOD_S: f64 = 0.001;
 
+// The realtime contract's allocation probe (`realtime_conformance`) counts
+// with it; the other tests do not notice it.
+#[global_allocator]
+static ALLOC: kerf_rt::testing::CountingAllocator = kerf_rt::testing::CountingAllocator;
+
 type BoardThread = JoinHandle<(Result<ServeReport, LinkError>, MemoryRecorder)>;
 
 /// A reference board on a fresh pty, on a thread, at `speed` times real time.
@@ -171,6 +176,21 @@ fn the_board_backend_passes_the_backend_conformance_checks() {
     stop.store(true, Ordering::Release);
     let _ = board.join();
     r.unwrap();
+}
+
+/// The realtime contract: the board backend's `execute` and `event` do not
+/// allocate, through a hold, a resume and stalls of the source long enough
+/// for the board (at real time) to hold for underrun and resume.
+#[test]
+fn the_board_backend_allocates_nothing_per_sample() {
+    let (path, stop, board) = board_on_pty(ServeOptions::default());
+    let config = kerf_config::Config::builtin();
+    let r = kerf_rt::testing::realtime_conformance(BoardBackend::open(&path, &config).unwrap());
+    stop.store(true, Ordering::Release);
+    let (_, rec) = board.join().unwrap();
+    eprintln!("{r:?}");
+    r.unwrap();
+    assert!(rec.executed.len() > 500);
 }
 
 #[test]

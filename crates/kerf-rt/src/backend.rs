@@ -3,12 +3,9 @@
 //! A backend executes samples: one commanded position per axis per period, in
 //! order, with the machine events (spindle, coolant, ...) that fall between them.
 //!
-//! Realtime contract: a backend whose [`Backend::pacing`] is
-//! [`Pacing::WallClock`] has [`Backend::execute`] and [`Backend::event`] called
-//! from the realtime loop thread, once per period. There they must not block,
-//! allocate, take a lock or log; everything they need is set up in
-//! [`Backend::start`]. Errors are values, never panics (building the error that
-//! ends a run is the one place the loop thread may allocate).
+//! The realtime contract (no allocation, no lock, no logging, bounded time
+//! in the per-sample calls) is written on the [`Backend`] trait, and checked
+//! by [`crate::testing::realtime_conformance`].
 
 /// Most axes a sample carries (X Y Z A B C); [`Setup::axes`] says how many are used.
 pub const MAX_AXES: usize = 6;
@@ -119,15 +116,50 @@ pub enum BackendError {
 
 /// An executor of samples. One small trait, as in ramp-maker: set up, take the
 /// next sample, finish.
+///
+/// # The realtime contract
+///
+/// [`execute`](Backend::execute) and [`event`](Backend::event) are the hot
+/// path. For a [`Pacing::WallClock`] backend they run on the realtime loop's
+/// thread, once per period, between two absolute deadlines; there they:
+///
+/// - **allocate nothing**: buffers, files, tables and names are made in
+///   [`start`](Backend::start) (a `Vec` pushed within the capacity reserved
+///   there, a `BufWriter` flushed into a preopened file are fine);
+/// - **take no lock** and make no call that may wait on another thread
+///   (no `Mutex`, no channel that can block; share state through atomics or
+///   a lock-free ring such as rtrb);
+/// - **log nothing** (no `tracing`, no `eprintln!`): count instead, and
+///   report in [`finish`](Backend::finish);
+/// - **take bounded time**, far below the period: no waiting for a device
+///   whose answer may not come, no loop without a fixed bound;
+/// - return errors as values, never panic. Building the error that ends the
+///   run is the one place the loop thread may allocate.
+///
+/// The loop keeps the same rules between the calls, so it holds for the
+/// whole period: feed hold (samples repeating the stop position), resume,
+/// an underrun at rest (the last position again, time going on) and at speed
+/// (the source's braking tail, then the end of the job).
+///
+/// A [`Pacing::OwnClock`] backend (a board with its own clock) is called
+/// from the job's thread as its buffer frees: `execute` may wait for room,
+/// but only without a lock (sleeping, or spinning on an atomic) and only for
+/// a bounded time (the link's timeout), and it allocates nothing per sample
+/// either. [`Pacing::AsFastAsPossible`] backends keep the no-allocation rule
+/// per sample too, so that a dry run measures what a real one costs.
+///
+/// [`crate::testing::realtime_conformance`] checks this for a backend with a
+/// counting allocator through hold, resume and underrun; every backend in
+/// the workspace runs it.
 pub trait Backend: Send {
     /// A short name for messages ("dry-run", "sim", "stepdir", "board", "grbl").
     fn name(&self) -> &'static str;
     fn pacing(&self) -> Pacing;
     /// Called once before the first sample; may allocate, open files, handshake.
     fn start(&mut self, setup: &Setup) -> Result<(), BackendError>;
-    /// Executes the next sample.
+    /// Executes the next sample (the hot path: see the realtime contract).
     fn execute(&mut self, sample: &Sample) -> Result<(), BackendError>;
-    /// Applies an event that falls before the next sample.
+    /// Applies an event that falls before the next sample (the hot path too).
     fn event(&mut self, event: &Event) -> Result<(), BackendError>;
     /// Called once after the last sample (or after a stop); flushes and reports.
     fn finish(&mut self) -> Result<String, BackendError>;

@@ -34,6 +34,26 @@ pub enum Item {
 }
 
 /// What produces the sample stream on the producer thread.
+///
+/// # The realtime contract, from the source's side
+///
+/// [`next`](MotionSource::next) and
+/// [`braking_tail`](MotionSource::braking_tail) run on the producer thread,
+/// not the realtime loop: they may allocate and take locks (the planner
+/// does), and the loop never waits for them. What binds them is time: a
+/// batch of `realtime.lead_s` of samples must be ready before the loop
+/// reaches its end, so each call takes bounded time (no wait without a
+/// timeout, no unbounded search; the planner's progress has a minimum step),
+/// and every stop the source makes stays within the machine's limits, the
+/// braking tail included: when the producer falls behind anyway, the loop
+/// plays that tail, and a source without one makes the machine stop dead
+/// (counted as a dead stop, which no limit allows). Logging belongs here or
+/// later, never in the loop.
+///
+/// For an [`crate::Pacing::OwnClock`] or
+/// [`crate::Pacing::AsFastAsPossible`] backend there is no producer thread:
+/// `next` runs on the job's thread, between the backend's calls, under the
+/// same rules.
 pub trait MotionSource: Send {
     type Error: std::fmt::Display;
 

@@ -2,6 +2,8 @@
 //! tests and benchmarks (here and in the crates that implement a backend or a
 //! source). Nothing in the machine's own path uses this module.
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::convert::Infallible;
 
 use crate::backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
@@ -341,4 +343,313 @@ impl<S: MotionSource> MotionSource for Scripted<S> {
     fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
         self.inner.braking_tail(max, tail)
     }
+}
+
+// ---------------------------------------------------------------------------
+// the allocation probe
+
+thread_local! {
+    /// This thread's allocations are counted.
+    static WATCHING: Cell<bool> = const { Cell::new(false) };
+    /// Allocations (and reallocations) this thread made while watched.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // `try_with`: a thread being torn down still allocates; it is not counted.
+    let _ = WATCHING.try_with(|w| {
+        if w.get() {
+            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+fn allocations_here() -> u64 {
+    ALLOCATIONS.try_with(Cell::get).unwrap_or(0)
+}
+
+/// The system allocator, counting each thread's allocations while that
+/// thread is watched ([`allocations_in`], [`AllocProbe`]). A test binary
+/// that checks the realtime contract installs it:
+///
+/// ```ignore
+/// #[global_allocator]
+/// static ALLOC: kerf_rt::testing::CountingAllocator = kerf_rt::testing::CountingAllocator;
+/// ```
+///
+/// The counters are per thread, so tests running in parallel do not see
+/// each other's allocations.
+pub struct CountingAllocator;
+
+// SAFETY: every call defers to the system allocator with the same arguments;
+// the counting touches only const-initialised thread locals without
+// destructors (no allocation, no reentrancy).
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: the caller's contract is `System.alloc`'s.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: as above.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as above.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        // SAFETY: as above.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Runs `f` with this thread watched: its result and how many allocations
+/// it made (0 unless [`CountingAllocator`] is the global allocator).
+pub fn allocations_in<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let was = WATCHING.with(|w| w.replace(true));
+    let before = allocations_here();
+    let r = f();
+    let n = allocations_here() - before;
+    WATCHING.with(|w| w.set(was));
+    (r, n)
+}
+
+/// Whether [`CountingAllocator`] is the global allocator (a probe that cannot
+/// see allocations must not pass).
+pub fn counting_allocator_installed() -> bool {
+    let ((), n) = allocations_in(|| {
+        let b = std::hint::black_box(Box::new(0u64));
+        drop(b);
+    });
+    n > 0
+}
+
+/// Where an [`AllocProbe`] first saw an allocation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AllocSite {
+    Execute,
+    Event,
+    /// On the realtime loop thread between two calls to the backend (the
+    /// loop's own hot path).
+    Loop,
+}
+
+/// Wraps a backend and counts the allocations its `execute` and `event`
+/// make (those that succeed: building the error that ends a run may
+/// allocate). With `whole_thread`, the loop thread is watched from the first
+/// call on, so the loop's own work between calls counts too (for
+/// [`Pacing::WallClock`] backends run by `run_job`, whose loop thread is the
+/// job's own; never for a backend driven from the test's thread).
+pub struct AllocProbe<B> {
+    pub inner: B,
+    whole_thread: bool,
+    /// Successful `execute` and `event` calls.
+    pub calls: u64,
+    pub allocations: u64,
+    /// The first allocation: the call's index and where.
+    pub first: Option<(u64, AllocSite)>,
+    last_after: Option<u64>,
+}
+
+impl<B: Backend> AllocProbe<B> {
+    pub fn new(inner: B, whole_thread: bool) -> Self {
+        Self {
+            inner,
+            whole_thread,
+            calls: 0,
+            allocations: 0,
+            first: None,
+            last_after: None,
+        }
+    }
+
+    fn note(&mut self, n: u64, site: AllocSite) {
+        if n > 0 {
+            self.allocations += n;
+            if self.first.is_none() {
+                self.first = Some((self.calls, site));
+            }
+        }
+    }
+
+    fn watched<R>(
+        &mut self,
+        site: AllocSite,
+        f: impl FnOnce(&mut B) -> Result<R, BackendError>,
+    ) -> Result<R, BackendError> {
+        let before = allocations_here();
+        if let Some(after) = self.last_after {
+            self.note(before - after, AllocSite::Loop);
+        }
+        let was = WATCHING.with(|w| w.replace(true));
+        let r = f(&mut self.inner);
+        let after = allocations_here();
+        WATCHING.with(|w| w.set(was || self.whole_thread));
+        if r.is_ok() {
+            self.note(after - before, site);
+            self.calls += 1;
+            self.last_after = self.whole_thread.then_some(after);
+        } else {
+            // The run ends here; what follows is the error path.
+            self.last_after = None;
+            self.whole_thread = false;
+            WATCHING.with(|w| w.set(was));
+        }
+        r
+    }
+}
+
+impl<B: Backend> Backend for AllocProbe<B> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn pacing(&self) -> Pacing {
+        self.inner.pacing()
+    }
+    fn start(&mut self, setup: &Setup) -> Result<(), BackendError> {
+        self.last_after = None;
+        self.inner.start(setup)
+    }
+    fn execute(&mut self, s: &Sample) -> Result<(), BackendError> {
+        self.watched(AllocSite::Execute, |b| b.execute(s))
+    }
+    fn event(&mut self, e: &Event) -> Result<(), BackendError> {
+        self.watched(AllocSite::Event, |b| b.event(e))
+    }
+    fn finish(&mut self) -> Result<String, BackendError> {
+        self.last_after = None;
+        self.inner.finish()
+    }
+}
+
+/// The realtime contract, checked: `backend` runs a job through `run_job`
+/// (its realtime loop for a [`Pacing::WallClock`] backend) with a feed hold,
+/// a stall of the producer while held (an underrun at rest: the loop holds
+/// the position), a resume, spindle and coolant events, and a stall in
+/// motion (an underrun at speed: the loop brakes on the source's tail, or a
+/// board holds for underrun and resumes); no successful `execute` or `event`
+/// may allocate, nor (for a wall-clock backend) the loop thread between
+/// them. Needs [`CountingAllocator`] as the test binary's global allocator.
+/// Moves stay within ±10 mm of the origin of the [`setup_xyz`] machine; the
+/// job must end completed or stopped by the underrun. Returns the report's
+/// outcome and the number of calls watched.
+pub fn realtime_conformance<B: Backend>(backend: B) -> Result<String, String> {
+    if !counting_allocator_installed() {
+        return Err(
+            "the allocation probe needs testing::CountingAllocator as the test \
+                    binary's #[global_allocator]"
+                .into(),
+        );
+    }
+    let period_s = 0.001;
+    let stall = std::time::Duration::from_millis(300);
+    let name = backend.name();
+    let wall = backend.pacing() == Pacing::WallClock;
+    let a = [0.0, 0.0, 0.0];
+    let b = [6.0, -4.0, 1.5];
+    let c = [-3.0, 5.0, -1.0];
+    let mut items = chain(
+        vec![
+            smooth_line(&a, &b, 0.3, period_s, 1),
+            smooth_line(&b, &c, 0.3, period_s, 2),
+            smooth_line(&c, &a, 0.3, period_s, 3),
+        ],
+        period_s,
+    );
+    // Spindle and coolant before the first sample and between the moves.
+    let at = items
+        .iter()
+        .position(|i| matches!(i, Item::Sample(_)))
+        .unwrap_or(0);
+    items.insert(at, Item::Event(Event::Spindle { rpm: 12_000.0 }));
+    items.insert(
+        at,
+        Item::Event(Event::Coolant {
+            mist: false,
+            flood: true,
+        }),
+    );
+    if let Some(mid) = items
+        .iter()
+        .position(|i| matches!(i, Item::Event(Event::Line(3))))
+    {
+        items.insert(
+            mid,
+            Item::Event(Event::Coolant {
+                mist: true,
+                flood: false,
+            }),
+        );
+    }
+    let peak: Vec<f64> = (0..3).map(|i| peaks(&samples(&items), i).0).collect();
+    let limits =
+        crate::retime::RetimeLimits::for_axes(&peak, &[200.0; 3], &[2000.0; 3], &[50_000.0; 3]);
+    let source = crate::retime::Retimed::new(VecSource::iter(items), period_s, limits);
+    let control = crate::Control::new();
+    let script: Vec<(u64, Action)> = vec![
+        (120, Box::new(|c: &crate::Control| c.hold())),
+        (
+            300,
+            Box::new(move |_: &crate::Control| std::thread::sleep(stall)),
+        ),
+        (450, Box::new(|c: &crate::Control| c.resume())),
+        (
+            700,
+            Box::new(move |_: &crate::Control| std::thread::sleep(stall)),
+        ),
+    ];
+    let mut source = Scripted::new(source, &control, script);
+    let mut probe = AllocProbe::new(backend, wall);
+    let cfg = crate::LoopConfig {
+        period_s,
+        lead_s: 0.02,
+        fifo_priority: 0,
+        lock_memory: false,
+        spin_s: 0.0,
+        producer_fifo: true,
+    };
+    let report = crate::run_job(
+        &mut source,
+        &mut probe,
+        &setup_xyz(period_s, a),
+        &cfg,
+        &control,
+    )
+    .map_err(|e| format!("{name}: {e}"))?;
+    let outcome = report.outcome.to_string();
+    if !(report.outcome.is_completed() || matches!(report.outcome, crate::Outcome::Underrun { .. }))
+    {
+        return Err(format!("{name}: the job ended {outcome}"));
+    }
+    if probe.calls < 500 {
+        return Err(format!(
+            "{name}: only {} calls before the job ended {outcome}",
+            probe.calls
+        ));
+    }
+    if !source
+        .states
+        .iter()
+        .any(|(_, s)| *s == crate::State::Hold { at_rest: true })
+    {
+        return Err(format!("{name}: the feed hold never came to rest"));
+    }
+    let k = report.counters;
+    if wall && k.underruns == 0 {
+        return Err(format!("{name}: the stalls made no underrun"));
+    }
+    if probe.allocations > 0 {
+        return Err(format!(
+            "{name}: {} allocations in {} calls through hold, resume and underrun; the first \
+             at call {:?}",
+            probe.allocations, probe.calls, probe.first
+        ));
+    }
+    Ok(format!(
+        "{name}: {} calls, 0 allocations; {} underrun periods ({} brakes, {} dead stops); {outcome}; {}",
+        probe.calls, k.underruns, k.underrun_brakes, k.dead_stops, report.backend_summary
+    ))
 }

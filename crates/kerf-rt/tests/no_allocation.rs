@@ -1,75 +1,68 @@
-//! The realtime loop's hot path allocates nothing: a counting allocator
-//! watches the loop thread from its first executed sample to its last, with
-//! the simulated machine and with step/dir writing a trace.
+//! The realtime contract, checked with a counting allocator: no backend
+//! allocates in its per-sample calls, and the realtime loop's thread
+//! allocates nothing from its first executed sample to its last, through a
+//! feed hold, a resume, an underrun at rest and one at speed
+//! (`testing::realtime_conformance`). kerf-link's board backend runs the same
+//! suite in its own tests.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
-
+use kerf_rt::dryrun::{DryRun, Format};
 use kerf_rt::sim::Sim;
 use kerf_rt::stepdir::{StepDir, StepDirConfig};
-use kerf_rt::testing::{self, VecSource};
-use kerf_rt::{Backend, BackendError, Control, Event, LoopConfig, Pacing, Sample, Setup, run_job};
-
-struct Counting;
-
-thread_local! {
-    /// Set on the loop thread by the probe backend.
-    static WATCHED: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: defers to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if WATCHED.with(|w| w.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if WATCHED.with(|w| w.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use kerf_rt::testing::{self, AllocProbe, CountingAllocator, Recorder, VecSource};
+use kerf_rt::{Backend, Control, LoopConfig, Pacing, run_job};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static ALLOC: CountingAllocator = CountingAllocator;
 
-/// Wraps a backend; from its first `execute` on, the calling thread is watched.
-struct Probe<B>(B);
+#[test]
+fn the_probe_sees_allocations() {
+    assert!(testing::counting_allocator_installed());
+    let (v, n) = testing::allocations_in(|| vec![1u8; 10]);
+    assert_eq!(v.len(), 10);
+    assert!(n >= 1);
+    // A backend that allocates per sample fails the suite.
+    let mut r = Recorder::new(Pacing::WallClock);
+    r.capacity = 0;
+    let e = testing::realtime_conformance(r).unwrap_err();
+    assert!(e.contains("allocations"), "{e}");
+}
 
-impl<B: Backend> Backend for Probe<B> {
-    fn name(&self) -> &'static str {
-        self.0.name()
-    }
-    fn pacing(&self) -> Pacing {
-        self.0.pacing()
-    }
-    fn start(&mut self, setup: &Setup) -> Result<(), BackendError> {
-        self.0.start(setup)
-    }
-    fn execute(&mut self, s: &Sample) -> Result<(), BackendError> {
-        WATCHED.with(|w| w.set(true));
-        self.0.execute(s)
-    }
-    fn event(&mut self, e: &Event) -> Result<(), BackendError> {
-        self.0.event(e)
-    }
-    fn finish(&mut self) -> Result<String, BackendError> {
-        self.0.finish()
+#[test]
+fn the_simulated_machine_allocates_nothing_per_sample() {
+    let r = testing::realtime_conformance(Sim::new(&kerf_config::Config::builtin()));
+    eprintln!("{r:?}");
+    r.unwrap();
+}
+
+#[test]
+fn step_dir_with_a_trace_allocates_nothing_per_sample() {
+    let cfg = StepDirConfig::from_config(&kerf_config::Config::builtin()).unwrap();
+    let b = StepDir::new(cfg, Some(Box::new(std::io::sink()))).unwrap();
+    let r = testing::realtime_conformance(b);
+    eprintln!("{r:?}");
+    r.unwrap();
+}
+
+#[test]
+fn step_dir_without_a_trace_allocates_nothing_per_sample() {
+    let cfg = StepDirConfig::from_config(&kerf_config::Config::builtin()).unwrap();
+    let r = testing::realtime_conformance(StepDir::new(cfg, None).unwrap());
+    eprintln!("{r:?}");
+    r.unwrap();
+}
+
+#[test]
+fn the_dry_run_allocates_nothing_per_sample() {
+    for format in [Format::Csv, Format::Jsonl] {
+        let r = testing::realtime_conformance(DryRun::new(Box::new(std::io::sink()), format));
+        eprintln!("{r:?}");
+        r.unwrap();
     }
 }
 
-fn check(backend: &mut dyn Backend) {
+/// The loop thread as a whole, on a plain two-move job that completes.
+#[test]
+fn the_loop_thread_allocates_nothing_on_a_completed_job() {
     let period_s = 0.001;
     let items = testing::chain(
         vec![
@@ -86,31 +79,17 @@ fn check(backend: &mut dyn Backend) {
         spin_s: 0.0,
         producer_fifo: true,
     };
-    let control = Control::new();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut probe = AllocProbe::new(Sim::new(&kerf_config::Config::builtin()), true);
+    assert_eq!(probe.pacing(), Pacing::WallClock);
     let report = run_job(
         &mut VecSource::new(items),
-        backend,
+        &mut probe,
         &testing::setup_xyz(period_s, [0.0; 3]),
         &cfg,
-        &control,
+        &Control::new(),
     )
     .unwrap();
     assert!(report.outcome.is_completed(), "{:?}", report.outcome);
-    assert!(report.counters.samples > 300);
-    assert_eq!(
-        ALLOCATIONS.load(Ordering::Relaxed) - before,
-        0,
-        "allocations on the loop thread"
-    );
-}
-
-#[test]
-fn the_loop_thread_allocates_nothing_with_sim_and_with_stepdir() {
-    // One test, so the two runs do not share the counter concurrently.
-    check(&mut Probe(Sim::new(&kerf_config::Config::builtin())));
-    let cfg = StepDirConfig::from_config(&kerf_config::Config::builtin()).unwrap();
-    check(&mut Probe(
-        StepDir::new(cfg, Some(Box::new(std::io::sink()))).unwrap(),
-    ));
+    assert!(probe.calls > 300);
+    assert_eq!(probe.allocations, 0, "first at {:?}", probe.first);
 }
