@@ -14,9 +14,15 @@
 //! hold stops on the path, emits [`Item::Held`], and resumes from that exact
 //! point; the stream's last sample is always the last output.
 //!
+//! It also gives the braking tail ([`MotionSource::braking_tail`]): the hold
+//! from the current σ, read ahead along the stream, exactly what `next` would
+//! yield under HOLD, so a constant-feed run brakes on underrun too.
+//!
 //! This is a stand-in until the planner obeys the commands itself (it knows the
 //! limits along the path; this only knows the limits on σ that the caller
 //! chose), and the source the tests and the benchmark use.
+
+use std::collections::VecDeque;
 
 use crate::backend::Sample;
 use crate::control::Commands;
@@ -67,7 +73,7 @@ impl RetimeLimits {
 }
 
 /// A time-scaled stream: see the module documentation.
-pub struct Retimed<I> {
+pub struct Retimed<I, E = std::convert::Infallible> {
     inner: I,
     period_s: f64,
     limits: RetimeLimits,
@@ -76,6 +82,10 @@ pub struct Retimed<I> {
     b: Option<Sample>,
     base: u64,
     inner_done: bool,
+    /// Items read ahead of `b` for a braking tail, yielded before `inner`'s.
+    ahead: VecDeque<Result<Item, E>>,
+    /// `inner` returned `None` (`ahead` may still hold items).
+    inner_exhausted: bool,
     /// Output position, in stream samples.
     idx: f64,
     /// The next output's position, computed but not yet reached by the fetch.
@@ -89,7 +99,7 @@ pub struct Retimed<I> {
     finished: bool,
 }
 
-impl<I, E> Retimed<I>
+impl<I, E> Retimed<I, E>
 where
     I: Iterator<Item = Result<Item, E>>,
 {
@@ -103,6 +113,8 @@ where
             b: None,
             base: 0,
             inner_done: false,
+            ahead: VecDeque::new(),
+            inner_exhausted: false,
             idx: 0.0,
             target: None,
             sigma: 1.0,
@@ -122,27 +134,7 @@ where
     /// Moves σ one period towards `goal` within the limits; returns σ before.
     fn steer(&mut self, goal: f64) -> f64 {
         let before = self.sigma;
-        let dt = self.period_s;
-        let q = self.limits.rate_change_per_s2;
-        let dq = q * dt;
-        let e = goal - self.sigma;
-        // Approach on a braking curve that needs half the allowed σ'' to stop.
-        let want = (q * e.abs())
-            .sqrt()
-            .copysign(e)
-            .clamp(-self.limits.rate_per_s, self.limits.rate_per_s);
-        let rate = self.rate + (want - self.rate).clamp(-dq, dq);
-        let sigma = self.sigma + 0.5 * (self.rate + rate) * dt;
-        if (goal - sigma).abs() <= dq * dt && rate.abs() <= dq {
-            self.sigma = goal;
-            self.rate = 0.0;
-        } else if sigma <= 0.0 {
-            self.sigma = 0.0;
-            self.rate = 0.0;
-        } else {
-            self.sigma = sigma;
-            self.rate = rate;
-        }
+        (self.sigma, self.rate) = steer(&self.limits, self.period_s, self.sigma, self.rate, goal);
         before
     }
 
@@ -153,18 +145,135 @@ where
     }
 
     fn pull(&mut self) -> Option<Result<Item, E>> {
-        let r = self.inner.next();
+        if let Some(r) = self.ahead.pop_front() {
+            return Some(r);
+        }
+        let r = if self.inner_exhausted {
+            None
+        } else {
+            self.inner.next()
+        };
         if r.is_none() {
+            self.inner_exhausted = true;
             self.inner_done = true;
         }
         r
     }
+
+    /// Stream sample `base + j` (j = 0 is `a`, 1 is `b`), reading ahead as
+    /// far as needed; `None` past the stream's end or an error.
+    fn stream_sample(&mut self, j: u64) -> Option<Sample> {
+        match j {
+            0 => return self.a,
+            1 if self.b.is_some() => return self.b,
+            1 if self.inner_done => return None,
+            _ => {}
+        }
+        // Samples in `ahead` are stream samples `base + 2`, ... (`base + 1`
+        // when `b` is not fetched yet).
+        let first = if self.b.is_some() { 2 } else { 1 };
+        let want = (j - first) as usize;
+        let mut seen = 0usize;
+        for it in &self.ahead {
+            match it {
+                Ok(Item::Sample(s)) => {
+                    if seen == want {
+                        return Some(*s);
+                    }
+                    seen += 1;
+                }
+                Ok(_) => {}
+                Err(_) => return None,
+            }
+        }
+        while !self.inner_exhausted {
+            match self.inner.next() {
+                None => self.inner_exhausted = true,
+                Some(r) => {
+                    let sample = match &r {
+                        Ok(Item::Sample(s)) => Some(*s),
+                        Ok(_) => None,
+                        Err(_) => {
+                            self.ahead.push_back(r);
+                            return None;
+                        }
+                    };
+                    self.ahead.push_back(r);
+                    if let Some(s) = sample {
+                        if seen == want {
+                            return Some(s);
+                        }
+                        seen += 1;
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// The index of the stream's last sample, once `inner` is exhausted.
+    fn last_index(&self) -> u64 {
+        let ahead = self
+            .ahead
+            .iter()
+            .filter(|r| matches!(r, Ok(Item::Sample(_))))
+            .count() as u64;
+        self.base + u64::from(self.b.is_some()) + ahead
+    }
+
+    /// The position at stream index `t` (`t >= base`), the stream's last
+    /// sample past its end.
+    fn position_at(&mut self, t: f64) -> Option<[f64; crate::MAX_AXES]> {
+        let j = (t - self.base as f64).max(0.0);
+        let lo = j.floor() as u64;
+        let f = j - lo as f64;
+        let a = self.stream_sample(lo);
+        let Some(a) = a else {
+            // Past the end: the last sample there is.
+            let mut k = lo;
+            while k > 0 {
+                k -= 1;
+                if let Some(s) = self.stream_sample(k) {
+                    return Some(s.pos_mm);
+                }
+            }
+            return None;
+        };
+        if f == 0.0 {
+            return Some(a.pos_mm);
+        }
+        Some(match self.stream_sample(lo + 1) {
+            Some(b) => std::array::from_fn(|i| a.pos_mm[i] + f * (b.pos_mm[i] - a.pos_mm[i])),
+            None => a.pos_mm,
+        })
+    }
 }
 
-impl<I, E> MotionSource for Retimed<I>
+/// σ and σ' one period later, steered towards `goal` within `limits`.
+fn steer(limits: &RetimeLimits, dt: f64, sigma0: f64, rate0: f64, goal: f64) -> (f64, f64) {
+    let q = limits.rate_change_per_s2;
+    let dq = q * dt;
+    let e = goal - sigma0;
+    // Approach on a braking curve that needs half the allowed σ'' to stop.
+    let want = (q * e.abs())
+        .sqrt()
+        .copysign(e)
+        .clamp(-limits.rate_per_s, limits.rate_per_s);
+    let rate = rate0 + (want - rate0).clamp(-dq, dq);
+    let sigma = sigma0 + 0.5 * (rate0 + rate) * dt;
+    if (goal - sigma).abs() <= dq * dt && rate.abs() <= dq {
+        (goal, 0.0)
+    } else if sigma <= 0.0 {
+        (0.0, 0.0)
+    } else {
+        (sigma, rate)
+    }
+}
+
+impl<I, E> MotionSource for Retimed<I, E>
 where
     I: Iterator<Item = Result<Item, E>> + Send,
-    E: std::fmt::Display,
+    E: std::fmt::Display + Send,
 {
     type Error = E;
 
@@ -257,5 +366,51 @@ where
         };
         self.idx = target;
         Ok(Some(self.out(pos)))
+    }
+
+    /// The hold the operator's HOLD would make from here: σ steered to 0
+    /// within the limits, along the stream (read ahead as far as the stop
+    /// needs; what `next` yields does not change). A stream that ends before
+    /// σ reaches 0 ends the tail at its last sample, as the stream itself
+    /// would (a constant-feed stream ends at speed by design).
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        tail.clear();
+        if self.finished || self.a.is_none() {
+            return true;
+        }
+        let (mut sigma, mut rate, mut idx) = (self.sigma, self.rate, self.idx);
+        let mut k = self.k;
+        // A step already taken (its sample not yet yielded) comes first.
+        let mut pending = self.target;
+        loop {
+            let t = match pending.take() {
+                Some(t) => t,
+                None => {
+                    if sigma == 0.0 && rate == 0.0 {
+                        return true;
+                    }
+                    let before = sigma;
+                    (sigma, rate) = steer(&self.limits, self.period_s, sigma, rate, 0.0);
+                    idx + 0.5 * (before + sigma)
+                }
+            };
+            if tail.len() >= max {
+                tail.clear();
+                return false;
+            }
+            let Some(pos_mm) = self.position_at(t) else {
+                return true;
+            };
+            let end = self.inner_exhausted && t >= self.last_index() as f64;
+            tail.push(Sample {
+                t_s: self.t0_s + k as f64 * self.period_s,
+                pos_mm,
+            });
+            k += 1;
+            idx = t;
+            if end {
+                return true;
+            }
+        }
     }
 }

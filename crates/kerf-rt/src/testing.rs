@@ -641,6 +641,9 @@ pub fn realtime_conformance<B: Backend>(backend: B) -> Result<String, String> {
     if wall && k.underruns == 0 {
         return Err(format!("{name}: the stalls made no underrun"));
     }
+    if k.dead_stops > 0 {
+        return Err(format!("{name}: the underrun at speed stopped dead"));
+    }
     if probe.allocations > 0 {
         return Err(format!(
             "{name}: {} allocations in {} calls through hold, resume and underrun; the first \

@@ -170,3 +170,163 @@ fn a_stall_while_at_rest_holds_and_the_job_completes() {
     assert_within_limits(&samples);
     assert_eq!(samples.last().unwrap().pos_mm[0], 0.0);
 }
+
+/// A constant-feed stream (the `--profile constant` run: at its feed from
+/// the first sample to the last) through `Retimed`.
+fn constant_feed(v_mm_s: f64, duration_s: f64) -> Vec<Item> {
+    let n = (duration_s / 0.001).round() as u64;
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 * 0.001;
+            Item::Sample(Sample::new(t, &[v_mm_s * t, 0.0, 0.0]))
+        })
+        .collect()
+}
+
+fn retimed(
+    items: Vec<Item>,
+) -> kerf_rt::retime::Retimed<impl Iterator<Item = Result<Item, std::convert::Infallible>> + Send> {
+    let config = Config::builtin();
+    let peak: Vec<f64> = (0..3)
+        .map(|i| testing::peaks(&testing::samples(&items), i).0)
+        .collect();
+    let v: Vec<f64> = config.axes.iter().map(|a| a.max_velocity_mm_s).collect();
+    let a: Vec<f64> = config.axes.iter().map(|a| a.max_accel_mm_s2).collect();
+    let j: Vec<f64> = config.axes.iter().map(|a| a.max_jerk_mm_s3).collect();
+    let limits = kerf_rt::retime::RetimeLimits::for_axes(&peak, &v, &a, &j);
+    kerf_rt::retime::Retimed::new(testing::VecSource::iter(items), 0.001, limits)
+}
+
+/// Issue 11, item 5, for a retimed source: a constant-feed run brakes on
+/// underrun (σ to 0 within the retiming limits, along the stream) instead of
+/// stopping dead.
+#[test]
+fn a_stall_in_a_constant_feed_run_brakes_instead_of_stopping_dead() {
+    let config = Config::builtin();
+    let mut source = Stalling {
+        inner: retimed(constant_feed(100.0, 1.5)),
+        after: 500,
+        stall: Duration::from_millis(400),
+        samples: 0,
+    };
+    let mut rec = Recorder::new(Pacing::WallClock);
+    let report = run_job(
+        &mut source,
+        &mut rec,
+        &testing::setup_xyz(0.001, [0.0; 3]),
+        &loop_config(&config),
+        &Control::new(),
+    )
+    .unwrap();
+    let samples = rec.samples();
+    assert!(
+        matches!(report.outcome, Outcome::Underrun { .. }),
+        "{}",
+        report.outcome
+    );
+    assert_eq!(report.counters.underrun_brakes, 1, "{:?}", report.counters);
+    assert_eq!(report.counters.dead_stops, 0, "{:?}", report.counters);
+    // From cruise (the run starts at its feed by design) to rest within the limits.
+    let cruise = samples
+        .iter()
+        .position(|s| s.t_s >= 0.1)
+        .expect("it ran 0.1 s");
+    assert_within_limits(&samples[cruise..]);
+    let n = samples.len();
+    assert!(samples[n - 1].pos_mm[0] < 150.0 - 1.0);
+    let last_step = (samples[n - 1].pos_mm[0] - samples[n - 2].pos_mm[0]).abs();
+    assert!(
+        last_step < 1e-3,
+        "at rest: the last period moved {last_step} mm"
+    );
+    for w in samples.windows(2) {
+        assert!((w[1].t_s - w[0].t_s - 0.001).abs() < 1e-9, "{w:?}");
+    }
+}
+
+/// Asking for the braking tail reads ahead but changes nothing `next`
+/// yields, under a hold and a resume; the tail starts one period after the
+/// last sample, stays on the path and ends at rest (or at the stream's end).
+#[test]
+fn the_retimed_braking_tail_changes_nothing_and_ends_at_rest() {
+    let items = testing::chain(
+        vec![
+            testing::smooth_line(&[0.0; 3], &[30.0, 10.0, 0.0], 0.6, 0.001, 1),
+            vec![Item::Event(kerf_rt::Event::Coolant {
+                mist: true,
+                flood: false,
+            })],
+            testing::smooth_line(&[30.0, 10.0, 0.0], &[30.0, 40.0, 0.0], 0.6, 0.001, 2),
+        ],
+        0.001,
+    );
+    let mut plain = retimed(items.clone());
+    let mut asked = retimed(items);
+    let mut cmd = Commands::default();
+    let mut tail = Vec::new();
+    let mut last: Option<Sample> = None;
+    let mut tails = 0;
+    for step in 0..5000 {
+        cmd.hold = (300..900).contains(&step);
+        let ok = asked.braking_tail(200_000, &mut tail);
+        assert!(ok);
+        if let (Some(l), Some(first)) = (last, tail.first()) {
+            assert!((first.t_s - l.t_s - 0.001).abs() < 1e-9);
+            let end = tail.last().unwrap();
+            let before = tail[tail.len().saturating_sub(2)];
+            assert!(
+                (end.pos_mm[0] - before.pos_mm[0]).abs() < 1e-3
+                    && (end.pos_mm[1] - before.pos_mm[1]).abs() < 1e-3,
+                "the tail ends at rest"
+            );
+            tails += 1;
+        }
+        let a = plain.next(&cmd).unwrap();
+        let b = asked.next(&cmd).unwrap();
+        assert_eq!(a, b, "step {step}");
+        match b {
+            None => break,
+            Some(Item::Sample(s)) => last = Some(s),
+            _ => {}
+        }
+    }
+    assert!(tails > 500, "{tails} tails checked");
+}
+
+/// The tail is the hold: what `next` yields under HOLD from the same point.
+#[test]
+fn the_retimed_braking_tail_is_the_hold_it_stands_for() {
+    for at in [50usize, 320, 360, 400, 520, 700] {
+        let items = testing::chain(
+            vec![
+                testing::smooth_line(&[0.0; 3], &[30.0, 10.0, 0.0], 0.6, 0.001, 1),
+                testing::smooth_line(&[30.0, 10.0, 0.0], &[30.0, 40.0, 0.0], 0.6, 0.001, 2),
+            ],
+            0.001,
+        );
+        let mut held = retimed(items.clone());
+        let mut asked = retimed(items);
+        let mut cmd = Commands::default();
+        let mut tail = Vec::new();
+        // A hold and a resume first, so that some tails start while σ moves.
+        for step in 0..at {
+            cmd.hold = (100..300).contains(&step);
+            assert_eq!(held.next(&cmd).unwrap(), asked.next(&cmd).unwrap());
+        }
+        assert!(asked.braking_tail(200_000, &mut tail));
+        assert!(!tail.is_empty(), "moving at {at}");
+        cmd.hold = true;
+        let mut from_hold = Vec::new();
+        while from_hold.len() < tail.len() + 5 {
+            match held.next(&cmd).unwrap() {
+                Some(Item::Sample(s)) => from_hold.push(s),
+                Some(Item::Held) | None => break,
+                Some(_) => {}
+            }
+        }
+        assert_eq!(tail.len(), from_hold.len(), "at {at}");
+        for (k, (a, b)) in tail.iter().zip(&from_hold).enumerate() {
+            assert_eq!(a, b, "at {at}, tail sample {k}");
+        }
+    }
+}
