@@ -4,7 +4,8 @@
 //! runs failed, and the mean and worst simulated time of the ones that
 //! completed (the job itself takes 1.3 s). Figures: docs/kerf-link.md.
 //!
-//! `cargo run -p kerf-link --release --example link_faults [SEEDS]`
+//! `cargo run -p kerf-link --release --example link_faults [SEEDS [LINE]]`
+//! (LINE: only the lines whose name contains it)
 
 use kerf_link::Units;
 use kerf_link::board::BoardSpec;
@@ -58,7 +59,11 @@ fn main() {
         "{:<26} {:<10} {:>6} {:>8} {:>8} {:>8}",
         "line (both ways)", "units", "failed", "mean s", "worst s", "resent"
     );
+    let only = std::env::args().nth(2).unwrap_or_default();
     for (name, line) in cases {
+        if !name.contains(only.as_str()) {
+            continue;
+        }
         for units in [Units::Quantised { bits: 16 }, Units::Exact] {
             let (mut fails, mut worst, mut total, mut resent) = (0, 0.0f64, 0.0, 0);
             for seed in 0..seeds {

@@ -28,12 +28,20 @@ use kerf_rt::MAX_AXES;
 /// Bytes of a DATA body before its residuals.
 const DATA_HEADER: usize = 9;
 
-/// The smallest DATA body the frame sizing makes, and the size of the first
-/// frames on a new link: a frame made long is long for all its tries, so
-/// frames start short until the line has shown how it treats them (32
-/// acknowledged frames, `adapt_frames`). 190-byte frames of exact positions
-/// on a line that damages 2 % of its bytes arrive whole one time in 50.
-const MIN_FRAME_BODY: usize = 32;
+/// The size of the first DATA bodies on a new link: a frame made long is
+/// long for all its tries, so frames start short until the line has shown
+/// how it treats them (32 acknowledged frames, `adapt_frames`). 190-byte
+/// frames of exact positions on a line that damages 2 % of its bytes arrive
+/// whole one time in 50.
+const FIRST_FRAME_BODY: usize = 32;
+
+/// The smallest DATA body the frame sizing makes for a board that keeps
+/// frames past a gap (R > 0; a go-back-N board: `FIRST_FRAME_BODY`) (9 bytes of header, one
+/// sample or a few): at 5 % damaged bytes the best frame is 26 bytes long,
+/// and frames of 16 bytes of body instead of 32 take a 1.3 s job there from
+/// 40 s to 22 s on average, and from 3 failures in 20 to 1
+/// (`examples/link_faults.rs`).
+const MIN_FRAME_BODY: usize = 16;
 
 /// A handshake request whose answers come back damaged is asked again for
 /// up to this many timeouts (a board is there; the line is noisy); a stream
@@ -313,7 +321,7 @@ impl HostLink {
             rttvar_us: 0.0,
             rto_us: opts.rto_initial_s * 1e6,
             rebased_from: None,
-            frame_budget: MIN_FRAME_BODY,
+            frame_budget: FIRST_FRAME_BODY,
             window_frames: 0,
             window_sends: 0,
             window_bytes: 0,
@@ -910,6 +918,13 @@ impl HostLink {
         let loss = 1.0 - f64::from(self.window_frames) / f64::from(self.window_sends.max(1));
         let mean_len = self.window_bytes as f64 / f64::from(self.window_frames);
         let h = (DATA_HEADER + crate::frame::OVERHEAD) as f64;
+        // A go-back-N board (R = 0) loses every frame behind a damaged one:
+        // more, shorter frames do not pay there.
+        let min_body = if self.caps.as_ref().is_some_and(|c| c.reorder_frames > 0) {
+            MIN_FRAME_BODY
+        } else {
+            FIRST_FRAME_BODY
+        };
         self.frame_budget = if loss <= 0.0 {
             MAX_BODY
         } else {
@@ -917,7 +932,7 @@ impl HostLink {
             let best = (h + (h * h + 4.0 * h / e.max(1e-9)).sqrt()) / 2.0;
             (best as usize)
                 .saturating_sub(crate::frame::OVERHEAD)
-                .clamp(MIN_FRAME_BODY, MAX_BODY)
+                .clamp(min_body, MAX_BODY)
         };
         self.window_frames = 0;
         self.window_sends = 0;
@@ -1497,7 +1512,12 @@ impl HostLink {
             // Frames need a third try: the frames made from now on are
             // shorter at once (each byte is a chance to be damaged), not
             // only after `adapt_frames` has counted 32 of them.
-            self.frame_budget = (self.frame_budget / 2).max(MIN_FRAME_BODY);
+            let min_body = if reorder > 0 {
+                MIN_FRAME_BODY
+            } else {
+                FIRST_FRAME_BODY
+            };
+            self.frame_budget = (self.frame_budget / 2).max(min_body);
         }
         if let Some(m) = control_msg {
             self.send_msg(&m, out);
