@@ -183,14 +183,25 @@ fn the_board_backend_passes_the_backend_conformance_checks() {
 /// for the board (at real time) to hold for underrun and resume.
 #[test]
 fn the_board_backend_allocates_nothing_per_sample() {
-    let (path, stop, board) = board_on_pty(ServeOptions::default());
+    // At real time, so that the source's stalls (0.3 s, longer than the
+    // 0.2 s lead) run the board's buffer dry.
+    let (path, stop, board) = board_on_pty(ServeOptions {
+        speed: 1.0,
+        ..ServeOptions::default()
+    });
     let config = kerf_config::Config::builtin();
     let r = kerf_rt::testing::realtime_conformance(BoardBackend::open(&path, &config).unwrap());
     stop.store(true, Ordering::Release);
-    let (_, rec) = board.join().unwrap();
+    let (report, rec) = board.join().unwrap();
     eprintln!("{r:?}");
     r.unwrap();
     assert!(rec.executed.len() > 500);
+    let report = report.unwrap();
+    assert!(
+        report.counters.soft_holds > 0,
+        "the board held for underrun: {:?}",
+        report.counters
+    );
 }
 
 #[test]
