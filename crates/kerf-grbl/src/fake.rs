@@ -31,7 +31,7 @@ use crate::realtime::{Overrides, Realtime};
 use crate::response::{self, BANNER, Message, OK, Parameters, ParserState};
 use crate::settings::Settings;
 use crate::status::{MachineState, ReportOptions, Snapshot, StatusReporter};
-use crate::words::{Jog, Word, code_parts, words};
+use crate::words::{Jog, Word, code_parts};
 
 /// How the fake board is built.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +45,17 @@ pub struct FakeOptions {
     pub soft_limits_mm: Option<[[f64; 2]; 3]>,
     /// `$10` at start (grbl's default is 1; 3 adds `Bf:`).
     pub report_mask: u8,
+    /// Machine position at power-up, mm (rounded to whole steps, as grbl
+    /// keeps it): a board is rarely at the origin when a sender connects.
+    pub start_mm: [f64; 3],
+    /// G54's offset at power-up (grbl keeps it in EEPROM), mm.
+    pub work_offset_mm: [f64; 3],
+    /// `$N=V` values at power-up over grbl's defaults, written with grbl's
+    /// checks (`$$` prints them; `$12` splits arcs, `$100`-`$102` round
+    /// positions to steps, `$110`-`$112` cap rates, `$120` sets the hold's
+    /// deceleration). An invalid one is left at its default:
+    /// [`FakeOptions::check_settings`] says which.
+    pub settings: Vec<(u16, f64)>,
 }
 
 impl Default for FakeOptions {
@@ -54,7 +65,21 @@ impl Default for FakeOptions {
             planner_blocks: 15,
             soft_limits_mm: None,
             report_mask: 1,
+            start_mm: [0.0; 3],
+            work_offset_mm: [0.0; 3],
+            settings: Vec::new(),
         }
+    }
+}
+
+impl FakeOptions {
+    /// The settings grbl would refuse, with its error.
+    pub fn check_settings(&self) -> Result<(), (u16, ErrorCode)> {
+        let mut s = Settings::default();
+        for &(id, value) in &self.settings {
+            s.write(id, value).map_err(|e| (id, e))?;
+        }
+        Ok(())
     }
 }
 
@@ -76,6 +101,10 @@ pub struct FakeLog {
     pub lines: Vec<(String, String)>,
     pub realtime: Vec<Realtime>,
     pub resets: usize,
+    /// The path the machine executed: the start, then the end of every
+    /// planner block as it completes, on whole steps (and where motion
+    /// stopped, if between two ends).
+    pub path: Vec<[f64; 3]>,
 }
 
 /// One straight piece of motion in the planner.
@@ -102,12 +131,24 @@ impl Segment {
     }
 }
 
+/// One `mc_line` call: a target for the planner (grbl's `plan_buffer_line`
+/// rounds it to whole steps; a target on the same steps is no block at all).
+#[derive(Debug, Clone, PartialEq)]
+struct Request {
+    target: [f64; 3],
+    /// Programmed rate, mm/min, before overrides.
+    rate_mm_min: f64,
+    rapid: bool,
+    jog: bool,
+    line_number: u32,
+}
+
 /// A line that has been read and waits for something before it is answered.
 #[derive(Debug, Clone, PartialEq)]
 enum Pending {
     /// Segments still to go into the planner.
     Plan {
-        segments: VecDeque<Segment>,
+        segments: VecDeque<Request>,
         line: String,
     },
     /// G4: wait for the planner to empty, then `seconds`.
@@ -190,6 +231,9 @@ pub struct FakeGrbl {
     /// Where the parser's last block ended (grbl's `gc_state.position`):
     /// the start of the next block, ahead of the machine.
     parser_position: [f64; 3],
+    /// Where the last planned block ends, on whole steps (grbl's
+    /// `pl.position`).
+    plan_end: [f64; 3],
     planner: VecDeque<Segment>,
     pending: Option<Pending>,
     hold: Option<HoldDecel>,
@@ -209,6 +253,11 @@ impl FakeGrbl {
     pub fn new(options: FakeOptions) -> Self {
         let mut settings = Settings::default();
         let _ = settings.write(10, f64::from(options.report_mask));
+        for &(id, value) in &options.settings {
+            let _ = settings.write(id, value);
+        }
+        let start = options.start_mm;
+        let g54 = options.work_offset_mm;
         let mut board = Self {
             options,
             settings,
@@ -222,9 +271,10 @@ impl FakeGrbl {
             state: MachineState::Idle,
             critical: false,
             modal: Modal::default(),
-            coord_systems: [[0.0; 3]; 6],
+            coord_systems: [g54, [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]],
             position: [0.0; 3],
             parser_position: [0.0; 3],
+            plan_end: [0.0; 3],
             planner: VecDeque::new(),
             pending: None,
             hold: None,
@@ -237,8 +287,27 @@ impl FakeGrbl {
             startup_lines: [String::new(), String::new()],
             build_user: String::new(),
         };
+        let start = board.on_steps(start);
+        board.position = start;
+        board.parser_position = start;
+        board.plan_end = start;
+        board.log.path.push(start);
         board.out.extend_from_slice(BANNER.as_bytes());
         board
+    }
+
+    /// The machine now rests where it is: the parser and the planner start
+    /// from the position on whole steps (grbl's `gc_sync_position`,
+    /// `plan_sync_position`); a stop between two blocks joins the path.
+    fn sync_position(&mut self) {
+        let p = self.on_steps(self.position());
+        if self.log.path.last() != Some(&p) {
+            self.log.path.push(p);
+        }
+        self.position = p;
+        self.parser_position = p;
+        self.plan_end = p;
+        self.planner.clear();
     }
 
     pub fn log(&self) -> &FakeLog {
@@ -444,7 +513,7 @@ impl FakeGrbl {
                 self.pending = Some(Pending::ProgramPause);
             }
             Ok(Action::SoftLimit) => {
-                self.planner.clear();
+                self.sync_position();
                 self.state = MachineState::Alarm;
                 self.critical = true;
                 self.out
@@ -462,11 +531,15 @@ impl FakeGrbl {
         match p {
             Pending::Plan { mut segments, line } => {
                 while self.planner.len() < self.options.planner_blocks {
-                    let Some(s) = segments.pop_front() else { break };
+                    let Some(r) = segments.pop_front() else { break };
+                    // Check mode: mc_line returns before the planner; the
+                    // machine does not move.
                     if self.state == MachineState::Check {
-                        self.position = s.end;
                         continue;
                     }
+                    let Some(s) = self.plan_block(&r) else {
+                        continue;
+                    };
                     if self.state == MachineState::Idle {
                         self.state = if s.jog {
                             MachineState::Jog
@@ -514,7 +587,7 @@ impl FakeGrbl {
             Pending::Homing { done_at, line } => {
                 if self.now_s >= done_at {
                     self.position = [0.0; 3];
-                    self.parser_position = self.position;
+                    self.sync_position();
                     self.state = MachineState::Idle;
                     self.respond(line, OK.into());
                     None
@@ -558,9 +631,7 @@ impl FakeGrbl {
                     self.state = MachineState::Hold { complete: true };
                     self.jog_hold = false;
                     if self.planner.front().is_some_and(|s| s.jog) {
-                        self.position = self.position();
-                        self.parser_position = self.position;
-                        self.planner.clear();
+                        self.sync_position();
                         self.state = MachineState::Idle;
                     }
                     return;
@@ -589,6 +660,7 @@ impl FakeGrbl {
             seg.done_mm += dist;
             if seg.done_mm >= seg.length_mm - 1e-12 {
                 self.position = seg.end;
+                self.log.path.push(seg.end);
                 self.planner.pop_front();
             }
         }
@@ -605,7 +677,7 @@ impl FakeGrbl {
         let current = self.planner.front();
         let snap = Snapshot {
             state: self.state,
-            mpos_mm: self.position(),
+            mpos_mm: self.on_steps(self.position()),
             wco_mm: self.wco(),
             planner_blocks_free: self
                 .options
@@ -648,9 +720,7 @@ impl FakeGrbl {
                 .extend_from_slice(response::alarm(AlarmCode::AbortCycle).as_bytes());
             self.state = MachineState::Alarm;
         }
-        self.position = self.position();
-        self.parser_position = self.position;
-        self.planner.clear();
+        self.sync_position();
         self.pending = None;
         self.hold = None;
         self.jog_hold = false;
@@ -706,8 +776,8 @@ impl FakeGrbl {
             }
             .format(inches),
             SystemCommand::BuildInfo => format!(
-                "[VER:1.1h.20190830:{}]\r\n[OPT:V,15,128]\r\n",
-                self.build_user
+                "[VER:1.1h.20190830:{}]\r\n[OPT:V,{},{}]\r\n",
+                self.build_user, self.options.planner_blocks, self.options.rx_buffer_bytes
             ),
             SystemCommand::SetBuildInfo(s) => {
                 self.build_user = s;
@@ -808,7 +878,7 @@ impl FakeGrbl {
         }
     }
 
-    fn jog(&mut self, text: &str) -> Result<Segment, ErrorCode> {
+    fn jog(&mut self, text: &str) -> Result<Request, ErrorCode> {
         let jog = Jog::parse(text, self.modal.inches, self.modal.incremental)?;
         let start = self.parser_position;
         let target = jog.target(start, self.wco());
@@ -816,13 +886,45 @@ impl FakeGrbl {
             return Err(ErrorCode::TravelExceeded);
         }
         self.parser_position = target;
-        Ok(self.segment(start, target, jog.feed_mm_min, false, true, 0))
+        Ok(request(target, jog.feed_mm_min, false, true, 0))
     }
 
     fn outside_limits(&self, t: &[f64; 3]) -> bool {
         self.options
             .soft_limits_mm
             .is_some_and(|b| (0..3).any(|i| t[i] < b[i][0] - 1e-9 || t[i] > b[i][1] + 1e-9))
+    }
+
+    /// grbl's steps per mm ($100-$102), in its `float`.
+    fn steps_per_mm(&self) -> [f32; 3] {
+        std::array::from_fn(|i| {
+            self.settings
+                .get(100 + i as u16)
+                .filter(|v| *v > 0.0)
+                .unwrap_or(250.0) as f32
+        })
+    }
+
+    /// A position rounded to whole steps (`lround(target * steps_per_mm)`),
+    /// back in mm as grbl reports it (`steps / steps_per_mm`).
+    fn on_steps(&self, p: [f64; 3]) -> [f64; 3] {
+        let spm = self.steps_per_mm();
+        std::array::from_fn(|i| {
+            let steps = (p[i] as f32 * spm[i]).round();
+            f64::from(steps / spm[i])
+        })
+    }
+
+    /// grbl's `plan_buffer_line`: the block from the end of the last one to
+    /// the request's target on whole steps; None when no step moves.
+    fn plan_block(&mut self, r: &Request) -> Option<Segment> {
+        let start = self.plan_end;
+        let end = self.on_steps(r.target);
+        if end == start {
+            return None;
+        }
+        self.plan_end = end;
+        Some(self.segment(start, end, r.rate_mm_min, r.rapid, r.jog, r.line_number))
     }
 
     fn segment(
@@ -860,7 +962,7 @@ impl FakeGrbl {
     /// Runs one G-code block (grbl's `gc_execute_line`, its subset).
     /// `dry` checks without changing anything (for `$N=` lines).
     fn gcode(&mut self, line: &str, dry: bool) -> Result<Action, ErrorCode> {
-        let ws = words(line)?;
+        let ws = words_f32(line)?;
         let mut b = BlockWords::default();
         for w in &ws {
             b.add(*w)?;
@@ -982,9 +1084,8 @@ impl FakeGrbl {
             Some(NonModal::ClearOffset) => m.g92 = [0.0; 3],
             Some(NonModal::GoHome) => {
                 used.extend([b'X', b'Y', b'Z']);
-                let seg = self.segment(start, [0.0; 3], 0.0, true, false, line_number);
                 self.parser_position = [0.0; 3];
-                action = Action::Plan(vec![seg]);
+                action = Action::Plan(vec![request([0.0; 3], 0.0, true, false, line_number)]);
             }
             Some(NonModal::Machine) | None => {}
         }
@@ -1010,11 +1111,23 @@ impl FakeGrbl {
             }
             used.extend([b'X', b'Y', b'Z']);
             let wco = wco_of(&m, &self.coord_systems);
+            // gc_execute_line's target, in its `float`.
             let target: [f64; 3] = std::array::from_fn(|i| match axis_words[i] {
                 None => start[i],
-                Some(v) if machine => v * unit,
-                Some(v) if m.incremental => start[i] + v * unit,
-                Some(v) => v * unit + wco[i],
+                Some(v) => {
+                    let v = if m.inches {
+                        v as f32 * MM_PER_INCH as f32
+                    } else {
+                        v as f32
+                    };
+                    f64::from(if machine {
+                        v
+                    } else if m.incremental {
+                        start[i] as f32 + v
+                    } else {
+                        v + wco[i] as f32
+                    })
+                }
             });
             let feed_rate = |len: f64| -> Result<f64, ErrorCode> {
                 if m.inverse_time {
@@ -1027,18 +1140,23 @@ impl FakeGrbl {
                 }
             };
             let segments = match m.motion {
-                0 => vec![self.segment(start, target, 0.0, true, false, line_number)],
+                0 => vec![request(target, 0.0, true, false, line_number)],
                 1 => {
                     let len = dist(&start, &target);
-                    vec![self.segment(start, target, feed_rate(len)?, false, false, line_number)]
+                    vec![request(target, feed_rate(len)?, false, false, line_number)]
                 }
                 2 | 3 => {
                     used.extend([b'I', b'J', b'K', b'R']);
                     let arc = self.arc(b, &m, start, target, unit)?;
-                    let len: f64 = arc.windows(2).map(|w| dist(&w[0], &w[1])).sum();
+                    let mut len = 0.0;
+                    let mut at = start;
+                    for p in &arc {
+                        len += dist(&at, p);
+                        at = *p;
+                    }
                     let rate = feed_rate(len)?;
-                    arc.windows(2)
-                        .map(|w| self.segment(w[0], w[1], rate, false, false, line_number))
+                    arc.into_iter()
+                        .map(|p| request(p, rate, false, false, line_number))
                         .collect()
                 }
                 _ => return Err(ErrorCode::UnsupportedCommand),
@@ -1080,7 +1198,9 @@ impl FakeGrbl {
         Ok(action)
     }
 
-    /// The points of an arc, split as grbl's `mc_arc` splits it.
+    /// The points of an arc as grbl computes them: `gc_execute_line`'s
+    /// checks and centre, then `mc_arc`'s segments, all in single precision
+    /// as on the AVR (where `double` is `float`).
     fn arc(
         &self,
         b: &BlockWords,
@@ -1098,73 +1218,235 @@ impl FakeGrbl {
         if in_plane.iter().all(Option::is_none) {
             return Err(ErrorCode::NoAxisWordsInPlane);
         }
-        let x = target[a0] - start[a0];
-        let y = target[a1] - start[a1];
+        let position: [f32; 3] = start.map(|v| v as f32);
+        let target32: [f32; 3] = target.map(|v| v as f32);
+        let unit = unit as f32;
+        let x = target32[a0] - position[a0];
+        let y = target32[a1] - position[a1];
         let clockwise = m.motion == 2;
-        let (i_off, j_off) = if let Some(r) = b.value(b'R') {
-            let r = r * unit;
-            if x == 0.0 && y == 0.0 {
+        let mut offset = [0f32; 3];
+        let radius = if let Some(r) = b.value(b'R') {
+            if position == target32 {
                 return Err(ErrorCode::InvalidTarget);
             }
-            let h = 4.0 * r * r - x * x - y * y;
+            let mut r = r as f32;
+            if unit != 1.0 {
+                r *= unit;
+            }
+            let mut h = 4.0 * r * r - x * x - y * y;
             if h < 0.0 {
                 return Err(ErrorCode::ArcRadiusError);
             }
-            let mut h = -h.sqrt() / (x * x + y * y).sqrt();
+            h = -h.sqrt() / hypot_f(x, y);
             if !clockwise {
                 h = -h;
             }
             if r < 0.0 {
                 h = -h;
+                r = -r;
             }
-            (0.5 * (x - y * h), 0.5 * (y + x * h))
+            offset[a0] = 0.5 * (x - y * h);
+            offset[a1] = 0.5 * (y + x * h);
+            r
         } else {
             let ijk = [b.value(b'I'), b.value(b'J'), b.value(b'K')];
-            let o0 = ijk[a0];
-            let o1 = ijk[a1];
-            if o0.is_none() && o1.is_none() {
+            if ijk[a0].is_none() && ijk[a1].is_none() {
                 return Err(ErrorCode::NoOffsetsInPlane);
             }
-            let (o0, o1) = (o0.unwrap_or(0.0) * unit, o1.unwrap_or(0.0) * unit);
-            let target_r = (x - o0).hypot(y - o1);
-            let r = o0.hypot(o1);
+            for i in 0..3 {
+                offset[i] = ijk[i].map_or(0.0, |v| v as f32);
+                if unit != 1.0 {
+                    offset[i] *= unit;
+                }
+            }
+            let target_r = hypot_f(x - offset[a0], y - offset[a1]);
+            let r = hypot_f(offset[a0], offset[a1]);
             let delta_r = (target_r - r).abs();
             if delta_r > 0.005 && (delta_r > 0.5 || delta_r > 0.001 * r) {
                 return Err(ErrorCode::InvalidTarget);
             }
-            (o0, o1)
+            r
         };
-        let radius = i_off.hypot(j_off);
-        let c0 = start[a0] + i_off;
-        let c1 = start[a1] + j_off;
-        let (r0, r1) = (-i_off, -j_off);
-        let (t0, t1) = (target[a0] - c0, target[a1] - c1);
-        let mut travel = (r0 * t1 - r1 * t0).atan2(r0 * t0 + r1 * t1);
-        const EPS: f64 = 5e-7;
-        if clockwise {
-            if travel >= -EPS {
-                travel -= 2.0 * std::f64::consts::PI;
+        let tolerance = self.settings.get(12).unwrap_or(0.002) as f32;
+        let points = mc_arc(
+            position,
+            target32,
+            offset,
+            radius,
+            (a0, a1, a2),
+            clockwise,
+            tolerance,
+        );
+        Ok(points.into_iter().map(|p| p.map(f64::from)).collect())
+    }
+}
+
+/// grbl's `hypot_f` (nuts_bolts.c).
+fn hypot_f(x: f32, y: f32) -> f32 {
+    (x * x + y * y).sqrt()
+}
+
+/// grbl's `N_ARC_CORRECTION` (config.h): exact trigonometry every 12 segments.
+const N_ARC_CORRECTION: u8 = 12;
+
+/// grbl's `ARC_ANGULAR_TRAVEL_EPSILON` (config.h), radians.
+const ARC_ANGULAR_TRAVEL_EPSILON: f32 = 5e-7;
+
+/// grbl 1.1h's `mc_arc` (motion_control.c), line for line, in `float`: the
+/// segment count rounded down, the small-angle rotation with its exact
+/// correction every [`N_ARC_CORRECTION`] segments. Returns the target of
+/// every `mc_line` it makes, the arc's own target last.
+fn mc_arc(
+    mut position: [f32; 3],
+    target: [f32; 3],
+    offset: [f32; 3],
+    radius: f32,
+    (axis_0, axis_1, axis_linear): (usize, usize, usize),
+    is_clockwise_arc: bool,
+    arc_tolerance: f32,
+) -> Vec<[f32; 3]> {
+    use std::f32::consts::PI;
+    let center_axis0 = position[axis_0] + offset[axis_0];
+    let center_axis1 = position[axis_1] + offset[axis_1];
+    let mut r_axis0 = -offset[axis_0];
+    let mut r_axis1 = -offset[axis_1];
+    let rt_axis0 = target[axis_0] - center_axis0;
+    let rt_axis1 = target[axis_1] - center_axis1;
+    let mut angular_travel =
+        (r_axis0 * rt_axis1 - r_axis1 * rt_axis0).atan2(r_axis0 * rt_axis0 + r_axis1 * rt_axis1);
+    if is_clockwise_arc {
+        if angular_travel >= -ARC_ANGULAR_TRAVEL_EPSILON {
+            angular_travel -= 2.0 * PI;
+        }
+    } else if angular_travel <= ARC_ANGULAR_TRAVEL_EPSILON {
+        angular_travel += 2.0 * PI;
+    }
+    // uint16_t segments = floor(...): the float is truncated into 16 bits.
+    let segments = ((0.5 * angular_travel * radius).abs()
+        / (arc_tolerance * (2.0 * radius - arc_tolerance)).sqrt())
+    .floor();
+    let segments: u16 = if segments.is_finite() && segments > 0.0 {
+        segments.min(f32::from(u16::MAX)) as u16
+    } else {
+        0
+    };
+    let mut out = Vec::with_capacity(usize::from(segments) + 1);
+    if segments > 0 {
+        let theta_per_segment = angular_travel / f32::from(segments);
+        let linear_per_segment =
+            (target[axis_linear] - position[axis_linear]) / f32::from(segments);
+        let mut cos_t = 2.0 - theta_per_segment * theta_per_segment;
+        let sin_t = theta_per_segment * 0.166_666_67 * (cos_t + 4.0);
+        cos_t *= 0.5;
+        let mut count: u8 = 0;
+        for i in 1..segments {
+            if count < N_ARC_CORRECTION {
+                let r_axisi = r_axis0 * sin_t + r_axis1 * cos_t;
+                r_axis0 = r_axis0 * cos_t - r_axis1 * sin_t;
+                r_axis1 = r_axisi;
+                count += 1;
+            } else {
+                let angle = f32::from(i) * theta_per_segment;
+                let (sin_ti, cos_ti) = angle.sin_cos();
+                r_axis0 = -offset[axis_0] * cos_ti + offset[axis_1] * sin_ti;
+                r_axis1 = -offset[axis_0] * sin_ti - offset[axis_1] * cos_ti;
+                count = 0;
             }
-        } else if travel <= EPS {
-            travel += 2.0 * std::f64::consts::PI;
+            position[axis_0] = center_axis0 + r_axis0;
+            position[axis_1] = center_axis1 + r_axis1;
+            position[axis_linear] += linear_per_segment;
+            out.push(position);
         }
-        let tol = self.settings.get(12).unwrap_or(0.002).max(1e-6);
-        let segments = ((0.5 * travel * radius).abs()
-            / (tol * (2.0 * radius - tol)).max(1e-12).sqrt())
-        .floor();
-        let segments = (segments as usize).clamp(1, 100_000);
-        let mut pts = Vec::with_capacity(segments + 1);
-        for k in 0..segments {
-            let a = travel * k as f64 / segments as f64;
-            let (s, c) = a.sin_cos();
-            let mut p = start;
-            p[a0] = c0 + r0 * c - r1 * s;
-            p[a1] = c1 + r0 * s + r1 * c;
-            p[a2] = start[a2] + (target[a2] - start[a2]) * k as f64 / segments as f64;
-            pts.push(p);
+    }
+    out.push(target);
+    out
+}
+
+/// grbl's `read_float` (nuts_bolts.c) in its `float`: at most 8 digits kept
+/// in an integer, then scaled by 0.01 and 0.1 steps. Returns the value and
+/// the bytes read.
+fn read_float_f32(text: &[u8]) -> Option<(f32, usize)> {
+    let mut i = 0;
+    let mut negative = false;
+    match text.first() {
+        Some(b'-') => {
+            negative = true;
+            i = 1;
         }
-        pts.push(target);
-        Ok(pts)
+        Some(b'+') => i = 1,
+        _ => {}
+    }
+    let mut intval: u32 = 0;
+    let mut exp: i32 = 0;
+    let mut ndigit = 0u32;
+    let mut decimal = false;
+    while let Some(&c) = text.get(i) {
+        if c.is_ascii_digit() {
+            ndigit += 1;
+            if ndigit <= 8 {
+                if decimal {
+                    exp -= 1;
+                }
+                intval = intval * 10 + u32::from(c - b'0');
+            } else if !decimal {
+                exp += 1;
+            }
+        } else if c == b'.' && !decimal {
+            decimal = true;
+        } else {
+            break;
+        }
+        i += 1;
+    }
+    if ndigit == 0 {
+        return None;
+    }
+    let mut value = intval as f32;
+    if value != 0.0 {
+        while exp <= -2 {
+            value *= 0.01;
+            exp += 2;
+        }
+        if exp < 0 {
+            value *= 0.1;
+        } else {
+            while exp > 0 {
+                value *= 10.0;
+                exp -= 1;
+            }
+        }
+    }
+    Some((if negative { -value } else { value }, i))
+}
+
+/// The words of a pre-parsed line with grbl's single-precision numbers.
+fn words_f32(pre: &str) -> Result<Vec<Word>, ErrorCode> {
+    let b = pre.as_bytes();
+    let mut i = 0;
+    let mut out = Vec::new();
+    while i < b.len() {
+        let letter = b[i];
+        if !letter.is_ascii_uppercase() {
+            return Err(ErrorCode::ExpectedCommandLetter);
+        }
+        i += 1;
+        let (value, used) = read_float_f32(&b[i..]).ok_or(ErrorCode::BadNumberFormat)?;
+        i += used;
+        out.push(Word {
+            letter,
+            value: f64::from(value),
+        });
+    }
+    Ok(out)
+}
+
+fn request(target: [f64; 3], rate_mm_min: f64, rapid: bool, jog: bool, line: u32) -> Request {
+    Request {
+        target,
+        rate_mm_min,
+        rapid,
+        jog,
+        line_number: line,
     }
 }
 
@@ -1175,7 +1457,7 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 enum Action {
     Done,
-    Plan(Vec<Segment>),
+    Plan(Vec<Request>),
     Dwell(f64),
     Pause,
     SoftLimit,
@@ -1566,6 +1848,122 @@ mod tests {
             out, "\r\nGrbl 1.1h ['$' for help]\r\n",
             "reset while idle raises no alarm"
         );
+    }
+
+    #[test]
+    fn reset_at_rest_in_a_hold_raises_no_alarm() {
+        // grbl clears STEP_CONTROL_EXECUTE_HOLD once the hold is complete:
+        // mc_reset then sees no motion (protocol.c, motion_control.c).
+        let mut b = fresh();
+        exchange(&mut b, b"G1 X100 F600\n", 0.1);
+        exchange(&mut b, b"!", 3.0);
+        assert_eq!(b.state(), MachineState::Hold { complete: true });
+        let x = b.position()[0];
+        let out = exchange(&mut b, b"\x18", 0.001);
+        assert_eq!(out, "\r\nGrbl 1.1h ['$' for help]\r\n");
+        assert_eq!(b.state(), MachineState::Idle);
+        assert!((b.position()[0] - x).abs() <= 0.004, "the position is kept");
+    }
+
+    #[test]
+    fn starts_where_it_is_told_with_its_settings() {
+        let mut b = FakeGrbl::new(FakeOptions {
+            start_mm: [5.0, 5.0, 2.0],
+            work_offset_mm: [1.0, 0.0, 0.0],
+            settings: vec![(12, 0.01), (100, 80.0)],
+            ..FakeOptions::default()
+        });
+        b.take_output();
+        let out = exchange(&mut b, b"?", 0.001);
+        assert!(
+            out.starts_with("<Idle|MPos:5.000,5.000,2.000|FS:0,0|WCO:1.000,0.000,0.000>"),
+            "{out}"
+        );
+        let out = exchange(&mut b, b"$$\n", 0.001);
+        assert!(out.contains("$12=0.010\r\n"), "{out}");
+        assert!(out.contains("$100=80.000\r\n"), "{out}");
+        // A move in work coordinates from where the board stands.
+        exchange(&mut b, b"G1 Y0 F6000\n", 1.0);
+        assert_eq!(b.position(), [5.0, 0.0, 2.0]);
+        assert_eq!(b.log().path, [[5.0, 5.0, 2.0], [5.0, 0.0, 2.0]]);
+        let bad = FakeOptions {
+            settings: vec![(100, 0.0)],
+            ..FakeOptions::default()
+        };
+        assert_eq!(
+            bad.check_settings(),
+            Err((100, ErrorCode::InvalidStatement))
+        );
+    }
+
+    #[test]
+    fn targets_are_rounded_to_whole_steps() {
+        // 250 steps/mm: 0.0013 mm is 0.325 step, no block at all; 0.003 mm
+        // is one step, 0.004 mm.
+        let mut b = fresh();
+        assert_eq!(exchange(&mut b, b"G1 X0.0013 F600\n", 0.1), "ok\r\n");
+        assert_eq!(b.state(), MachineState::Idle);
+        assert_eq!(b.log().path.len(), 1);
+        exchange(&mut b, b"X0.003\n", 0.1);
+        assert!((b.position()[0] - 0.004).abs() < 1e-9, "{:?}", b.position());
+        let out = exchange(&mut b, b"?", 0.001);
+        assert!(out.starts_with("<Idle|MPos:0.004,0.000,0.000|"), "{out}");
+    }
+
+    #[test]
+    fn arcs_are_cut_into_chords_as_mc_arc_cuts_them() {
+        // A half circle of radius 5 at $12 = 0.01: mc_arc's segment count is
+        // floor(0.5 * pi * 5 / sqrt(0.01 * (10 - 0.01))) = floor(24.85) = 24,
+        // so each chord spans pi/24 and bulges 5 (1 - cos(pi/48)) = 10.7 um
+        // from the circle: more than $12, the cost of rounding down.
+        let mut b = FakeGrbl::new(FakeOptions {
+            settings: vec![(12, 0.01), (100, 10_000.0), (101, 10_000.0)],
+            ..FakeOptions::default()
+        });
+        b.take_output();
+        let out = exchange(&mut b, b"G2 X10 Y0 I5 J0 F3000\n", 1.0);
+        assert_eq!(out, "ok\r\n");
+        exchange(&mut b, b"", 1.0);
+        let path = &b.log().path;
+        assert_eq!(path.len(), 25, "the start and 24 chords");
+        // The small-angle rotation (cos 1 - t^2/2, sin t - t^3/6) shrinks
+        // the radius by t^4/24 a segment until the exact correction every
+        // 12: up to 12 t^4 / 24 r = 0.73 um here, inwards.
+        let theta = std::f64::consts::PI / 24.0;
+        let shrink = |k: usize| 5.0 * k as f64 * theta.powi(4) / 24.0;
+        let mut worst: f64 = 0.0;
+        for (i, w) in path.windows(2).enumerate() {
+            let r = (w[0][0] - 5.0).hypot(w[0][1]);
+            let k = i % 13;
+            assert!(
+                (5.0 - shrink(k) - r).abs() < 1e-4,
+                "point {i} at radius {r}, expected {}",
+                5.0 - shrink(k)
+            );
+            let mid = [(w[0][0] + w[1][0]) / 2.0, (w[0][1] + w[1][1]) / 2.0];
+            worst = worst.max(5.0 - (mid[0] - 5.0).hypot(mid[1]));
+        }
+        let sagitta = 5.0 * (1.0 - (theta / 2.0).cos());
+        assert!(
+            worst > sagitta && worst < sagitta + shrink(12) + 1e-4,
+            "{worst} vs {sagitta}"
+        );
+        assert!(worst > 0.01);
+        assert_eq!(path[24], [10.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn grbls_float_reader_is_single_precision() {
+        assert_eq!(read_float_f32(b"1.5"), Some((1.5, 3)));
+        assert_eq!(read_float_f32(b"-.25X"), Some((-0.25, 4)));
+        // 0.1 mm steps of 0.01 then 0.1: not the nearest float to 12.3456.
+        let (v, n) = read_float_f32(b"12.3456").unwrap();
+        assert_eq!(n, 7);
+        assert!((f64::from(v) - 12.3456).abs() < 2e-6);
+        // More than 8 digits: the rest is dropped.
+        let (v, _) = read_float_f32(b"123456789").unwrap();
+        assert_eq!(v, 123_456_780.0);
+        assert_eq!(read_float_f32(b"."), None);
     }
 
     #[test]

@@ -1,11 +1,13 @@
 //! fake-grbl: a fake grbl 1.1h board on a pseudo-terminal.
 //!
 //! `fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM]
-//! [--report-mask N] [--log FILE]` opens a pty pair, prints the device path
-//! kerf (or any grbl sender) should open, links it at PATH if given, and
-//! plays a grbl board on it until SIGINT or SIGTERM; then it writes its log
-//! (every byte received, every line with its answer, bytes lost to overflow)
-//! to FILE.
+//! [--report-mask N] [--start X,Y,Z] [--g54 X,Y,Z] [--setting N=V]...
+//! [--log FILE] [--path FILE]` opens a pty pair, prints the device path kerf
+//! (or any grbl sender) should open, links it at PATH if given, and plays a
+//! grbl board on it until SIGINT or SIGTERM; then it writes its log (every
+//! byte received, every line with its answer, bytes lost to overflow) to
+//! FILE and the executed path (one `x,y,z` per planner block, on whole steps)
+//! to the `--path` file.
 
 use std::io::Write;
 use std::sync::Arc;
@@ -26,6 +28,22 @@ struct Args {
     speed: f64,
     options: FakeOptions,
     log: Option<String>,
+    path: Option<String>,
+}
+
+const USAGE: &str = "fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM] [--report-mask N] [--start X,Y,Z] [--g54 X,Y,Z] [--setting N=V]... [--log FILE] [--path FILE]";
+
+/// `X,Y,Z` in mm.
+fn xyz(flag: &str, text: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{flag} expects X,Y,Z in mm, like 5,5,2"))?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("{flag} expects three numbers X,Y,Z, like 5,5,2")),
+    }
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -34,6 +52,7 @@ fn parse_args() -> Result<Args, String> {
         speed: 1.0,
         options: FakeOptions::default(),
         log: None,
+        path: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -41,6 +60,25 @@ fn parse_args() -> Result<Args, String> {
         match flag.as_str() {
             "--link" => args.link = Some(value("a path")?),
             "--log" => args.log = Some(value("a file")?),
+            "--path" => args.path = Some(value("a file")?),
+            "--start" => args.options.start_mm = xyz("--start", &value("X,Y,Z")?)?,
+            "--g54" => args.options.work_offset_mm = xyz("--g54", &value("X,Y,Z")?)?,
+            "--setting" => {
+                let text = value("N=V")?;
+                let (id, v) = text
+                    .split_once('=')
+                    .and_then(|(n, v)| {
+                        Some((n.trim().parse::<u16>().ok()?, v.trim().parse::<f64>().ok()?))
+                    })
+                    .ok_or_else(|| format!("--setting expects N=V, like 12=0.001, not {text:?}"))?;
+                args.options.settings.push((id, v));
+                if let Err((id, e)) = args.options.check_settings() {
+                    return Err(format!(
+                        "--setting ${id}: grbl refuses it: {}",
+                        e.description()
+                    ));
+                }
+            }
             "--speed" => {
                 args.speed = value("a factor")?
                     .parse()
@@ -66,9 +104,7 @@ fn parse_args() -> Result<Args, String> {
                 args.options.soft_limits_mm = Some([[-mm, mm]; 3]);
             }
             "-h" | "--help" => {
-                println!(
-                    "fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM] [--report-mask N] [--log FILE]"
-                );
+                println!("{USAGE}");
                 std::process::exit(0);
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
@@ -131,6 +167,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         for (line, answer) in &log.lines {
             text.push_str(&format!("{line}\t{}\n", answer.trim_end()));
+        }
+        std::fs::write(file, text)?;
+    }
+    if let Some(file) = &args.path {
+        let mut text = String::new();
+        for p in &board.log().path {
+            text.push_str(&format!("{},{},{}\n", p[0], p[1], p[2]));
         }
         std::fs::write(file, text)?;
     }
