@@ -7,11 +7,24 @@
 //! (tangent to the curve at both ends, so the path stays tangent-continuous)
 //! stays within the tolerance is found by bisection, and consecutive arcs on
 //! one circle are merged. A curve that leaves every principal plane becomes
-//! chords (G1). Every emitted block is checked, not assumed: after rounding to
-//! the printed decimals, each block is rebuilt as grbl will read it (centre =
-//! start + IJK, radius = |IJK|) and its distance from the curve is measured
-//! both ways on a dense sampling; a block over the tolerance makes the curve
-//! be fitted again, tighter.
+//! chords (G1).
+//!
+//! The tolerance holds for the path grbl *executes*, not only for the text:
+//! grbl cuts every G2/G3 into chords of its arc tolerance `$12` with the
+//! segment count rounded down (`mc_arc`, up to about 4 x `$12` from the
+//! circle), so every arc is budgeted with the error of its chords
+//! ([`GrblArcs`]), programmed arcs are split (or become lines) where grbl's
+//! chords would leave the tolerance, and every emitted block is checked, not
+//! assumed: after rounding to the printed decimals, each block is rebuilt as
+//! grbl executes it (centre = start + IJK, then `mc_arc`'s chords) and its
+//! distance from the curve is measured both ways on a dense sampling; a block
+//! over the tolerance makes the curve be fitted again, tighter. What is left
+//! is grbl's rounding of every target to whole steps (at most one step).
+//!
+//! Nothing is assumed about where the board starts: the first motion names
+//! every axis (an arc or a curve is preceded by a G0 to its start), unless
+//! the start is known ([`ConvertOptions::start_mm`], read from the board).
+//! A motion word (G0-G3) is written only when the motion mode changes.
 
 use kerf_gcode::{ArcMove, Interpreter, Move, MoveKind, Plane, Position, Spindle};
 use kerf_geom::{Cursor, Nurbs, Path};
@@ -22,12 +35,22 @@ use crate::link::ProgramLine;
 /// How a program is converted.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConvertOptions {
-    /// Largest distance, mm, between an emitted block and the true curve.
+    /// Largest distance, mm, between the path grbl executes (its arc chords
+    /// included, its rounding to steps excluded) and the true path.
     pub tolerance_mm: f64,
     /// Decimals of the printed coordinates (4: 0.1 um).
     pub decimals: u8,
     /// Emit M7 (mist); grbl accepts it only when built with ENABLE_M7.
     pub allow_m7: bool,
+    /// How the board cuts arcs (its `$12`).
+    pub arcs: GrblArcs,
+    /// Where the board stands when the program starts, in the emitted
+    /// coordinates; None: unknown, so the first motion names every axis.
+    pub start_mm: Option<[f64; 3]>,
+    /// Subtracted from every coordinate written (kerfd: the board's work
+    /// coordinate offset, so that kerf's machine coordinates are the
+    /// board's). Rounded to the printed decimals.
+    pub offset_mm: [f64; 3],
 }
 
 impl Default for ConvertOptions {
@@ -36,6 +59,9 @@ impl Default for ConvertOptions {
             tolerance_mm: 0.005,
             decimals: 4,
             allow_m7: false,
+            arcs: GrblArcs::default(),
+            start_mm: None,
+            offset_mm: [0.0; 3],
         }
     }
 }
@@ -47,8 +73,13 @@ pub struct ConvertStats {
     /// Blocks emitted for NURBS curves.
     pub nurbs_arcs: usize,
     pub nurbs_lines: usize,
-    /// The largest checked deviation of any emitted NURBS block, mm.
+    /// The largest checked deviation of any emitted NURBS block, as grbl
+    /// executes it, mm.
     pub max_deviation_mm: f64,
+    /// Programmed arcs split into shorter arcs, or written as lines,
+    /// because grbl's chords of the whole arc would leave the tolerance.
+    pub arcs_split: usize,
+    pub arcs_as_lines: usize,
 }
 
 /// A converted program.
@@ -103,23 +134,95 @@ pub fn interpret(text: &str, file: &str, interp: kerf_gcode::Config) -> Result<V
 /// Converts canonical moves (machine coordinates, emitted as the board's
 /// work coordinates).
 pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Result<Converted> {
-    if !(options.tolerance_mm.is_finite() && options.tolerance_mm >= 1e-5) {
-        return Err(Error::Convert {
+    let mut w = Writer::new(options, file)?;
+    let mut lines = Vec::new();
+    for m in moves {
+        w.push(m, &mut lines)?;
+    }
+    Ok(Converted {
+        lines,
+        stats: w.stats().clone(),
+    })
+}
+
+/// The converter one move at a time (kerfd streams through it): keeps what
+/// the board will have (position, feed, plane, motion mode) between moves.
+#[derive(Debug)]
+pub struct Writer {
+    options: ConvertOptions,
+    file: String,
+    emitter: Emitter,
+    stats: ConvertStats,
+    started: bool,
+}
+
+impl Writer {
+    /// Refuses a tolerance under 0.01 um or too fine for the decimals.
+    pub fn new(options: &ConvertOptions, file: &str) -> Result<Self> {
+        let bad = |message: String| Error::Convert {
             file: file.into(),
             line: 0,
-            message: format!(
+            message,
+        };
+        if !(options.tolerance_mm.is_finite() && options.tolerance_mm >= 1e-5) {
+            return Err(bad(format!(
                 "tolerance {} mm: expected at least 0.00001 mm",
                 options.tolerance_mm
-            ),
-        });
-    }
-    let mut e = Emitter::new(options.decimals);
-    e.push(0, "G21 G90 G94 G17".into());
-    let mut stats = ConvertStats::default();
-    for m in moves {
-        let line = m.line;
-        let fail = |message: String| Error::Convert {
+            )));
+        }
+        let margin = rounding_margin(options.decimals);
+        if options.tolerance_mm <= 2.0 * margin {
+            return Err(bad(format!(
+                "tolerance {} mm is too fine for {} printed decimals (rounding alone moves a block {margin} mm)",
+                options.tolerance_mm, options.decimals
+            )));
+        }
+        let a = options.arcs.arc_tolerance_mm;
+        if !(a.is_finite() && a >= 0.0) {
+            return Err(bad(format!(
+                "the board's arc tolerance ($12) {a} mm: expected a number of mm, like 0.002"
+            )));
+        }
+        let mut emitter = Emitter::new(options.decimals);
+        emitter.offset = options.offset_mm.map(|v| round(v, options.decimals));
+        if let Some(s) = options.start_mm {
+            // `at` is in kerf's coordinates: the start is given in the emitted
+            // ones, so the offset comes back on.
+            for (i, a) in emitter.at.iter_mut().enumerate() {
+                *a = Some(round(s[i] + emitter.offset[i], options.decimals));
+            }
+        }
+        Ok(Self {
+            options: options.clone(),
             file: file.into(),
+            emitter,
+            stats: ConvertStats::default(),
+            started: false,
+        })
+    }
+
+    pub fn stats(&self) -> &ConvertStats {
+        &self.stats
+    }
+
+    /// Where the board will be after the lines written so far (kerf's
+    /// coordinates, as printed), per axis when known.
+    pub fn position(&self) -> [Option<f64>; 3] {
+        self.emitter.at
+    }
+
+    /// The blocks of one move, appended to `out` (the preamble before the
+    /// first).
+    pub fn push(&mut self, m: &Move, out: &mut Vec<ProgramLine>) -> Result<()> {
+        let e = &mut self.emitter;
+        if !self.started {
+            self.started = true;
+            e.push(0, "G21 G90 G94 G17".into());
+        }
+        let line = m.line;
+        let file = &self.file;
+        let fail = |message: String| Error::Convert {
+            file: file.clone(),
             line,
             message,
         };
@@ -132,6 +235,8 @@ pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Re
                 Ok(())
             }
         };
+        let options = &self.options;
+        let budget = options.tolerance_mm - rounding_margin(options.decimals);
         match &m.kind {
             MoveKind::Rapid(l) => {
                 check_abc(&l.to)?;
@@ -151,7 +256,13 @@ pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Re
                 ..
             } => {
                 check_abc(&geometry.to)?;
-                e.arc_move(line, geometry, feed_mm_s * 60.0);
+                e.reach_start(line, geometry.from.xyz());
+                let how = e.arc_move(line, geometry, feed_mm_s * 60.0, &options.arcs, budget);
+                match how {
+                    ArcWritten::Whole => {}
+                    ArcWritten::Split => self.stats.arcs_split += 1,
+                    ArcWritten::Lines => self.stats.arcs_as_lines += 1,
+                }
             }
             MoveKind::Nurbs {
                 geometry,
@@ -159,19 +270,26 @@ pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Re
                 ..
             } => {
                 check_abc(&geometry.to)?;
-                let pieces = fit_nurbs(&geometry.curve, options.tolerance_mm, options.decimals)
-                    .map_err(|m| fail(format!("NURBS: {m}")))?;
-                stats.nurbs_curves += 1;
-                stats.max_deviation_mm = stats.max_deviation_mm.max(pieces.max_deviation_mm);
+                let pieces = fit_nurbs(
+                    &geometry.curve,
+                    options.tolerance_mm,
+                    options.decimals,
+                    &options.arcs,
+                )
+                .map_err(|m| fail(format!("NURBS: {m}")))?;
+                let s = &mut self.stats;
+                s.nurbs_curves += 1;
+                s.max_deviation_mm = s.max_deviation_mm.max(pieces.max_deviation_mm);
+                e.reach_start(line, pieces.start);
                 e.plane(line, pieces.plane);
                 for p in &pieces.blocks {
                     match p {
                         Block::Line { to } => {
-                            stats.nurbs_lines += 1;
+                            s.nurbs_lines += 1;
                             e.motion(line, "G1", *to, Some(feed_mm_s * 60.0), &[]);
                         }
                         Block::Arc { to, offsets, ccw } => {
-                            stats.nurbs_arcs += 1;
+                            s.nurbs_arcs += 1;
                             let (a, b, _) = pieces.plane.axes();
                             let words = [(a, offsets[0]), (b, offsets[1])];
                             e.motion(
@@ -223,13 +341,17 @@ pub fn convert_moves(moves: &[Move], file: &str, options: &ConvertOptions) -> Re
             MoveKind::Pause { optional } => {
                 e.push(line, if *optional { "M1".into() } else { "M0".into() })
             }
-            MoveKind::End => e.push(line, "M2".into()),
+            MoveKind::End => {
+                e.push(line, "M2".into());
+                // grbl's program end restores G1, G17, G90, G94, G54 (gcode.c):
+                // name the motion and the plane again after it.
+                e.motion_mode = None;
+                e.plane = Plane::XY;
+            }
         }
+        out.append(&mut e.lines);
+        Ok(())
     }
-    Ok(Converted {
-        lines: e.lines,
-        stats,
-    })
 }
 
 /// A number as printed in G-code: rounded to `decimals`, trailing zeros
@@ -249,14 +371,33 @@ fn round(v: f64, decimals: u8) -> f64 {
     (v * f).round() / f
 }
 
-/// Writes blocks, leaving out words whose value has not changed.
+/// What rounding to `decimals` may cost a block: four half-quanta (its two
+/// ends, and the centre's offsets).
+fn rounding_margin(decimals: u8) -> f64 {
+    4.0 * 0.5 * 10f64.powi(-i32::from(decimals))
+}
+
+/// Writes blocks, leaving out words whose value the board already has.
+#[derive(Debug)]
 struct Emitter {
     decimals: u8,
     lines: Vec<ProgramLine>,
-    /// The position the board will be at, as printed (rounded).
-    at: [f64; 3],
+    /// The position the board will be at, as printed (rounded), in kerf's
+    /// coordinates; None while unknown.
+    at: [Option<f64>; 3],
     feed: Option<f64>,
     plane: Plane,
+    /// The motion word in force (G0-G3), None until one is written.
+    motion_mode: Option<&'static str>,
+    /// Subtracted from every coordinate printed.
+    offset: [f64; 3],
+}
+
+/// How a programmed arc went out.
+enum ArcWritten {
+    Whole,
+    Split,
+    Lines,
 }
 
 impl Emitter {
@@ -264,10 +405,16 @@ impl Emitter {
         Self {
             decimals,
             lines: Vec::new(),
-            at: [0.0; 3],
+            at: [None; 3],
             feed: None,
             plane: Plane::XY,
+            motion_mode: None,
+            offset: [0.0; 3],
         }
+    }
+
+    fn offset_of(&self, axis: usize, v: f64) -> f64 {
+        v - self.offset[axis]
     }
 
     fn push(&mut self, source_line: u32, text: String) {
@@ -286,24 +433,43 @@ impl Emitter {
         }
     }
 
+    /// Before an arc or a curve: where the board's position is not known,
+    /// a rapid to the start the program assumed, every axis named.
+    fn reach_start(&mut self, line: u32, start: [f64; 3]) {
+        if self.at.iter().any(Option::is_none) {
+            self.motion(line, "G0", start, None, &[]);
+        }
+    }
+
     /// A motion block to `to` with arc offsets `words` (axis index, offset
-    /// from the rounded start).
+    /// from the rounded start). Nothing is written for a line to where the
+    /// board already is.
     fn motion(
         &mut self,
         line: u32,
-        g: &str,
+        g: &'static str,
         to: [f64; 3],
         feed_mm_min: Option<f64>,
         words: &[(usize, f64)],
     ) {
         let d = self.decimals;
         let to = to.map(|v| round(v, d));
-        let mut text = g.to_string();
+        let arc = !words.is_empty();
+        let mut axes = String::new();
         for (i, letter) in ['X', 'Y', 'Z'].iter().enumerate() {
-            if to[i] != self.at[i] || (!words.is_empty() && words.iter().any(|(a, _)| *a == i)) {
-                text.push_str(&format!(" {letter}{}", num(to[i], d)));
+            if self.at[i] != Some(to[i]) || words.iter().any(|(a, _)| *a == i) {
+                axes.push_str(&format!(" {letter}{}", num(self.offset_of(i, to[i]), d)));
             }
         }
+        if axes.is_empty() && !arc {
+            return;
+        }
+        let mut text = String::new();
+        if self.motion_mode != Some(g) {
+            text.push_str(g);
+            self.motion_mode = Some(g);
+        }
+        text.push_str(&axes);
         for (axis, off) in words {
             let letter = ['I', 'J', 'K'][*axis];
             text.push_str(&format!(" {letter}{}", num(*off, d)));
@@ -315,54 +481,94 @@ impl Emitter {
                 self.feed = Some(f);
             }
         }
-        self.at = to;
+        self.at = to.map(Some);
+        let text = text.trim_start().to_string();
         self.push(line, text);
     }
 
-    fn arc_move(&mut self, line: u32, a: &ArcMove, feed_mm_min: f64) {
+    /// A programmed arc: whole when grbl's chords of it stay within
+    /// `budget_mm` of it, else in equal pieces that do (as lines where each
+    /// piece would be a single chord anyway). Extra turns (grbl has no P)
+    /// are pieces of their own.
+    fn arc_move(
+        &mut self,
+        line: u32,
+        a: &ArcMove,
+        feed_mm_min: f64,
+        arcs: &GrblArcs,
+        budget_mm: f64,
+    ) -> ArcWritten {
         self.plane(line, a.plane);
         let (i0, i1, n) = a.plane.axes();
         let g = if a.clockwise { "G2" } else { "G3" };
         let from = a.from.xyz();
         let to = a.to.xyz();
-        let turns = a.extra_turns as usize;
-        // grbl has no P (turns) word: each extra turn is a full circle of its own,
-        // with its share of the helical travel.
-        let full = |k: usize| -> f64 {
-            let sweep = arc_sweep(a);
-            let turn = std::f64::consts::TAU / (sweep.abs() + std::f64::consts::TAU * turns as f64);
-            from[n] + (to[n] - from[n]) * turn * (k as f64 + 1.0)
+        let turn = if a.clockwise {
+            -std::f64::consts::TAU
+        } else {
+            std::f64::consts::TAU
         };
-        for k in 0..turns {
-            let mut p = self.at;
-            p[n] = full(k);
-            let off = [a.center[i0] - self.at[i0], a.center[i1] - self.at[i1]];
-            self.motion(
-                line,
-                g,
-                p,
-                Some(feed_mm_feed(feed_mm_min)),
-                &[(i0, off[0]), (i1, off[1])],
-            );
+        let total = arc_sweep(a) + turn * f64::from(a.extra_turns);
+        let radius = (from[i0] - a.center[i0]).hypot(from[i1] - a.center[i1]);
+        let magnitude = from
+            .iter()
+            .chain(to.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let fits = |pieces: u32| {
+            arcs.executed_error(radius, total / f64::from(pieces), magnitude) <= budget_mm
+        };
+        // Each piece under one turn, so that its end says which arc it is.
+        let least = a.extra_turns + 1;
+        let pieces = (least..least + 4096).find(|&p| fits(p));
+        let start_angle = (from[i1] - a.center[i1]).atan2(from[i0] - a.center[i0]);
+        let point = |k: u32, of: u32| -> [f64; 3] {
+            if k == of {
+                return to;
+            }
+            let f = f64::from(k) / f64::from(of);
+            let ang = start_angle + total * f;
+            let mut p = from;
+            p[i0] = a.center[i0] + radius * ang.cos();
+            p[i1] = a.center[i1] + radius * ang.sin();
+            p[n] = from[n] + (to[n] - from[n]) * f;
+            p
+        };
+        match pieces {
+            Some(p) if arcs.segments(radius, total / f64::from(p)) > 0 || p == least => {
+                for k in 1..=p {
+                    let start = self.at.map(|v| v.unwrap_or(0.0));
+                    let off = [
+                        round(a.center[i0] - start[i0], self.decimals),
+                        round(a.center[i1] - start[i1], self.decimals),
+                    ];
+                    self.motion(
+                        line,
+                        g,
+                        point(k, p),
+                        Some(feed_mm_min),
+                        &[(i0, off[0]), (i1, off[1])],
+                    );
+                }
+                if p == 1 {
+                    ArcWritten::Whole
+                } else {
+                    ArcWritten::Split
+                }
+            }
+            _ => {
+                // grbl would trace each piece as one chord, or no piece fits:
+                // the chords, written as lines.
+                let half = (1.0 - budget_mm / radius.max(budget_mm))
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                let chords = ((total.abs() / (2.0 * half)).ceil() as u32).clamp(1, 1_000_000);
+                for k in 1..=chords {
+                    self.motion(line, "G1", point(k, chords), Some(feed_mm_min), &[]);
+                }
+                ArcWritten::Lines
+            }
         }
-        let _ = from;
-        let start = self.at;
-        let off = [
-            round(a.center[i0] - start[i0], self.decimals),
-            round(a.center[i1] - start[i1], self.decimals),
-        ];
-        self.motion(
-            line,
-            g,
-            to,
-            Some(feed_mm_min),
-            &[(i0, off[0]), (i1, off[1])],
-        );
     }
-}
-
-fn feed_mm_feed(f: f64) -> f64 {
-    f
 }
 
 /// Sweep of a canonical arc in its plane (one turn at most), radians.
@@ -379,6 +585,136 @@ fn arc_sweep(a: &ArcMove) -> f64 {
         ang += std::f64::consts::TAU;
     }
     ang
+}
+
+/// How grbl executes a G2/G3 (`mc_arc`, motion_control.c): `floor(|sweep| r
+/// / 2 / sqrt($12 (2 r - $12)))` chords with their ends on the circle (none:
+/// one chord from start to end), the ends found by a small-angle rotation
+/// (cos t = 1 - t^2/2, sin t = t - t^3/6) corrected exactly every 12
+/// segments, everything in single precision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrblArcs {
+    /// `$12`, mm; 0: the arcs are taken as executed exactly (a check of the
+    /// text alone).
+    pub arc_tolerance_mm: f64,
+}
+
+impl Default for GrblArcs {
+    /// grbl 1.1h's default `$12` (0.002 mm).
+    fn default() -> Self {
+        Self {
+            arc_tolerance_mm: 0.002,
+        }
+    }
+}
+
+/// grbl's N_ARC_CORRECTION (config.h).
+const N_ARC_CORRECTION: u32 = 12;
+
+impl GrblArcs {
+    pub fn new(arc_tolerance_mm: f64) -> Self {
+        Self { arc_tolerance_mm }
+    }
+
+    /// `mc_arc`'s segment count for an arc of `radius` and `sweep` radians;
+    /// counted low where grbl's float could round either way (the lower
+    /// count has the longer chords).
+    pub fn segments(&self, radius: f64, sweep: f64) -> u32 {
+        let t = self.arc_tolerance_mm;
+        if t <= 0.0 {
+            return u32::MAX;
+        }
+        let x = (0.5 * sweep * radius).abs() / (t * (2.0 * radius - t)).max(1e-300).sqrt();
+        let x = x * (1.0 - 1e-5);
+        if x.is_finite() {
+            x.floor().clamp(0.0, 65_535.0) as u32
+        } else {
+            0
+        }
+    }
+
+    /// The largest distance between the path grbl executes for an arc and
+    /// the arc, mm: its chords' bulge, the inward drift of the small-angle
+    /// rotation between corrections (r k t^4 / 24 after k steps), and
+    /// single-precision rounding of coordinates of `magnitude_mm`.
+    pub fn executed_error(&self, radius: f64, sweep: f64, magnitude_mm: f64) -> f64 {
+        if self.arc_tolerance_mm <= 0.0 {
+            return 0.0;
+        }
+        let n = self.segments(radius, sweep);
+        let theta = sweep.abs() / f64::from(n.max(1));
+        // The approximate rotation turns a little further than t (t^5 / 30).
+        let span = theta * (1.0 + theta.powi(4) / 30.0);
+        let bulge = radius * (1.0 - (0.5 * span).cos());
+        let drift = if n > 1 {
+            radius * f64::from((n - 1).min(N_ARC_CORRECTION)) * theta.powi(4) / 24.0
+        } else {
+            0.0
+        };
+        bulge + drift + f32_slack(magnitude_mm + radius)
+    }
+
+    /// The targets of `mc_arc`'s segments for the block from `start` to
+    /// `end` with centre offsets `offsets` (in the plane's two axes), the end
+    /// last: grbl's arithmetic, in double precision.
+    pub fn chords(
+        &self,
+        start: [f64; 3],
+        offsets: [f64; 2],
+        end: [f64; 3],
+        ccw: bool,
+        plane: Plane,
+    ) -> Vec<[f64; 3]> {
+        let (a, b, n) = plane.axes();
+        let center = [start[a] + offsets[0], start[b] + offsets[1]];
+        let (mut r0, mut r1) = (-offsets[0], -offsets[1]);
+        let (t0, t1) = (end[a] - center[0], end[b] - center[1]);
+        let mut travel = (r0 * t1 - r1 * t0).atan2(r0 * t0 + r1 * t1);
+        const EPS: f64 = 5e-7;
+        if !ccw {
+            if travel >= -EPS {
+                travel -= std::f64::consts::TAU;
+            }
+        } else if travel <= EPS {
+            travel += std::f64::consts::TAU;
+        }
+        let radius = offsets[0].hypot(offsets[1]);
+        let segments = self.segments(radius, travel).min(200_000);
+        let mut out = Vec::with_capacity(segments as usize + 1);
+        if segments > 0 {
+            let theta = travel / f64::from(segments);
+            let linear = (end[n] - start[n]) / f64::from(segments);
+            let cos_t = 1.0 - 0.5 * theta * theta;
+            let sin_t = theta - theta.powi(3) / 6.0;
+            let mut p = start;
+            let mut count = 0;
+            for i in 1..segments {
+                if count < N_ARC_CORRECTION {
+                    let ri = r0 * sin_t + r1 * cos_t;
+                    r0 = r0 * cos_t - r1 * sin_t;
+                    r1 = ri;
+                    count += 1;
+                } else {
+                    let (s, c) = (f64::from(i) * theta).sin_cos();
+                    r0 = -offsets[0] * c + offsets[1] * s;
+                    r1 = -offsets[0] * s - offsets[1] * c;
+                    count = 0;
+                }
+                p[a] = center[0] + r0;
+                p[b] = center[1] + r1;
+                p[n] += linear;
+                out.push(p);
+            }
+        }
+        out.push(end);
+        out
+    }
+}
+
+/// What single precision may cost a coordinate of `magnitude` through a
+/// few operations: four ulps.
+fn f32_slack(magnitude: f64) -> f64 {
+    4.0 * magnitude.abs() * f64::from(f32::EPSILON)
 }
 
 /// One emitted block of a converted curve, in machine coordinates (rounded).
@@ -588,9 +924,10 @@ fn segment_distance(p: V2, a: V2, b: V2) -> f64 {
 }
 
 /// An arc grbl can take as it is, or its chord: a very flat arc would need a
-/// centre far away, where grbl's float32 arithmetic is too coarse, and an
-/// arc of almost no sweep reads in grbl as a full circle.
-fn emittable(p: Prim, tol: f64) -> Prim {
+/// centre far away, where grbl's float32 arithmetic is too coarse, an arc of
+/// almost no sweep reads in grbl as a full circle, and an arc too short for
+/// one of grbl's segments is executed as its chord anyway.
+fn emittable(p: Prim, tol: f64, arcs: &GrblArcs) -> Prim {
     match p {
         Prim::Arc {
             from,
@@ -598,7 +935,12 @@ fn emittable(p: Prim, tol: f64) -> Prim {
             radius,
             sweep,
             ..
-        } if radius > max_radius(tol) || sweep.abs() < 1e-4 => Prim::Line { from, to },
+        } if radius > max_radius(tol)
+            || sweep.abs() < 1e-4
+            || arcs.segments(radius, sweep) == 0 =>
+        {
+            Prim::Line { from, to }
+        }
         p => p,
     }
 }
@@ -668,17 +1010,32 @@ fn samples(c: &Planar, u0: f64, u1: f64, ds: f64, cursor: &mut Cursor) -> Vec<V2
 /// the sample polyline (so no arc bulges away between samples). The full
 /// two-sided check of the emitted blocks comes after the fit
 /// ([`check_blocks`]).
-fn within(curve: &[V2], prims: &[Prim], tol: f64) -> bool {
+fn within(curve: &[V2], prims: &[Prim], tol: f64, arcs: &GrblArcs, magnitude: f64) -> bool {
+    // What grbl adds to each primitive when it executes it.
+    let extra: Vec<f64> = prims
+        .iter()
+        .map(|q| match *q {
+            Prim::Line { .. } => 0.0,
+            Prim::Arc { radius, sweep, .. } => arcs.executed_error(radius, sweep, magnitude),
+        })
+        .collect();
+    if extra.iter().any(|e| *e >= tol) {
+        return false;
+    }
     for p in curve {
-        if prims.iter().all(|q| q.distance(*p) > tol) {
+        if prims
+            .iter()
+            .zip(&extra)
+            .all(|(q, e)| q.distance(*p) + e > tol)
+        {
             return false;
         }
     }
     let last = curve.len().saturating_sub(1);
-    for q in prims {
+    for (q, e) in prims.iter().zip(&extra) {
         for k in 1..16 {
             let p = q.sample(k as f64 / 16.0);
-            let near = (0..last).any(|i| segment_distance(p, curve[i], curve[i + 1]) <= tol);
+            let near = (0..last).any(|i| segment_distance(p, curve[i], curve[i + 1]) + e <= tol);
             if !near {
                 return false;
             }
@@ -777,15 +1134,16 @@ fn plane_of(curve: &Nurbs<3>) -> Option<Plane> {
     }
 }
 
-/// Fits a NURBS with G2/G3 (planar curves) or G1 (others) blocks within
-/// `tolerance_mm`, every block checked after rounding to `decimals`.
+/// Fits a NURBS with G2/G3 (planar curves) or G1 (others) blocks whose
+/// path, as grbl executes it with `arcs`, stays within `tolerance_mm`; every
+/// block is checked after rounding to `decimals`.
 pub fn fit_nurbs(
     curve: &Nurbs<3>,
     tolerance_mm: f64,
     decimals: u8,
+    arcs: &GrblArcs,
 ) -> std::result::Result<FittedCurve, String> {
-    let quantum = 0.5 * 10f64.powi(-i32::from(decimals));
-    let margin = 4.0 * quantum;
+    let margin = rounding_margin(decimals);
     if tolerance_mm <= 2.0 * margin {
         return Err(format!(
             "tolerance {tolerance_mm} mm is too fine for {decimals} printed decimals (rounding alone moves a block {margin} mm)"
@@ -794,10 +1152,10 @@ pub fn fit_nurbs(
     let mut fit_tol = tolerance_mm - margin;
     for _ in 0..8 {
         let fitted = match plane_of(curve) {
-            Some(plane) => fit_planar(curve, plane, fit_tol, decimals),
+            Some(plane) => fit_planar(curve, plane, fit_tol, decimals, arcs),
             None => fit_chords(curve, fit_tol, decimals),
         };
-        let dev = check_blocks(curve, &fitted, tolerance_mm);
+        let dev = check_blocks(curve, &fitted, arcs);
         if dev <= tolerance_mm {
             return Ok(FittedCurve {
                 max_deviation_mm: dev,
@@ -816,11 +1174,21 @@ pub fn chord_blocks(curve: &Nurbs<3>, tolerance_mm: f64) -> usize {
     fit_chords(curve, tolerance_mm, 9).blocks.len()
 }
 
-fn fit_planar(curve: &Nurbs<3>, plane: Plane, tol: f64, decimals: u8) -> FittedCurve {
+fn fit_planar(
+    curve: &Nurbs<3>,
+    plane: Plane,
+    tol: f64,
+    decimals: u8,
+    arcs: &GrblArcs,
+) -> FittedCurve {
     let (a, b, n) = plane.axes();
     let c = Planar { curve, a, b };
     let mut cursor = Cursor::new();
     let start3 = curve.point(curve.domain().0, &mut cursor);
+    let bbox = curve.bounding_box();
+    let magnitude = (0..3)
+        .map(|i| bbox.min[i].abs().max(bbox.max[i].abs()))
+        .fold(0.0, f64::max);
     let normal = start3[n];
     let ds = check_step(tol);
     let mut prims: Vec<Prim> = Vec::new();
@@ -838,15 +1206,15 @@ fn fit_planar(curve: &Nurbs<3>, plane: Plane, tol: f64, decimals: u8) -> FittedC
                 let pts = samples(&c, ua, ub, ds, &mut cur);
                 // A straight chord first, then biarcs over a few tangent ratios.
                 let chord = [Prim::Line { from: p0, to: p1 }];
-                if within(&pts, &chord, tol) {
+                if within(&pts, &chord, tol, arcs, magnitude) {
                     return Some(vec![chord[0]]);
                 }
                 [1.0, 0.6, 1.6, 0.35, 2.8]
                     .into_iter()
                     .filter_map(|ratio| biarc(p0, t0, p1, t1, ratio))
-                    .map(|arcs| arcs.map(|a| emittable(a, tol)))
-                    .find(|arcs| within(&pts, arcs, tol))
-                    .map(|arcs| arcs.to_vec())
+                    .map(|pair| pair.map(|a| emittable(a, tol, arcs)))
+                    .find(|pair| within(&pts, pair, tol, arcs, magnitude))
+                    .map(|pair| pair.to_vec())
             });
             match pieces {
                 Some(p) => prims.extend(p),
@@ -1027,12 +1395,22 @@ fn fit_chords(curve: &Nurbs<3>, tol: f64, decimals: u8) -> FittedCurve {
     }
 }
 
-/// Rebuilds the blocks as grbl reads them and measures their two-sided
-/// deviation from the curve (3D, dense sampling).
-pub fn check_blocks(curve: &Nurbs<3>, fitted: &FittedCurve, _tol: f64) -> f64 {
-    let polyline = blocks_polyline(fitted, 0.005);
+/// Rebuilds the blocks as grbl executes them (its arc chords included) and
+/// measures their two-sided deviation from the curve (3D, dense sampling),
+/// single-precision rounding included.
+pub fn check_blocks(curve: &Nurbs<3>, fitted: &FittedCurve, arcs: &GrblArcs) -> f64 {
+    let polyline = blocks_polyline(fitted, 0.005, arcs);
     let pts = dense_curve(curve, 0.005);
-    hausdorff_ordered(&pts, &polyline)
+    let magnitude = polyline
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let slack = if arcs.arc_tolerance_mm > 0.0 && fitted.arcs() > 0 {
+        f32_slack(magnitude)
+    } else {
+        0.0
+    };
+    hausdorff_ordered(&pts, &polyline) + slack
 }
 
 /// The curve as points about `step_mm` apart along its length (the
@@ -1058,19 +1436,32 @@ pub fn dense_curve(curve: &Nurbs<3>, step_mm: f64) -> Vec<[f64; 3]> {
     pts
 }
 
-/// The emitted path as a fine polyline: arcs as grbl traces them (centre =
-/// start + offsets, radius = |offsets|, then the exact end point).
-pub fn blocks_polyline(fitted: &FittedCurve, step_mm: f64) -> Vec<[f64; 3]> {
+/// The emitted path as a fine polyline, as grbl executes it: arcs as
+/// `mc_arc`'s chords ([`GrblArcs::chords`]), or with `arcs` of tolerance 0
+/// as the true arcs (centre = start + offsets, radius = |offsets|, then the
+/// exact end point).
+pub fn blocks_polyline(fitted: &FittedCurve, step_mm: f64, arcs: &GrblArcs) -> Vec<[f64; 3]> {
     let (a, b, n) = fitted.plane.axes();
     let mut out = vec![fitted.start];
     let mut at = fitted.start;
+    let line = |out: &mut Vec<[f64; 3]>, at: [f64; 3], to: [f64; 3]| {
+        let k = ((d3(at, to) / step_mm).ceil() as usize).clamp(1, 1_000_000);
+        for i in 1..=k {
+            let f = i as f64 / k as f64;
+            out.push(std::array::from_fn(|j| at[j] + (to[j] - at[j]) * f));
+        }
+    };
     for blk in &fitted.blocks {
         match *blk {
             Block::Line { to } => {
-                let k = ((d3(at, to) / step_mm).ceil() as usize).clamp(1, 1_000_000);
-                for i in 1..=k {
-                    let f = i as f64 / k as f64;
-                    out.push(std::array::from_fn(|j| at[j] + (to[j] - at[j]) * f));
+                line(&mut out, at, to);
+                at = to;
+            }
+            Block::Arc { to, offsets, ccw } if arcs.arc_tolerance_mm > 0.0 => {
+                let mut from = at;
+                for p in arcs.chords(at, offsets, to, ccw, fitted.plane) {
+                    line(&mut out, from, p);
+                    from = p;
                 }
                 at = to;
             }

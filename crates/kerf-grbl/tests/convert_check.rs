@@ -1,8 +1,9 @@
 //! The grbl conversion checked independently of its own checks: the emitted
 //! G-code text is read back here, every G1/G2/G3 rebuilt as grbl traces it
-//! (centre = start + IJK, radius = |IJK|), and its two-sided distance from a
-//! dense sampling of the true curve (kerf-geom's evaluation) measured with a
-//! spatial grid.
+//! (centre = start + IJK, radius = |IJK|), or run on the fake grbl board
+//! (grbl's `mc_arc` in single precision, targets rounded to steps), and its
+//! two-sided distance from a dense sampling of the true curve (kerf-geom's
+//! evaluation) measured with a spatial grid.
 
 use std::collections::HashMap;
 use std::path::Path as FsPath;
@@ -10,8 +11,10 @@ use std::path::Path as FsPath;
 use kerf_gcode::MoveKind;
 use kerf_geom::{Cursor, Nurbs, Path, Point};
 use kerf_grbl::convert::{
-    ConvertOptions, chord_blocks, convert_moves, convert_program, fit_nurbs, interpret,
+    ConvertOptions, GrblArcs, chord_blocks, convert_moves, convert_program, fit_nurbs, interpret,
 };
+use kerf_grbl::fake::{FakeGrbl, FakeOptions};
+use kerf_grbl::{BoardMessage, LineReader, MachineState, Streamer};
 
 type P3 = [f64; 3];
 
@@ -48,8 +51,11 @@ fn trace(blocks: &[&str], start: P3, step: f64) -> (Vec<P3>, usize, usize) {
     let mut plane = (0usize, 1usize, 2usize);
     let mut out = vec![start];
     let (mut arcs, mut lines) = (0, 0);
+    // The motion mode is modal: a block of axis words alone repeats it.
+    let mut motion = None;
     for text in blocks {
         let mut g = None;
+        let mut axes = false;
         let mut to = at;
         let mut off = [0.0f64; 3];
         for w in text.split_whitespace() {
@@ -62,17 +68,21 @@ fn trace(blocks: &[&str], start: P3, step: f64) -> (Vec<P3>, usize, usize) {
                     17 => plane = (0, 1, 2),
                     18 => plane = (2, 0, 1),
                     19 => plane = (1, 2, 0),
+                    n @ 0..=3 => motion = Some(n),
                     n => g = Some(n),
                 },
-                "X" => to[0] = v,
-                "Y" => to[1] = v,
-                "Z" => to[2] = v,
+                "X" => (to[0], axes) = (v, true),
+                "Y" => (to[1], axes) = (v, true),
+                "Z" => (to[2], axes) = (v, true),
                 "I" => off[0] = v,
                 "J" => off[1] = v,
                 "K" => off[2] = v,
                 "F" => {}
                 other => panic!("unexpected word {other} in {text:?}"),
             }
+        }
+        if axes && g.is_none() {
+            g = motion;
         }
         match g {
             Some(0 | 1) => {
@@ -176,12 +186,186 @@ fn one_way(from: &[P3], to: &[P3]) -> f64 {
     worst
 }
 
+/// The program's own path as a dense polyline, from where the board
+/// started to the first move's end, then every motion move.
+fn intended_path(moves: &[kerf_gcode::Move], start: P3) -> Vec<P3> {
+    let mut out = vec![start];
+    let line_to = |out: &mut Vec<P3>, to: P3| {
+        let at = *out.last().unwrap();
+        let n = ((dist(at, to) / 0.005).ceil() as usize).max(1);
+        for i in 1..=n {
+            out.push(lerp(at, to, i as f64 / n as f64));
+        }
+    };
+    for m in moves {
+        match &m.kind {
+            MoveKind::Rapid(l) | MoveKind::Line { geometry: l, .. } => {
+                line_to(&mut out, l.to.xyz())
+            }
+            MoveKind::Arc { geometry: a, .. } => {
+                let (i0, i1, n) = a.plane.axes();
+                let from = a.from.xyz();
+                let to = a.to.xyz();
+                let r = (from[i0] - a.center[i0]).hypot(from[i1] - a.center[i1]);
+                let a0 = (from[i1] - a.center[i1]).atan2(from[i0] - a.center[i0]);
+                let a1 = (to[i1] - a.center[i1]).atan2(to[i0] - a.center[i0]);
+                let tau = std::f64::consts::TAU;
+                let mut sweep = a1 - a0;
+                if a.clockwise {
+                    while sweep >= -1e-12 {
+                        sweep -= tau;
+                    }
+                } else {
+                    while sweep <= 1e-12 {
+                        sweep += tau;
+                    }
+                }
+                sweep += f64::from(a.extra_turns) * if a.clockwise { -tau } else { tau };
+                let k = ((r * sweep.abs() / 0.005).ceil() as usize).max(2);
+                for i in 1..=k {
+                    let f = i as f64 / k as f64;
+                    let mut p = from;
+                    p[i0] = a.center[i0] + r * (a0 + sweep * f).cos();
+                    p[i1] = a.center[i1] + r * (a0 + sweep * f).sin();
+                    p[n] = from[n] + (to[n] - from[n]) * f;
+                    out.push(p);
+                }
+            }
+            MoveKind::Nurbs { geometry, .. } => {
+                out.extend(sample_curve(&geometry.curve, 0.005));
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
 fn two_sided(a: &[P3], b: &[P3]) -> f64 {
     one_way(a, b).max(one_way(b, a))
 }
 
+/// Streams `lines` into a fake grbl board with `settings`, starting at
+/// `start` (machine = work coordinates), with character counting, and runs
+/// it until it is idle; returns the executed path (every planner block's
+/// end, on whole steps).
+fn execute(lines: &[String], settings: &[(u16, f64)], start: P3) -> Vec<P3> {
+    let mut board = FakeGrbl::new(FakeOptions {
+        settings: settings.to_vec(),
+        start_mm: start,
+        ..FakeOptions::default()
+    });
+    let mut streamer: Streamer<usize> = Streamer::new(128);
+    for (i, l) in lines.iter().enumerate() {
+        streamer.push(l, i);
+    }
+    let mut reader = LineReader::default();
+    let mut t = 0.0;
+    let mut idle_polls = 0;
+    for _ in 0..20_000_000 {
+        while let Some(bytes) = streamer.next_to_send().unwrap() {
+            let bytes = bytes.to_vec();
+            board.receive(&bytes);
+            streamer.sent();
+        }
+        t += 0.002;
+        board.poll(t);
+        let mut out = Vec::new();
+        reader.feed(&board.take_output(), &mut out);
+        for line in out {
+            let msg = BoardMessage::parse(&line);
+            if let BoardMessage::Error(n) = msg {
+                panic!("the board refused a line: error:{n}");
+            }
+            streamer.on_message(&msg).unwrap();
+        }
+        if streamer.is_done() && board.state() == MachineState::Idle {
+            idle_polls += 1;
+            if idle_polls > 2 {
+                return board.log().path.clone();
+            }
+        }
+    }
+    panic!("the fake board did not finish");
+}
+
+/// The fitted blocks as G-code text, every axis named.
+fn block_text(fit: &kerf_grbl::convert::FittedCurve) -> Vec<String> {
+    fit.blocks
+        .iter()
+        .map(|b| match b {
+            kerf_grbl::convert::Block::Line { to } => {
+                format!("G1 X{} Y{} Z{}", to[0], to[1], to[2])
+            }
+            kerf_grbl::convert::Block::Arc { to, offsets, ccw } => {
+                let (a, b, _) = fit.plane.axes();
+                let l = ["I", "J", "K"];
+                format!(
+                    "{} X{} Y{} Z{} {}{} {}{}",
+                    if *ccw { "G3" } else { "G2" },
+                    to[0],
+                    to[1],
+                    to[2],
+                    l[a],
+                    offsets[0],
+                    l[b],
+                    offsets[1]
+                )
+            }
+        })
+        .collect()
+}
+
+/// The thesis curve fitted for a board with `$12 = arc_tol`, run on the
+/// fake board with that `$12`: the executed path's deviation from the curve.
+fn executed_deviation(tolerance_mm: f64, model: GrblArcs, arc_tol: f64) -> f64 {
+    let curve = thesis_curve();
+    let fit = fit_nurbs(&curve, tolerance_mm, 4, &model).unwrap();
+    let mut lines = vec!["G21 G90 G94 G17 F6000".to_string()];
+    lines.extend(block_text(&fit));
+    // 100 000 steps/mm: the rounding to steps (0.01 um) is not what is measured.
+    let settings = [
+        (12, arc_tol),
+        (100, 100_000.0),
+        (101, 100_000.0),
+        (102, 100_000.0),
+        (110, 600_000.0),
+        (111, 600_000.0),
+    ];
+    let path = execute(&lines, &settings, fit.start);
+    let truth = sample_curve(&curve, 0.005);
+    let mut fine = vec![path[0]];
+    for w in path.windows(2) {
+        let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
+        for i in 1..=n {
+            fine.push(lerp(w[0], w[1], i as f64 / n as f64));
+        }
+    }
+    two_sided(&truth, &fine)
+}
+
+#[test]
+fn grbls_own_arc_chords_are_in_the_budget() {
+    // What issue 14 measured on a real grbl: fitted for exact arcs, the
+    // thesis curve at 5 um ran 8.2 um from the curve once grbl cut the arcs
+    // into $12 = 0.002 chords. The fake board shows it too ...
+    let naive = executed_deviation(0.005, GrblArcs::new(0.0), 0.002);
+    eprintln!("fitted for exact arcs, executed at $12 = 0.002: {naive} mm");
+    assert!(naive > 0.006, "fitted for exact arcs: {naive} mm");
+    // ... and the fit that budgets for the chords stays within 5 um, at
+    // grbl's default $12 and at a $12 coarser than the tolerance itself.
+    for arc_tol in [0.002, 0.01] {
+        let dev = executed_deviation(0.005, GrblArcs::new(arc_tol), arc_tol);
+        eprintln!("fitted for $12 = {arc_tol}, executed: {dev} mm");
+        assert!(
+            dev <= 0.005 + 2e-5,
+            "$12 = {arc_tol}: executed path {dev} mm from the curve"
+        );
+    }
+}
+
 fn check_curve(curve: &Nurbs<3>, tolerance_mm: f64) -> (usize, usize, f64) {
-    let fit = fit_nurbs(curve, tolerance_mm, 4).unwrap();
+    // The arcs as written (exact): the text alone.
+    let fit = fit_nurbs(curve, tolerance_mm, 4, &GrblArcs::new(0.0)).unwrap();
     // Emit through the program converter's text form to check what is written.
     let text: Vec<String> = fit
         .blocks
@@ -328,32 +512,60 @@ fn shared_programs_convert_within_the_tolerance() {
                 line.text
             );
         }
+        // The whole program on a fake board with grbl's default $12 and a
+        // fine step (1 um), from a start away from the origin: the program's
+        // first motion names every axis, so where the board stood does not
+        // matter.
+        let lines: Vec<String> = converted.lines.iter().map(|l| l.text.clone()).collect();
+        let settings = [(12, 0.002), (100, 1000.0), (101, 1000.0), (102, 1000.0)];
+        let path = execute(&lines, &settings, [7.0, -3.0, 2.0]);
+        let step = 0.001;
+        let end = moves
+            .iter()
+            .rev()
+            .find_map(|m| match &m.kind {
+                MoveKind::Rapid(l) | MoveKind::Line { geometry: l, .. } => Some(l.to.xyz()),
+                MoveKind::Arc { geometry, .. } => Some(geometry.to.xyz()),
+                MoveKind::Nurbs { geometry, .. } => Some(geometry.to.xyz()),
+                _ => None,
+            })
+            .unwrap();
+        let last = *path.last().unwrap();
+        for i in 0..3 {
+            assert!(
+                (last[i] - end[i]).abs() <= step / 2.0 + 1e-9,
+                "{name}: ends at {last:?}, the program at {end:?}"
+            );
+        }
+        let mut fine = vec![path[0]];
+        for w in path.windows(2) {
+            let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
+            for i in 1..=n {
+                fine.push(lerp(w[0], w[1], i as f64 / n as f64));
+            }
+        }
         for m in &moves {
             let MoveKind::Nurbs { geometry, .. } = &m.kind else {
                 continue;
             };
             curves += 1;
-            // The blocks of this curve: G1/G2/G3 lines of its source line.
-            let blocks: Vec<&str> = converted
-                .lines
-                .iter()
-                .filter(|l| {
-                    l.source_line == m.line
-                        && (l.text.starts_with("G1")
-                            || l.text.starts_with('G') && !l.text.starts_with("G4"))
-                })
-                .map(|l| l.text.as_str())
-                .collect();
-            let start = geometry.from.xyz().map(|v| (v * 1e4).round() / 1e4);
-            let (path, _, _) = trace(&blocks, start, 0.005);
+            // Every point of the curve near the executed path (one step for
+            // grbl's rounding to steps) ...
             let truth = sample_curve(&geometry.curve, 0.005);
-            let dev = two_sided(&truth, &path);
+            let dev = one_way(&truth, &fine);
             assert!(
-                dev <= options.tolerance_mm + 1e-5,
-                "{name}:{}: deviation {dev} mm",
+                dev <= options.tolerance_mm + step + 1e-5,
+                "{name}:{}: the curve is {dev} mm from the executed path",
                 m.line
             );
         }
+        // ... and every executed point near the program's path.
+        let intended = intended_path(&moves, [7.0, -3.0, 2.0]);
+        let back = one_way(&fine, &intended);
+        assert!(
+            back <= options.tolerance_mm + step + 1e-5,
+            "{name}: the executed path is {back} mm from the program's path"
+        );
     }
     assert!(curves >= 8, "{curves} curves checked");
 }

@@ -173,7 +173,13 @@ fn streaming_counts_characters_and_every_line_arrives_and_is_answered_once() {
     assert_eq!(fake.state(), MachineState::Idle);
     // The last line, k = 299, is `G1X2.5Y1.250`.
     assert_eq!(lines.last().unwrap().text, "G1X2.5Y1.250");
-    assert_eq!(fake.position(), [2.5, 1.25, 0.0]);
+    // grbl rounds targets to whole steps (250/mm): 1.25 mm is 312.5 steps,
+    // rounded away from zero to 313, 1.252 mm.
+    let p = fake.position();
+    assert!(
+        (p[0] - 2.5).abs() < 1e-6 && (p[1] - 1.252).abs() < 1e-6 && p[2] == 0.0,
+        "{p:?}"
+    );
 }
 
 #[test]
