@@ -1545,3 +1545,56 @@ fn one_way(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     }
     worst
 }
+
+/// The path a program's moves ask for, as a polyline with points at most
+/// about `step_mm` apart, from `start` (where the machine stands) through
+/// every motion move (rapids and lines straight, arcs with their turns,
+/// NURBS densely sampled): what a converted program's executed path is
+/// measured against.
+pub fn program_path(moves: &[Move], start: [f64; 3], step_mm: f64) -> Vec<[f64; 3]> {
+    let mut out = vec![start];
+    let line_to = |out: &mut Vec<[f64; 3]>, to: [f64; 3]| {
+        let at = out.last().copied().unwrap_or(to);
+        let n = ((d3(at, to) / step_mm).ceil() as usize).clamp(1, 10_000_000);
+        for i in 1..=n {
+            let f = i as f64 / n as f64;
+            out.push(std::array::from_fn(|j| at[j] + (to[j] - at[j]) * f));
+        }
+    };
+    for m in moves {
+        match &m.kind {
+            MoveKind::Rapid(l) | MoveKind::Line { geometry: l, .. } => {
+                line_to(&mut out, l.to.xyz())
+            }
+            MoveKind::Arc { geometry: a, .. } => {
+                line_to(&mut out, a.from.xyz());
+                let (i0, i1, n) = a.plane.axes();
+                let (from, to) = (a.from.xyz(), a.to.xyz());
+                let turn = if a.clockwise {
+                    -std::f64::consts::TAU
+                } else {
+                    std::f64::consts::TAU
+                };
+                let sweep = arc_sweep(a) + turn * f64::from(a.extra_turns);
+                let r = (from[i0] - a.center[i0]).hypot(from[i1] - a.center[i1]);
+                let a0 = (from[i1] - a.center[i1]).atan2(from[i0] - a.center[i0]);
+                let k = ((r * sweep.abs() / step_mm).ceil() as usize).clamp(2, 10_000_000);
+                for i in 1..k {
+                    let f = i as f64 / k as f64;
+                    let mut p = from;
+                    p[i0] = a.center[i0] + r * (a0 + sweep * f).cos();
+                    p[i1] = a.center[i1] + r * (a0 + sweep * f).sin();
+                    p[n] = from[n] + (to[n] - from[n]) * f;
+                    out.push(p);
+                }
+                out.push(to);
+            }
+            MoveKind::Nurbs { geometry, .. } => {
+                line_to(&mut out, geometry.from.xyz());
+                out.extend(dense_curve(&geometry.curve, step_mm));
+            }
+            _ => {}
+        }
+    }
+    out
+}

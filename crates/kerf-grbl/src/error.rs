@@ -43,8 +43,16 @@ pub enum Error {
     Alarm { code: u8, source_line: u32 },
     #[error("the board reset itself during the job (after program line {last_answered_line})")]
     BoardReset { last_answered_line: u32 },
-    #[error("soft reset by the operator after program line {last_answered_line}")]
-    ResetByOperator { last_answered_line: u32 },
+    #[error("soft reset by the operator after program line {last_answered_line}: {stopped}")]
+    ResetByOperator {
+        last_answered_line: u32,
+        stopped: crate::link::Stopped,
+    },
+    #[error("interrupted after program line {last_answered_line}: {stopped}")]
+    Interrupted {
+        last_answered_line: u32,
+        stopped: crate::link::Stopped,
+    },
     #[error("{file}:{line}: {message}")]
     Convert {
         file: String,

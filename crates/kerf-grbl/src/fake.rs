@@ -1706,6 +1706,66 @@ pub fn run<P: Read + Write>(
     Ok(())
 }
 
+/// A fake board on its own thread, on the master side of a pseudo-terminal
+/// pair, at `speed` times real time: open [`PtyBoard::path`] as its serial
+/// port. For tests of everything that drives a grbl board.
+pub struct PtyBoard {
+    /// The slave side's device path.
+    pub path: String,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<FakeGrbl>>,
+}
+
+impl PtyBoard {
+    pub fn start(options: FakeOptions, speed: f64) -> std::io::Result<Self> {
+        use serialport::SerialPort;
+        let (mut master, slave) = serialport::TTYPort::pair().map_err(std::io::Error::other)?;
+        master
+            .set_timeout(Duration::from_millis(1))
+            .map_err(std::io::Error::other)?;
+        let path = slave
+            .name()
+            .ok_or_else(|| std::io::Error::other("the pty has no name"))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let running = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("fake-grbl".into())
+            .spawn(move || {
+                // Holding the slave open keeps the master readable between opens.
+                let _slave = slave;
+                let mut board = FakeGrbl::new(options);
+                let _ = run(
+                    &mut master,
+                    &mut board,
+                    RunOptions {
+                        speed,
+                        ..RunOptions::default()
+                    },
+                    &running,
+                );
+                board
+            })?;
+        Ok(Self {
+            path,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// Stops the board and gives it back (its log, state and position);
+    /// None if its thread panicked.
+    pub fn finish(mut self) -> Option<FakeGrbl> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.take()?.join().ok()
+    }
+}
+
+impl Drop for PtyBoard {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,12 +19,14 @@
 //! - [`settings`]: the `$$` table mapped from the machine configuration,
 //!   `$N=V` writes.
 //! - [`number`]: grbl's number printing and reading.
+//! - [`board`]: what a board says at connect (settings, offsets, position).
 //! - [`client`]: board messages and the character-counting streamer.
 //! - [`words`]: grbl's G-code word reader.
 //! - [`convert`]: kerf programs to grbl G-code; NURBS to checked biarcs.
 //! - [`link`]: IO: streaming to a board over a serial port or a socket.
 //! - [`fake`]: a fake grbl 1.1h board (state machine and a serial runner).
 
+pub mod board;
 pub mod client;
 pub mod codes;
 pub mod command;

@@ -10,16 +10,76 @@
 //! first `error:N` (feed hold, then a soft reset to flush what the board
 //! still buffers) or `ALARM:N`, and waits for Idle at the end. The port's
 //! read timeout should be short (a few milliseconds): the loop polls.
+//!
+//! A soft reset asked for while streaming, and an interrupt (Ctrl-C), never
+//! reach the board bare: a reset in motion is grbl's ALARM:3 (position
+//! lost), so the board is held first and reset once at rest ([`Link::stop`]),
+//! and what happened (at rest or not, the alarm) is in the error.
 
 use std::collections::VecDeque;
 use std::io::{ErrorKind, Read, Write};
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
+use crate::board::{self, BoardInfo, BoardSettings};
 use crate::client::{BoardMessage, LineReader, Streamer};
 use crate::error::{Error, Result};
+use crate::number::MM_PER_INCH;
 use crate::realtime::Realtime;
 use crate::status::{MachineState, StatusReport};
+
+/// What the operator asks for while a job streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Command {
+    /// A realtime command: hold, resume, overrides go out at once; a soft
+    /// reset goes out as a feed hold, then the reset once the board is at
+    /// rest (the job then ends with [`Error::ResetByOperator`]).
+    Realtime(Realtime),
+    /// Ctrl-C or SIGTERM: the same stop, and the job ends with
+    /// [`Error::Interrupted`]. A second one while the board is still braking
+    /// resets it at once.
+    Interrupt,
+}
+
+/// How [`Link::stop`] left the board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stopped {
+    /// The board came to rest in the hold before the reset, so it kept its
+    /// position and raised no alarm.
+    pub at_rest: bool,
+    /// The `ALARM:N` the reset raised (3: reset in motion).
+    pub alarm: Option<u8>,
+    /// The last machine position the board reported, mm.
+    pub position_mm: Option<[f64; 3]>,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let at = match self.position_mm {
+            Some(p) => format!(" at X{:.3} Y{:.3} Z{:.3}", p[0], p[1], p[2]),
+            None => String::new(),
+        };
+        match (self.at_rest, self.alarm) {
+            (true, None) => write!(
+                f,
+                "feed hold, the board came to rest{at}, then a soft reset: it is idle and nothing more of the program runs"
+            ),
+            (_, Some(n)) => write!(
+                f,
+                "feed hold, then a soft reset{}: the board is in ALARM:{n} (the position may be lost: home it with $H, or unlock it with $X), stopped{at}",
+                if self.at_rest {
+                    ""
+                } else {
+                    " before the board came to rest"
+                }
+            ),
+            (false, None) => write!(
+                f,
+                "feed hold, then a soft reset before the board reported rest{at}: it is idle; check its position"
+            ),
+        }
+    }
+}
 
 /// One line to stream, with the program line it came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -42,6 +102,9 @@ pub struct LinkOptions {
     /// Send lines longer than the receive buffer alone (kerfd takes them;
     /// a real grbl would refuse them anyway).
     pub allow_oversize_lines: bool,
+    /// Longest wait for a held board to come to rest before it is reset
+    /// anyway ([`Link::stop`]).
+    pub stop_timeout: Duration,
     /// Append `G4 P0.01` so the last answer comes only when the motion is
     /// done (grbl's synchronisation idiom), then wait for Idle.
     pub sync_at_end: bool,
@@ -55,6 +118,7 @@ impl Default for LinkOptions {
             banner_timeout: Duration::from_millis(2500),
             silence_timeout: Duration::from_secs(10),
             allow_oversize_lines: false,
+            stop_timeout: Duration::from_secs(20),
             sync_at_end: true,
         }
     }
@@ -112,6 +176,8 @@ pub struct Link<P> {
     last_wco: [f64; 3],
     last_status: Option<StatusReport>,
     last_byte_at: Instant,
+    /// The board reports in inches (`$13=1`, read by [`Link::board_info`]).
+    inches: bool,
 }
 
 /// The tag of a streamed line: its index, or None for kerf's own sync line.
@@ -127,7 +193,118 @@ impl<P: Read + Write> Link<P> {
             last_wco: [0.0; 3],
             last_status: None,
             last_byte_at: Instant::now(),
+            inches: false,
         }
+    }
+
+    /// The last machine position the board reported, mm.
+    pub fn last_position(&self) -> Option<[f64; 3]> {
+        self.last_status
+            .as_ref()
+            .map(|r| board::machine_position(r, self.last_wco, self.inches))
+    }
+
+    /// Asks the board what kerf needs before streaming to it: `$$`, `$I`,
+    /// `$G`, `$#` and a status report. A board in alarm answers these too;
+    /// one that is running does not (`$$` and `$#` are refused then).
+    pub fn board_info(&mut self) -> Result<BoardInfo> {
+        let t = Duration::from_secs(5);
+        let (lines, _) = self.command("$$", t)?;
+        let settings = BoardSettings::from_lines(lines.iter().map(String::as_str));
+        self.inches = settings.report_inches();
+        let (lines, _) = self.command("$I", t)?;
+        let (version, planner_blocks, rx_buffer_bytes) = board::build_info(&lines);
+        let (mut lines, _) = self.command("$G", t)?;
+        let (params, _) = self.command("$#", t)?;
+        lines.extend(params);
+        let status = self.status(Duration::from_secs(2))?;
+        let wco = board::work_offset(&lines, self.inches)
+            .or(status
+                .wco_mm
+                .map(|w| w.map(|v| if self.inches { v * MM_PER_INCH } else { v })))
+            .unwrap_or([0.0; 3]);
+        self.last_wco = wco;
+        Ok(BoardInfo {
+            settings,
+            version,
+            planner_blocks,
+            rx_buffer_bytes,
+            state: status.state,
+            mpos_mm: board::machine_position(&status, wco, self.inches),
+            wco_mm: wco,
+        })
+    }
+
+    /// Stops the board safely: feed hold, wait (at most
+    /// `options.stop_timeout`, or until another [`Command::Interrupt`] or
+    /// reset arrives on `controls`) for it to be at rest, then a soft reset
+    /// (so that the lines it still buffers never run) and its banner. A reset
+    /// at rest in a hold raises no alarm in grbl; one in motion is ALARM:3.
+    pub fn stop(&mut self, controls: Option<&Receiver<Command>>) -> Result<Stopped> {
+        self.realtime(Realtime::FeedHold)?;
+        let deadline = Instant::now() + self.options.stop_timeout;
+        let mut at_rest = false;
+        let mut alarm = None;
+        let mut next_poll = Instant::now();
+        'wait: while Instant::now() < deadline {
+            if let Some(c) = controls {
+                while let Ok(cmd) = c.try_recv() {
+                    if matches!(
+                        cmd,
+                        Command::Interrupt | Command::Realtime(Realtime::SoftReset)
+                    ) {
+                        break 'wait;
+                    }
+                }
+            }
+            if Instant::now() >= next_poll {
+                self.write(b"?")?;
+                next_poll = Instant::now() + Duration::from_millis(50);
+            }
+            self.pump()?;
+            while let Some(msg) = self.next_message() {
+                match msg {
+                    BoardMessage::Status(r)
+                        if matches!(
+                            r.state,
+                            MachineState::Hold { complete: true }
+                                | MachineState::Idle
+                                | MachineState::Check
+                                | MachineState::Door(0)
+                                | MachineState::Alarm
+                        ) =>
+                    {
+                        at_rest = true;
+                        break 'wait;
+                    }
+                    BoardMessage::Alarm(n) => alarm = Some(n),
+                    _ => {}
+                }
+            }
+        }
+        self.realtime(Realtime::SoftReset)?;
+        let deadline = Instant::now() + self.options.banner_timeout;
+        'banner: while Instant::now() < deadline {
+            self.pump()?;
+            while let Some(msg) = self.next_message() {
+                match msg {
+                    BoardMessage::Alarm(n) => alarm = Some(n),
+                    BoardMessage::Welcome { .. } => break 'banner,
+                    _ => {}
+                }
+            }
+        }
+        Ok(Stopped {
+            at_rest,
+            alarm,
+            position_mm: self.last_position(),
+        })
+    }
+
+    /// The same link (connected, what it read kept) with other options.
+    pub fn with_options(mut self, options: LinkOptions) -> Self {
+        self.options = options;
+        self
     }
 
     pub fn into_inner(self) -> P {
@@ -276,11 +453,11 @@ impl<P: Read + Write> Link<P> {
     }
 
     /// Streams a program; see the module documentation. `controls` carries
-    /// the operator's realtime commands (hold, resume, overrides, reset).
+    /// the operator's commands (hold, resume, overrides, reset, interrupt).
     pub fn stream(
         &mut self,
         lines: &[ProgramLine],
-        controls: &Receiver<Realtime>,
+        controls: &Receiver<Command>,
         on_event: &mut dyn FnMut(&Event),
     ) -> Result<Summary> {
         let started = Instant::now();
@@ -306,12 +483,28 @@ impl<P: Read + Write> Link<P> {
         let mut waiting_idle_since: Option<Instant> = None;
         self.last_byte_at = Instant::now();
         loop {
-            while let Ok(rt) = controls.try_recv() {
-                self.realtime(rt)?;
-                on_event(&Event::Realtime(rt));
-                if rt == Realtime::SoftReset {
-                    self.wait_banner(self.options.banner_timeout)?;
-                    return Err(Error::ResetByOperator { last_answered_line });
+            while let Ok(cmd) = controls.try_recv() {
+                match cmd {
+                    Command::Realtime(Realtime::SoftReset) => {
+                        on_event(&Event::Realtime(Realtime::FeedHold));
+                        let stopped = self.stop(Some(controls))?;
+                        return Err(Error::ResetByOperator {
+                            last_answered_line,
+                            stopped,
+                        });
+                    }
+                    Command::Interrupt => {
+                        on_event(&Event::Realtime(Realtime::FeedHold));
+                        let stopped = self.stop(Some(controls))?;
+                        return Err(Error::Interrupted {
+                            last_answered_line,
+                            stopped,
+                        });
+                    }
+                    Command::Realtime(rt) => {
+                        self.realtime(rt)?;
+                        on_event(&Event::Realtime(rt));
+                    }
                 }
             }
             while let Some(bytes) = streamer.next_to_send()? {
@@ -405,26 +598,6 @@ impl<P: Read + Write> Link<P> {
     /// After an `error:N`: hold what is moving, then reset so the lines the
     /// board still buffers never run. Best effort: the error is what counts.
     fn stop_after_error(&mut self) {
-        if self.realtime(Realtime::FeedHold).is_err() {
-            return;
-        }
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while Instant::now() < deadline {
-            match self.status(Duration::from_secs(2)) {
-                Ok(r)
-                    if matches!(
-                        r.state,
-                        MachineState::Hold { complete: true } | MachineState::Idle
-                    ) =>
-                {
-                    break;
-                }
-                Ok(_) => std::thread::sleep(Duration::from_millis(50)),
-                Err(_) => return,
-            }
-        }
-        if self.realtime(Realtime::SoftReset).is_ok() {
-            let _ = self.wait_banner(self.options.banner_timeout);
-        }
+        let _ = self.stop(None);
     }
 }

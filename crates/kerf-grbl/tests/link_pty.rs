@@ -1,66 +1,29 @@
 //! The grbl sender against the fake grbl board on a pseudo-terminal pair:
-//! character counting, error and alarm stops, hold and resume.
+//! character counting, error and alarm stops, hold and resume, a reset and
+//! an interrupt (Ctrl-C) in motion, what the board says at connect.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
-use kerf_grbl::fake::{self, FakeGrbl, FakeOptions, RunOptions};
-use kerf_grbl::link::{Event, Link, LinkOptions, ProgramLine, open_serial};
+use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
 use kerf_grbl::{Error, MachineState, Realtime};
 use serialport::SerialPort;
 
-/// A fake board running on the master side of a pty pair, at `speed` times
-/// real time.
-struct Board {
-    path: String,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<FakeGrbl>>,
-}
+/// A fake board on a pty at `speed` times real time.
+struct Board(PtyBoard);
 
 impl Board {
     fn start(options: FakeOptions, speed: f64) -> Self {
-        let (mut master, slave) = serialport::TTYPort::pair().expect("a pty pair");
-        master.set_timeout(Duration::from_millis(1)).unwrap();
-        let path = slave.name().expect("the slave's path");
-        let stop = Arc::new(AtomicBool::new(false));
-        let thread = {
-            let stop = stop.clone();
-            std::thread::spawn(move || {
-                // Holding the slave open keeps the master readable between opens.
-                let _slave = slave;
-                let mut board = FakeGrbl::new(options);
-                fake::run(
-                    &mut master,
-                    &mut board,
-                    RunOptions {
-                        speed,
-                        ..RunOptions::default()
-                    },
-                    &stop,
-                )
-                .unwrap();
-                board
-            })
-        };
-        Self {
-            path,
-            stop,
-            thread: Some(thread),
-        }
+        Self(PtyBoard::start(options, speed).expect("a pty pair"))
     }
 
-    fn finish(mut self) -> FakeGrbl {
-        self.stop.store(true, Ordering::Relaxed);
-        self.thread.take().unwrap().join().unwrap()
+    fn finish(self) -> FakeGrbl {
+        self.0.finish().expect("the board's thread")
     }
-}
 
-impl Drop for Board {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
+    fn path(&self) -> &str {
+        &self.0.path
     }
 }
 
@@ -98,7 +61,7 @@ fn zigzag(n: usize) -> Vec<ProgramLine> {
 }
 
 fn connect(board: &Board) -> Link<Box<dyn SerialPort>> {
-    let port = open_serial(&board.path, 115_200).unwrap();
+    let port = open_serial(board.path(), 115_200).unwrap();
     let mut link = Link::new(
         port,
         LinkOptions {
@@ -262,13 +225,14 @@ fn hold_and_resume_pass_through_as_realtime_bytes() {
         .stream(&lines, &rx, &mut |e| {
             if let Event::Status(s) = e {
                 if s.state == MachineState::Run && !sent_hold {
-                    tx.send(Realtime::FeedHold).unwrap();
+                    tx.send(Command::Realtime(Realtime::FeedHold)).unwrap();
                     sent_hold = true;
                 }
                 if s.state == (MachineState::Hold { complete: true }) && !resumed {
                     saw_hold = true;
-                    tx.send(Realtime::FeedOvrCoarsePlus).unwrap();
-                    tx.send(Realtime::CycleStart).unwrap();
+                    tx.send(Command::Realtime(Realtime::FeedOvrCoarsePlus))
+                        .unwrap();
+                    tx.send(Command::Realtime(Realtime::CycleStart)).unwrap();
                     resumed = true;
                 }
             }
@@ -302,7 +266,7 @@ fn a_board_in_alarm_is_refused_before_any_line_is_sent() {
         10.0,
     );
     let mut link = connect(&board);
-    let (_tx, rx) = mpsc::channel::<Realtime>();
+    let (_tx, rx) = mpsc::channel::<Command>();
     assert!(matches!(
         link.stream(&program(&["G0 X10"]), &rx, &mut |_| {}),
         Err(Error::Alarm { code: 2, .. })
@@ -322,4 +286,113 @@ fn a_board_in_alarm_is_refused_before_any_line_is_sent() {
         lines_received, 2,
         "only the first program (its line and the sync dwell) reached the board"
     );
+}
+
+/// Streams a long move and sends `command` once the board runs; returns the
+/// error the job ends with and the board.
+fn stop_in_motion(command: Command, stop_timeout: Duration) -> (Error, FakeGrbl) {
+    let board = Board::start(
+        FakeOptions {
+            start_mm: [5.0, 5.0, 2.0],
+            ..FakeOptions::default()
+        },
+        10.0,
+    );
+    let port = open_serial(board.path(), 115_200).unwrap();
+    let mut link = Link::new(
+        port,
+        LinkOptions {
+            status_interval: Duration::from_millis(50),
+            stop_timeout,
+            ..LinkOptions::default()
+        },
+    );
+    link.connect().unwrap();
+    let lines = program(&["G21 G90 G94", "G1 X150 F3000", "G1 Y100", "G1 X5"]);
+    let (tx, rx) = mpsc::channel();
+    let mut sent = false;
+    let err = link
+        .stream(&lines, &rx, &mut |e| {
+            if let Event::Status(s) = e
+                && s.state == MachineState::Run
+                && !sent
+            {
+                tx.send(command).unwrap();
+                sent = true;
+            }
+        })
+        .unwrap_err();
+    drop(link);
+    (err, board.finish())
+}
+
+#[test]
+fn an_interrupt_holds_the_board_then_resets_it_at_rest() {
+    let (err, fake) = stop_in_motion(Command::Interrupt, Duration::from_secs(20));
+    let Error::Interrupted { stopped, .. } = &err else {
+        panic!("expected an interrupt, got {err}");
+    };
+    assert!(stopped.at_rest, "{err}");
+    assert_eq!(stopped.alarm, None, "{err}");
+    // The hold went out before the reset, and the reset found the board at
+    // rest: no ALARM:3, the position kept, nothing more ran.
+    let rt = &fake.log().realtime;
+    let hold = rt.iter().position(|r| *r == Realtime::FeedHold).unwrap();
+    let reset = rt.iter().position(|r| *r == Realtime::SoftReset).unwrap();
+    assert!(hold < reset, "{rt:?}");
+    assert_eq!(fake.state(), MachineState::Idle);
+    let p = fake.position();
+    assert!(p[0] > 5.0 && p[0] < 150.0 && p[1] == 5.0, "{p:?}");
+    let reported = stopped.position_mm.unwrap();
+    assert!((reported[0] - p[0]).abs() < 0.01, "{reported:?} vs {p:?}");
+    assert!(err.to_string().contains("came to rest"), "{err}");
+}
+
+#[test]
+fn a_reset_in_motion_is_a_hold_first_and_an_alarm_is_reported() {
+    let (err, fake) = stop_in_motion(
+        Command::Realtime(Realtime::SoftReset),
+        Duration::from_secs(20),
+    );
+    let Error::ResetByOperator { stopped, .. } = &err else {
+        panic!("expected a reset, got {err}");
+    };
+    assert!(stopped.at_rest && stopped.alarm.is_none(), "{err}");
+    assert_eq!(fake.state(), MachineState::Idle);
+    assert_eq!(fake.log().resets, 1);
+    // A board that does not come to rest in time is reset anyway, and the
+    // alarm it raises is said.
+    let (err, fake) = stop_in_motion(
+        Command::Realtime(Realtime::SoftReset),
+        Duration::from_millis(1),
+    );
+    let Error::ResetByOperator { stopped, .. } = &err else {
+        panic!("expected a reset, got {err}");
+    };
+    assert_eq!(stopped.alarm, Some(3), "{err}");
+    assert!(err.to_string().contains("ALARM:3"), "{err}");
+    assert_eq!(fake.state(), MachineState::Alarm);
+}
+
+#[test]
+fn board_info_reads_settings_offsets_and_the_position() {
+    let board = Board::start(
+        FakeOptions {
+            start_mm: [5.0, 5.0, 2.0],
+            work_offset_mm: [1.0, 2.0, 0.0],
+            settings: vec![(12, 0.004), (100, 80.0), (10, 0.0)],
+            ..FakeOptions::default()
+        },
+        10.0,
+    );
+    let mut link = connect(&board);
+    let info = link.board_info().unwrap();
+    assert_eq!(info.state, MachineState::Idle);
+    assert_eq!(info.settings.arcs().arc_tolerance_mm, 0.004);
+    assert_eq!(info.settings.steps_per_mm()[0], 80.0);
+    assert_eq!((info.planner_blocks, info.rx_buffer_bytes), (Some(15), Some(128)));
+    assert_eq!(info.wco_mm, [1.0, 2.0, 0.0]);
+    // $10=0: the board reports WPos; the machine position is WPos + WCO.
+    assert_eq!(info.mpos_mm, [5.0, 5.0, 2.0]);
+    assert_eq!(info.wpos_mm(), [4.0, 3.0, 2.0]);
 }

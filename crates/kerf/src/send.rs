@@ -4,24 +4,33 @@
 //! The whole program is validated by kerf's front end first; nothing is sent
 //! if any line is wrong. To kerfd the program's own lines go out (kerfd plans
 //! NURBS natively); to a grbl board the converted program goes out (NURBS as
-//! checked biarcs, see `kerf convert`). A progress bar runs on a terminal.
-//! While streaming, standard input (a terminal) takes realtime commands, one
-//! per line: `!` hold, `~` resume, `reset`, `feed+10`, `feed-10`, `feed+1`,
-//! `feed-1`, `feed-100`, `rapid-50`, ... (the names of
-//! `kerf_grbl::Realtime::name`). Exit status: 0 the job completed, 1 it did
-//! not (an error:N, an alarm, a reset), 2 a usage, connection or IO error.
+//! checked biarcs, see `kerf convert`), after kerf has asked the board where
+//! it stands (the program starts from there) and how it cuts arcs (`$12`).
+//! A progress bar runs on a terminal.
+//!
+//! While streaming, standard input (a terminal) takes commands, one per line
+//! followed by Enter: `!` feed hold, `~` resume, `reset` (feed hold, then a
+//! soft reset once the machine is at rest), `feed+10`, `feed-10`, `feed+1`,
+//! `feed-1`, `feed-100` (back to 100 %), `rapid-50`, `rapid-25`,
+//! `rapid-100`, `spindle+10`, ... (the names of `kerf_grbl::Realtime::name`).
+//! Ctrl-C (SIGINT) or SIGTERM stops the job the same way as `reset` and says
+//! where the machine stopped; a second Ctrl-C resets at once. Exit status: 0
+//! the job completed, 1 it did not (an error:N, an alarm, a reset), 130 it
+//! was interrupted, 2 a usage, connection or IO error.
 
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use kerf_config::Config;
+use kerf_gcode::Position;
 use kerf_grbl::convert::{ConvertOptions, convert_program, interpret};
-use kerf_grbl::link::{Event, Link, LinkOptions, ProgramLine, open_serial};
-use kerf_grbl::{Error, Realtime};
+use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
+use kerf_grbl::{Error, MachineState, Realtime};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -79,15 +88,17 @@ pub fn run(args: &Args) -> ExitCode {
         }
         Err(Failure::Job(e)) => {
             crate::report!("kerf send: {e}");
-            ExitCode::from(match e {
-                Error::Io(_)
-                | Error::Port { .. }
-                | Error::NoBanner { .. }
-                | Error::Silent { .. } => 2,
-                _ => 1,
-            })
+            job_status(&e)
         }
     }
+}
+
+fn job_status(e: &Error) -> ExitCode {
+    ExitCode::from(match e {
+        Error::Io(_) | Error::Port { .. } | Error::NoBanner { .. } | Error::Silent { .. } => 2,
+        Error::Interrupted { .. } => 130,
+        _ => 1,
+    })
 }
 
 fn send(args: &Args) -> Result<(), Failure> {
@@ -129,8 +140,13 @@ fn send(args: &Args) -> Result<(), Failure> {
     }
 }
 
-/// The grbl backend: validate, convert, stream to the board on `port`.
+/// The grbl backend: validate, ask the board where it stands and how it
+/// cuts arcs, convert from there, stream to the board on `port`.
 /// `kerf run PROGRAM --backend grbl --port DEVICE` is this.
+///
+/// kerf's coordinates are the board's work coordinates: the program starts
+/// at the board's work position, so an axis the program does not name stays
+/// where the board is, as on grbl itself.
 #[allow(clippy::too_many_arguments)]
 fn run_on_grbl(
     text: &str,
@@ -142,18 +158,53 @@ fn run_on_grbl(
     tolerance: Option<f64>,
     check: bool,
 ) -> Result<(), Failure> {
-    let options = ConvertOptions {
-        tolerance_mm: tolerance.unwrap_or(config.grbl.convert_tolerance_mm),
-        ..ConvertOptions::default()
-    };
-    let converted = convert_program(text, name, kerf_gcode::Config::default(), &options)
+    let tolerance_mm = tolerance.unwrap_or(config.grbl.convert_tolerance_mm);
+    // Validated before the board is opened: a bad program never reaches it.
+    interpret(text, name, kerf_gcode::Config::default())
         .map_err(|e| Failure::Invalid(e.to_string()))?;
     let device = open_serial(port, baud.unwrap_or(config.grbl.baud)).map_err(Failure::Job)?;
-    let link_options = LinkOptions {
-        rx_buffer_bytes: rx.unwrap_or(config.grbl.rx_buffer_bytes),
-        ..LinkOptions::default()
+    let mut link = Link::new(device, LinkOptions::default());
+    link.connect().map_err(Failure::Job)?;
+    let info = link.board_info().map_err(Failure::Job)?;
+    if !matches!(info.state, MachineState::Idle | MachineState::Check) {
+        return Err(Failure::Job(Error::NotIdle {
+            state: info.state.name(),
+        }));
+    }
+    let start = info.wpos_mm();
+    let arcs = info.settings.arcs();
+    let mut rx_bytes = rx.unwrap_or(config.grbl.rx_buffer_bytes);
+    if let Some(board_rx) = info.rx_buffer_bytes {
+        rx_bytes = rx_bytes.min(board_rx);
+    }
+    crate::report!(
+        "kerf: grbl {} on {port} at X{:.3} Y{:.3} Z{:.3} (work), $12={} mm, {:.4} mm per step; the program starts there",
+        info.version.as_deref().unwrap_or("(no version)"),
+        start[0],
+        start[1],
+        start[2],
+        arcs.arc_tolerance_mm,
+        info.settings.step_mm()
+    );
+    let mut initial = Position::default();
+    initial.0[..3].copy_from_slice(&start);
+    let options = ConvertOptions {
+        tolerance_mm,
+        arcs,
+        start_mm: Some(start),
+        ..ConvertOptions::default()
     };
-    stream_lines(Link::new(device, link_options), &converted.lines, check)
+    let interp = kerf_gcode::Config {
+        initial_position: initial,
+        ..kerf_gcode::Config::default()
+    };
+    let converted =
+        convert_program(text, name, interp, &options).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let link = link.with_options(LinkOptions {
+        rx_buffer_bytes: rx_bytes,
+        ..LinkOptions::default()
+    });
+    stream_connected(link, &converted.lines, check)
 }
 
 /// Entry for `kerf run PROGRAM --backend grbl --port DEVICE`.
@@ -175,7 +226,11 @@ pub fn run_backend(program: &Path, config: &Config, port: &str) -> ExitCode {
         }
         Err(Failure::Job(e)) => {
             crate::report!("kerf run: {e}");
-            ExitCode::from(1)
+            match job_status(&e) {
+                // A board that cannot be reached is the job's failure here.
+                s if s == ExitCode::from(2) => ExitCode::from(1),
+                s => s,
+            }
         }
     }
 }
@@ -221,8 +276,17 @@ fn stream_lines<P: std::io::Read + std::io::Write>(
     check: bool,
 ) -> Result<(), Failure> {
     link.connect().map_err(Failure::Job)?;
-    let (tx, controls) = mpsc::channel::<Realtime>();
-    spawn_stdin_controls(tx);
+    stream_connected(link, lines, check)
+}
+
+fn stream_connected<P: std::io::Read + std::io::Write>(
+    mut link: Link<P>,
+    lines: &[ProgramLine],
+    check: bool,
+) -> Result<(), Failure> {
+    let (tx, controls) = mpsc::channel::<Command>();
+    spawn_stdin_controls(tx.clone());
+    let _interrupts = Interrupts::install(tx);
     if check {
         let (_, r) = link
             .command("$C", Duration::from_secs(5))
@@ -246,7 +310,7 @@ fn stream_lines<P: std::io::Read + std::io::Write>(
 fn run_job<P: std::io::Read + std::io::Write>(
     link: &mut Link<P>,
     lines: &[ProgramLine],
-    controls: &mpsc::Receiver<Realtime>,
+    controls: &mpsc::Receiver<Command>,
     what: &str,
 ) -> Result<(), Failure> {
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
@@ -281,8 +345,12 @@ fn run_job<P: std::io::Read + std::io::Write>(
         b.finish_and_clear();
     }
     let summary = result.map_err(Failure::Job)?;
+    let at = match link.last_position() {
+        Some(p) => format!(", the machine at X{:.3} Y{:.3} Z{:.3}", p[0], p[1], p[2]),
+        None => String::new(),
+    };
     crate::report!(
-        "kerf send: {} lines {what} in {:.1} s, at most {} bytes unanswered",
+        "kerf send: {} lines {what} in {:.1} s, at most {} bytes unanswered{at}",
         summary.lines,
         summary.elapsed.as_secs_f64(),
         summary.peak_in_flight_bytes
@@ -290,8 +358,71 @@ fn run_job<P: std::io::Read + std::io::Write>(
     Ok(())
 }
 
-/// Reads realtime commands from a terminal's standard input, one per line.
-fn spawn_stdin_controls(tx: mpsc::Sender<Realtime>) {
+/// SIGINT and SIGTERM while a job streams: each one becomes
+/// [`Command::Interrupt`] (the job stops with a feed hold, then a reset).
+/// The previous handlers come back on drop.
+struct Interrupts {
+    previous: Vec<(libc::c_int, libc::sigaction)>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+static INTERRUPTS: AtomicU32 = AtomicU32::new(0);
+
+extern "C" fn on_interrupt(_: libc::c_int) {
+    // Only an atomic: async-signal-safe.
+    INTERRUPTS.fetch_add(1, Ordering::Relaxed);
+}
+
+impl Interrupts {
+    fn install(tx: mpsc::Sender<Command>) -> Self {
+        let mut previous = Vec::new();
+        for sig in [libc::SIGINT, libc::SIGTERM] {
+            // SAFETY: a zeroed sigaction is valid; the handler only touches an
+            // atomic; the old action is kept to be restored.
+            unsafe {
+                let mut act: libc::sigaction = std::mem::zeroed();
+                act.sa_sigaction = on_interrupt as extern "C" fn(libc::c_int) as usize;
+                libc::sigemptyset(&mut act.sa_mask);
+                let mut old: libc::sigaction = std::mem::zeroed();
+                if libc::sigaction(sig, &act, &mut old) == 0 {
+                    previous.push((sig, old));
+                }
+            }
+        }
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let done = stop.clone();
+        let mut seen = INTERRUPTS.load(Ordering::Relaxed);
+        std::thread::spawn(move || {
+            while !done.load(Ordering::Relaxed) {
+                let now = INTERRUPTS.load(Ordering::Relaxed);
+                for _ in seen..now {
+                    crate::report!("kerf: interrupted: feed hold, then a soft reset once at rest (again: reset now)");
+                    if tx.send(Command::Interrupt).is_err() {
+                        return;
+                    }
+                }
+                seen = now;
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        });
+        Self { previous, stop }
+    }
+}
+
+impl Drop for Interrupts {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for (sig, old) in &self.previous {
+            // SAFETY: restoring the action sigaction gave back.
+            unsafe {
+                libc::sigaction(*sig, old, std::ptr::null_mut());
+            }
+        }
+    }
+}
+
+/// Reads commands from a terminal's standard input, one per line.
+fn spawn_stdin_controls(tx: mpsc::Sender<Command>) {
     if !std::io::IsTerminal::is_terminal(&std::io::stdin()) {
         return;
     }
@@ -312,7 +443,7 @@ fn spawn_stdin_controls(tx: mpsc::Sender<Realtime>) {
             };
             match command {
                 Some(c) => {
-                    if tx.send(c).is_err() {
+                    if tx.send(Command::Realtime(c)).is_err() {
                         return;
                     }
                 }

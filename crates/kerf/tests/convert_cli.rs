@@ -30,6 +30,10 @@ fn a_fanuc_nurbs_becomes_arcs_grbl_takes() {
         path.to_str().unwrap(),
         "--tolerance",
         "0.001",
+        // A board whose own arc chords (0.2 um) leave room within 1 um; at
+        // grbl's default 2 um every arc would leave the tolerance.
+        "--arc-tolerance",
+        "0.0002",
     ]);
     assert!(
         out.status.success(),
@@ -38,7 +42,7 @@ fn a_fanuc_nurbs_becomes_arcs_grbl_takes() {
     );
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.starts_with("G21 G90 G94 G17\nG0 X10\nG1 Z-1 F300\n"),
+        text.starts_with("G21 G90 G94 G17\nG0 X10 Y0 Z0\nG1 Z-1 F300\n"),
         "{text}"
     );
     assert!(
@@ -85,4 +89,68 @@ fn a_bad_tolerance_is_a_usage_error() {
         "-1",
     ]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn nothing_is_assumed_about_where_the_board_starts() {
+    // Issue 14: from a board at X5 Y5 Z2, a square meant to be cut at Z0
+    // from the origin was cut at Z2 from X5 Y5: the converter had dropped
+    // the axis words equal to the zero it assumed.
+    let path = program(
+        "square.nc",
+        "G21 G90\nG1 X10 F300\nG1 Y10\nG1 X0\nG1 Y0\nM2\n",
+    );
+    let out = kerf(&["convert", "--to", "grbl", path.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        text, "G21 G90 G94 G17\nG1 X10 Y0 Z0 F300\nY10\nX0\nY0\nM2\n",
+        "the first motion names every axis; G1 is not repeated"
+    );
+    // With the board's position given, the program is read from there, as
+    // grbl reads it: the axes it does not name stay where the board is.
+    let out = kerf(&[
+        "convert",
+        "--to",
+        "grbl",
+        path.to_str().unwrap(),
+        "--start",
+        "5,5,2",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text, "G21 G90 G94 G17\nG1 X10 F300\nY10\nX0\nY0\nM2\n");
+    let out = kerf(&["convert", "--to", "grbl", path.to_str().unwrap(), "--start", "5,5"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn arcs_grbl_would_cut_too_coarsely_are_split() {
+    // A 2 mm radius quarter arc on a board with $12 = 0.01: grbl makes
+    // floor(0.5 * pi/2 * 2 / sqrt(0.01 * 3.99)) = 7 chords bulging 13 um;
+    // at a 5 um tolerance no piece of it works as an arc, so kerf writes
+    // chords of its own within the tolerance.
+    let path = program("arc.nc", "G21 G90\nG0 X2 Y0 Z0\nG3 X0 Y2 I-2 J0 F600\nM2\n");
+    let out = kerf(&[
+        "convert",
+        "--to",
+        "grbl",
+        path.to_str().unwrap(),
+        "--arc-tolerance",
+        "0.01",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let summary = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        text.lines().filter(|l| l.starts_with("G1") || l.starts_with('X')).count() > 1
+            || text.matches('I').count() > 1,
+        "{text}"
+    );
+    assert!(summary.contains("programmed arcs split"), "{summary}");
+    // At grbl's default $12 = 0.002 its 17 chords bulge 2.2 um: the arc goes
+    // out whole.
+    let out = kerf(&["convert", "--to", "grbl", path.to_str().unwrap()]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text, "G21 G90 G94 G17\nG0 X2 Y0 Z0\nG3 X0 Y2 I-2 J0 F600\nM2\n");
 }
