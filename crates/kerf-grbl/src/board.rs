@@ -201,7 +201,10 @@ mod tests {
         assert_eq!(work_offset(&p, false), Some([10.5, 0.0, -4.0]));
         assert_eq!(work_offset(&p[1..], false), None, "no $G, no offset");
         let r = StatusReport::parse("<Idle|WPos:1.000,1.000,1.000|FS:0,0>").unwrap();
-        assert_eq!(machine_position(&r, [1.0, 2.0, 3.0], false), [2.0, 3.0, 4.0]);
+        assert_eq!(
+            machine_position(&r, [1.0, 2.0, 3.0], false),
+            [2.0, 3.0, 4.0]
+        );
         let r = StatusReport::parse("<Idle|MPos:1.0000,0.0000,0.0000|FS:0,0>").unwrap();
         assert_eq!(machine_position(&r, [0.0; 3], true), [25.4, 0.0, 0.0]);
     }

@@ -390,7 +390,10 @@ fn board_info_reads_settings_offsets_and_the_position() {
     assert_eq!(info.state, MachineState::Idle);
     assert_eq!(info.settings.arcs().arc_tolerance_mm, 0.004);
     assert_eq!(info.settings.steps_per_mm()[0], 80.0);
-    assert_eq!((info.planner_blocks, info.rx_buffer_bytes), (Some(15), Some(128)));
+    assert_eq!(
+        (info.planner_blocks, info.rx_buffer_bytes),
+        (Some(15), Some(128))
+    );
     assert_eq!(info.wco_mm, [1.0, 2.0, 0.0]);
     // $10=0: the board reports WPos; the machine position is WPos + WCO.
     assert_eq!(info.mpos_mm, [5.0, 5.0, 2.0]);

@@ -62,7 +62,9 @@ pub fn parse_xyz(text: &str) -> Result<[f64; 3], String> {
         .map_err(|_| format!("expected X,Y,Z in mm, like 5,5,2, not {text:?}"))?;
     match v.as_slice() {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
-        _ => Err(format!("expected three numbers X,Y,Z, like 5,5,2, not {text:?}")),
+        _ => Err(format!(
+            "expected three numbers X,Y,Z, like 5,5,2, not {text:?}"
+        )),
     }
 }
 

@@ -198,8 +198,8 @@ fn run_on_grbl(
         initial_position: initial,
         ..kerf_gcode::Config::default()
     };
-    let converted =
-        convert_program(text, name, interp, &options).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let converted = convert_program(text, name, interp, &options)
+        .map_err(|e| Failure::Invalid(e.to_string()))?;
     let link = link.with_options(LinkOptions {
         rx_buffer_bytes: rx_bytes,
         ..LinkOptions::default()
@@ -396,7 +396,9 @@ impl Interrupts {
             while !done.load(Ordering::Relaxed) {
                 let now = INTERRUPTS.load(Ordering::Relaxed);
                 for _ in seen..now {
-                    crate::report!("kerf: interrupted: feed hold, then a soft reset once at rest (again: reset now)");
+                    crate::report!(
+                        "kerf: interrupted: feed hold, then a soft reset once at rest (again: reset now)"
+                    );
                     if tx.send(Command::Interrupt).is_err() {
                         return;
                     }

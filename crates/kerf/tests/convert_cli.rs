@@ -120,7 +120,14 @@ fn nothing_is_assumed_about_where_the_board_starts() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text, "G21 G90 G94 G17\nG1 X10 F300\nY10\nX0\nY0\nM2\n");
-    let out = kerf(&["convert", "--to", "grbl", path.to_str().unwrap(), "--start", "5,5"]);
+    let out = kerf(&[
+        "convert",
+        "--to",
+        "grbl",
+        path.to_str().unwrap(),
+        "--start",
+        "5,5",
+    ]);
     assert_eq!(out.status.code(), Some(2));
 }
 
@@ -143,7 +150,10 @@ fn arcs_grbl_would_cut_too_coarsely_are_split() {
     let text = String::from_utf8(out.stdout).unwrap();
     let summary = String::from_utf8(out.stderr).unwrap();
     assert!(
-        text.lines().filter(|l| l.starts_with("G1") || l.starts_with('X')).count() > 1
+        text.lines()
+            .filter(|l| l.starts_with("G1") || l.starts_with('X'))
+            .count()
+            > 1
             || text.matches('I').count() > 1,
         "{text}"
     );
@@ -152,5 +162,8 @@ fn arcs_grbl_would_cut_too_coarsely_are_split() {
     // out whole.
     let out = kerf(&["convert", "--to", "grbl", path.to_str().unwrap()]);
     let text = String::from_utf8(out.stdout).unwrap();
-    assert_eq!(text, "G21 G90 G94 G17\nG0 X2 Y0 Z0\nG3 X0 Y2 I-2 J0 F600\nM2\n");
+    assert_eq!(
+        text,
+        "G21 G90 G94 G17\nG0 X2 Y0 Z0\nG3 X0 Y2 I-2 J0 F600\nM2\n"
+    );
 }

@@ -1,0 +1,300 @@
+//! `kerf run --backend grbl` against the fake grbl board on a pty: every
+//! shipped program from a board that does not stand at the origin, ending
+//! on its end point to one step with the executed path within the
+//! tolerance; the issue-14 square; Ctrl-C while the board moves.
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use kerf_grbl::convert::{interpret, program_path};
+use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use kerf_grbl::{MachineState, Realtime};
+
+type P3 = [f64; 3];
+
+fn programs() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs");
+    let mut files = Vec::new();
+    let mut dirs = vec![root];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "nc" || x == "ngc") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// A board away from the origin, with G54 set, a fine step (1 um) and
+/// fast axes, so that what is measured is kerf's conversion.
+fn options() -> FakeOptions {
+    FakeOptions {
+        start_mm: [7.0, -3.0, 12.0],
+        work_offset_mm: [2.0, 1.0, 10.0],
+        settings: vec![
+            (12, 0.002),
+            (100, 1000.0),
+            (101, 1000.0),
+            (102, 1000.0),
+            (110, 30_000.0),
+            (111, 30_000.0),
+            (112, 30_000.0),
+        ],
+        ..FakeOptions::default()
+    }
+}
+
+const STEP_MM: f64 = 0.001;
+
+fn dist(a: P3, b: P3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
+    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
+    let l2: f64 = ab.iter().map(|v| v * v).sum();
+    let t = if l2 > 0.0 {
+        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, std::array::from_fn(|i| a[i] + ab[i] * t))
+}
+
+/// Largest distance from a point of `from` to the polyline `to` (a grid of
+/// 0.25 mm cells; `from` is subdivided to 5 um).
+fn one_way(from: &[P3], to: &[P3]) -> f64 {
+    const CELL: f64 = 0.25;
+    let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for i in 0..to.len().saturating_sub(1) {
+        // Every cell a segment passes through (segments are short).
+        let n = ((dist(to[i], to[i + 1]) / CELL).ceil() as usize).max(1);
+        for k in 0..=n {
+            let f = k as f64 / n as f64;
+            let p: P3 = std::array::from_fn(|j| to[i][j] + (to[i + 1][j] - to[i][j]) * f);
+            let v = grid.entry(key(&p)).or_default();
+            if v.last() != Some(&i) {
+                v.push(i);
+            }
+        }
+    }
+    let mut worst = 0.0f64;
+    let mut check = |p: P3| {
+        let k = key(&p);
+        let mut best = f64::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &i in v {
+                            best = best.min(seg_dist(p, to[i], to[i + 1]));
+                        }
+                    }
+                }
+            }
+        }
+        worst = worst.max(best);
+    };
+    for w in from.windows(2) {
+        let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
+        for k in 0..n {
+            let f = k as f64 / n as f64;
+            check(std::array::from_fn(|j| w[0][j] + (w[1][j] - w[0][j]) * f));
+        }
+    }
+    if let Some(p) = from.last() {
+        check(*p);
+    }
+    worst
+}
+
+/// `kerf run PROGRAM --backend grbl --port PATH` (a fast, quiet board link).
+fn run_kerf(program: &Path, port: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_kerf"))
+        .args([
+            "run",
+            program.to_str().unwrap(),
+            "--backend",
+            "grbl",
+            "--port",
+            port,
+        ])
+        .output()
+        .expect("kerf runs")
+}
+
+/// The program's path in the board's machine coordinates: kerf's
+/// coordinates are the board's work coordinates, starting where it stands.
+fn expected_path(program: &Path, start_mm: P3, g54: P3) -> (Vec<P3>, P3) {
+    let text = std::fs::read_to_string(program).unwrap();
+    let work_start: P3 = std::array::from_fn(|i| start_mm[i] - g54[i]);
+    let mut initial = kerf_gcode::Position::default();
+    initial.0[..3].copy_from_slice(&work_start);
+    let moves = interpret(
+        &text,
+        "p",
+        kerf_gcode::Config {
+            initial_position: initial,
+            ..kerf_gcode::Config::default()
+        },
+    )
+    .unwrap();
+    let path: Vec<P3> = program_path(&moves, work_start, 0.005)
+        .into_iter()
+        .map(|p| std::array::from_fn(|i| p[i] + g54[i]))
+        .collect();
+    let end = *path.last().unwrap();
+    (path, end)
+}
+
+fn check_run(program: &Path, board: FakeGrbl, tolerance_mm: f64) -> (f64, f64) {
+    let o = options();
+    let (expected, end) = expected_path(program, o.start_mm, o.work_offset_mm);
+    let path = &board.log().path;
+    let name = program.display();
+    assert_eq!(board.state(), MachineState::Idle, "{name}");
+    let last = *path.last().unwrap();
+    for i in 0..3 {
+        assert!(
+            (last[i] - end[i]).abs() <= STEP_MM / 2.0 + 1e-9,
+            "{name}: the board ended at {last:?}, the program at {end:?}"
+        );
+    }
+    let out = one_way(path, &expected);
+    let back = one_way(&expected, path);
+    let budget = tolerance_mm + STEP_MM + 1e-6;
+    assert!(
+        out <= budget && back <= budget,
+        "{name}: executed path {out} mm from the program's, the program's {back} mm from it"
+    );
+    (out, back)
+}
+
+#[test]
+fn every_shipped_program_runs_on_a_grbl_board_away_from_the_origin() {
+    let files = programs();
+    assert!(files.len() >= 9, "{files:?}");
+    for file in &files {
+        let board = PtyBoard::start(options(), 50.0).unwrap();
+        let out = run_kerf(file, &board.path);
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{}: {stderr}", file.display());
+        assert!(stderr.contains("X5.000 Y-4.000 Z2.000 (work)"), "{stderr}");
+        let fake = board.finish().unwrap();
+        assert_eq!(fake.log().overflowed_bytes, 0);
+        let (out, back) = check_run(file, fake, 0.005);
+        eprintln!(
+            "{}: executed path within {:.2} um / {:.2} um",
+            file.display(),
+            out * 1e3,
+            back * 1e3
+        );
+    }
+}
+
+#[test]
+fn the_square_is_cut_where_the_program_says() {
+    // Issue 14: from a board at X5 Y5 Z2, `G0 X0 Y0 Z0` then a square at Z0
+    // was cut at Z2 from X5 Y5 (the words equal to an assumed 0 dropped).
+    let dir = std::env::temp_dir().join(format!("kerf-grbl-backend-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("square.nc");
+    std::fs::write(
+        &file,
+        "G21 G90\nG0 X0 Y0 Z0\nG1 X10 F3000\nY10\nX0\nY0\nM2\n",
+    )
+    .unwrap();
+    let board = PtyBoard::start(
+        FakeOptions {
+            start_mm: [5.0, 5.0, 2.0],
+            ..FakeOptions::default()
+        },
+        20.0,
+    )
+    .unwrap();
+    let out = run_kerf(&file, &board.path);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fake = board.finish().unwrap();
+    assert_eq!(
+        fake.log().path,
+        [
+            [5.0, 5.0, 2.0],
+            [0.0, 0.0, 0.0],
+            [10.0, 0.0, 0.0],
+            [10.0, 10.0, 0.0],
+            [0.0, 10.0, 0.0],
+            [0.0, 0.0, 0.0]
+        ]
+    );
+    let received = String::from_utf8_lossy(&fake.log().received).into_owned();
+    let g1 = received.lines().filter(|l| l.starts_with("G1 ")).count();
+    assert_eq!(g1, 1, "G1 once: {received}");
+    assert!(received.contains("\nY10\nX0\nY0\n"), "{received}");
+}
+
+#[test]
+fn ctrl_c_holds_the_board_then_resets_it_and_says_where_it_stopped() {
+    let dir = std::env::temp_dir().join(format!("kerf-grbl-ctrl-c-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("long.nc");
+    std::fs::write(&file, "G21 G90\nG1 X150 F3000\nG1 Y150\nG1 X0\nG1 Y0\nM2\n").unwrap();
+    let board = PtyBoard::start(FakeOptions::default(), 1.0).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kerf"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--backend",
+            "grbl",
+            "--port",
+            &board.path,
+        ])
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Once kerf says where the board is, it streams: let it move a while.
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    stderr.read_line(&mut first).unwrap();
+    assert!(first.contains("the program starts there"), "{first}");
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: signalling the child this test started, by its id.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "kerf did not stop");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert_eq!(status.code(), Some(130), "{rest}");
+    assert!(rest.contains("interrupted"), "{rest}");
+    assert!(rest.contains("came to rest at X"), "{rest}");
+    let fake = board.finish().unwrap();
+    let rt = &fake.log().realtime;
+    let hold = rt.iter().position(|r| *r == Realtime::FeedHold);
+    let reset = rt.iter().position(|r| *r == Realtime::SoftReset);
+    assert!(hold.is_some() && hold < reset, "hold, then reset: {rt:?}");
+    assert_eq!(fake.state(), MachineState::Idle, "no ALARM:3");
+    let p = fake.position();
+    assert!(
+        p[0] > 1.0 && p[0] < 150.0 && p[1] == 0.0,
+        "stopped on the first line: {p:?}"
+    );
+}
