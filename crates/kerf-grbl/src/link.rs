@@ -154,6 +154,9 @@ pub struct Summary {
     pub elapsed: Duration,
 }
 
+/// A link over a serial port ([`open_serial`]).
+pub type SerialLink = Link<Box<dyn serialport::SerialPort>>;
+
 /// Opens a serial port for a grbl board (8N1, no flow control), with a
 /// short read timeout for polling.
 pub fn open_serial(path: &str, baud: u32) -> Result<Box<dyn serialport::SerialPort>> {
@@ -311,9 +314,40 @@ impl<P: Read + Write> Link<P> {
         self.port
     }
 
-    /// The last `WCO:` the board reported (grbl sends it now and then).
+    /// The last `WCO:` the board reported (grbl sends it now and then), or
+    /// the offset [`Link::board_info`] read.
     pub fn last_wco(&self) -> [f64; 3] {
         self.last_wco
+    }
+
+    /// The last status report the board sent.
+    pub fn last_status(&self) -> Option<&StatusReport> {
+        self.last_status.as_ref()
+    }
+
+    /// The board reports in inches (`$13=1`, read by [`Link::board_info`]).
+    pub fn reports_inches(&self) -> bool {
+        self.inches
+    }
+
+    /// Writes bytes (a line with its end, or realtime bytes) as they are.
+    pub fn write_bytes(&mut self, bytes: &[u8]) -> Result<()> {
+        self.write(bytes)
+    }
+
+    /// The next line from the board: one already read, else whatever one
+    /// read (waiting at most the port's timeout) brings. Status reports
+    /// update [`Link::last_status`] and [`Link::last_wco`] on the way.
+    pub fn next_message_or_read(&mut self) -> Result<Option<BoardMessage>> {
+        if self.inbox.is_empty() {
+            self.pump()?;
+        }
+        Ok(self.next_message())
+    }
+
+    /// How long the board has said nothing.
+    pub fn silent_for(&self) -> Duration {
+        self.last_byte_at.elapsed()
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<()> {

@@ -112,6 +112,17 @@ impl Settings {
         s
     }
 
+    /// A board's own table, as its `$$` printed it (grbl's defaults for
+    /// what it did not print; ids grbl 1.1h does not have are left out):
+    /// what kerfd shows in front of a grbl board.
+    pub fn from_board(board: &crate::board::BoardSettings) -> Self {
+        let mut s = Self::default();
+        for (id, v) in board.iter() {
+            s.set(id, v);
+        }
+        s
+    }
+
     fn index(id: u16) -> Option<usize> {
         TABLE.iter().position(|(n, _, _)| *n == id)
     }

@@ -182,9 +182,10 @@ pub struct Status {
     pub counters: Counters,
 }
 
-/// The machine state the loop publishes after every sample.
+/// The machine state the loop publishes after every sample (or an
+/// [`ExternalJob`] after every report of its board).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Snapshot {
+pub struct Snapshot {
     pub t_s: f64,
     pub pos_mm: [f64; MAX_AXES],
     pub vel_mm_s: [f64; MAX_AXES],
@@ -549,11 +550,107 @@ impl Control {
     pub(crate) fn estop_requested(&self) -> bool {
         self.shared.estop.load(Acquire)
     }
+
+    /// Takes the machine for a job that a board plans and executes itself
+    /// (a grbl board takes G-code, not samples): instead of [`crate::run_job`]'s
+    /// loop, the caller drives the board, obeys [`Commands`] and publishes
+    /// what the board reports. Refused in alarm or while a job runs, as
+    /// [`crate::run_job`] is.
+    pub fn begin_external(&self, start: &Snapshot) -> Result<ExternalJob, BackendError> {
+        self.begin_job(start)?;
+        Ok(ExternalJob {
+            control: self.clone(),
+            ended: false,
+        })
+    }
+
+    /// Publishes the machine's state while no job runs (a board that
+    /// reports its position between jobs). Refused, returning false, while a
+    /// job runs: the job is the only writer then.
+    pub fn publish_idle(&self, s: &Snapshot) -> bool {
+        if self.shared.running.load(Acquire) {
+            return false;
+        }
+        self.shared.snapshot.write(s);
+        true
+    }
+}
+
+/// A job driven outside the realtime loop; see [`Control::begin_external`].
+/// Only its holder publishes while it lives. Dropping it ends the job
+/// without an alarm.
+#[derive(Debug)]
+pub struct ExternalJob {
+    control: Control,
+    ended: bool,
+}
+
+impl ExternalJob {
+    /// What the operator asks for now.
+    pub fn commands(&self) -> Commands {
+        self.control.commands()
+    }
+
+    /// The board's state now (position, feed, line...).
+    pub fn publish(&self, s: &Snapshot) {
+        self.control.publish(s);
+    }
+
+    /// The board is at rest in a feed hold (grbl's `Hold:0`).
+    pub fn set_at_rest(&self, at_rest: bool) {
+        self.control.set_at_rest(at_rest);
+    }
+
+    /// Ends the job; `alarm` is raised if given.
+    pub fn end(mut self, alarm: Option<AlarmCause>) {
+        self.ended = true;
+        self.control.end_job(alarm);
+    }
+}
+
+impl Drop for ExternalJob {
+    fn drop(&mut self) {
+        if !self.ended {
+            self.control.end_job(None);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_external_job_holds_the_machine_and_publishes_for_it() {
+        let c = Control::new();
+        let at = |x: f64| Snapshot {
+            pos_mm: [x, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ..Snapshot::default()
+        };
+        assert!(c.publish_idle(&at(5.0)));
+        assert_eq!(c.status().pos_mm[0], 5.0);
+        let job = c.begin_external(&at(5.0)).unwrap();
+        assert!(c.is_running());
+        assert!(matches!(
+            c.begin_external(&at(0.0)),
+            Err(BackendError::Busy)
+        ));
+        assert!(!c.publish_idle(&at(9.0)), "the job is the only writer");
+        c.hold();
+        assert!(job.commands().hold);
+        assert_eq!(c.status().state, State::Hold { at_rest: false });
+        job.publish(&at(6.0));
+        job.set_at_rest(true);
+        assert_eq!(c.status().state, State::Hold { at_rest: true });
+        assert_eq!(c.status().pos_mm[0], 6.0);
+        job.end(Some(AlarmCause::Abort));
+        assert!(!c.is_running());
+        assert_eq!(c.status().alarm, Some(AlarmCause::Abort));
+        assert!(c.reset());
+        drop(c.begin_external(&at(6.0)).unwrap());
+        assert!(!c.is_running(), "dropping ends the job");
+        assert_eq!(c.status().alarm, None);
+    }
 
     #[test]
     fn snapshot_round_trips_through_the_seqlock() {

@@ -32,7 +32,10 @@ pub mod stepdir;
 pub mod testing;
 
 pub use backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
-pub use control::{AlarmCause, Commands, Control, Counters, FEED_OVERRIDE_PCT, State, Status};
+pub use control::{
+    AlarmCause, Commands, Control, Counters, ExternalJob, FEED_OVERRIDE_PCT, Snapshot, State,
+    Status,
+};
 pub use job::{LoopConfig, Outcome, Report, run_job};
 pub use source::{Item, MotionSource};
 pub use stats::{Histogram, HistogramSnapshot};

@@ -14,6 +14,8 @@
 //! - [`machine`]: the one machine: configuration, `$` settings, modal
 //!   interpreter, jobs on `kerf_rt::run_job`, modes and alarms, what each
 //!   line and realtime command does, status reports.
+//! - [`grbl`]: `daemon.backend = "grbl"`: the grbl board's connection and
+//!   jobs (conversion, character counting, hold/reset, status relay).
 //! - [`motion`]: the seam to the motion pipeline (feeder and source of a job:
 //!   `kerf_rt::planned`).
 //! - [`codes`]: kerf's G-code errors as grbl's `error:N`.
@@ -25,6 +27,7 @@
 pub mod codes;
 pub mod connection;
 pub mod error;
+pub mod grbl;
 pub mod machine;
 pub mod motion;
 pub mod pty;

@@ -43,6 +43,7 @@ use tokio::sync::{Notify, mpsc};
 use tracing::{error, info, warn};
 
 use crate::codes::grbl_error;
+use crate::grbl;
 use crate::motion::{self, Feed};
 
 /// Identifies a connection (TCP client or the pseudo-terminal).
@@ -225,6 +226,8 @@ struct Inner {
     stopping: bool,
     /// How the last job ended, and its counters (logs, tests).
     last_job: Option<(String, kerf_rt::Counters)>,
+    /// The axis `$H` asked for (a grbl board homes itself).
+    home_axis: Option<char>,
 }
 
 /// The machine. See the module documentation.
@@ -232,6 +235,8 @@ pub struct Machine {
     inner: Mutex<Inner>,
     control: Control,
     time_scale: f64,
+    /// `daemon.backend = "grbl"`: the board kerfd drives ([`crate::grbl`]).
+    grbl: Option<grbl::Board>,
 }
 
 fn interpreter_at(config: &Config, pos_mm: &[f64; MAX_AXES]) -> Interpreter {
@@ -332,14 +337,37 @@ impl Machine {
                     "daemon.backend = \"board\" needs [board] port = \"DEVICE\"".into(),
                 ));
             }
+            "grbl" if config.grbl.port.is_some() => {}
+            "grbl" => {
+                return Err(crate::Error::Config(
+                    "daemon.backend = \"grbl\" needs [grbl] port = \"DEVICE\"".into(),
+                ));
+            }
             other => {
                 return Err(crate::Error::Config(format!(
-                    "daemon.backend = {other:?}: kerfd drives the simulated machine (\"sim\") \
-                     or a kerf-link board (\"board\")"
+                    "daemon.backend = {other:?}: kerfd drives the simulated machine (\"sim\"), \
+                     a kerf-link board (\"board\") or a grbl board (\"grbl\")"
                 )));
             }
         }
-        let start = [0.0; MAX_AXES];
+        let control = Control::new();
+        let grbl = match config.daemon.backend.as_str() {
+            "grbl" => {
+                let board =
+                    grbl::Board::start(&config, control.clone()).map_err(crate::Error::Config)?;
+                // Start from where the board stands (a board that resets when
+                // its port opens takes a second or two to say so).
+                if !board.wait_connected(Duration::from_secs(8)) {
+                    warn!(
+                        port = board.port(),
+                        "the grbl board is not there yet; kerfd keeps trying every second"
+                    );
+                }
+                Some(board)
+            }
+            _ => None,
+        };
+        let start = control.status().pos_mm;
         let inner = Inner {
             settings: Settings::from_config(&config),
             interp: interpreter_at(&config, &start),
@@ -364,11 +392,13 @@ impl Machine {
             startup_lines: [String::new(), String::new()],
             stopping: false,
             last_job: None,
+            home_axis: None,
         };
         Ok(Self {
             inner: Mutex::new(inner),
-            control: Control::new(),
+            control,
             time_scale: options.time_scale,
+            grbl,
         })
     }
 
@@ -609,6 +639,9 @@ impl Machine {
             other if other.is_override() && g.overrides.apply(other) => {
                 self.control
                     .set_feed_override(u16::from(g.overrides.feed_pct));
+                if let Some(board) = &self.grbl {
+                    board.set_overrides(g.overrides);
+                }
             }
             _ => {}
         }
@@ -663,6 +696,9 @@ impl Machine {
         g.hold_requested = false;
         g.overrides = Overrides::default();
         self.control.set_feed_override(100);
+        if let Some(board) = &self.grbl {
+            board.set_overrides(g.overrides);
+        }
         g.streamer = None;
         g.feeding = false;
         g.busy = false;
@@ -931,6 +967,23 @@ impl Machine {
     }
 
     fn start_job(&self, g: &mut Inner, kind: JobKind) -> Result<Job, String> {
+        if let Some(board) = &self.grbl {
+            let on_board = match kind {
+                JobKind::Program => grbl::JobKind::Program,
+                JobKind::Jog => grbl::JobKind::Jog,
+                JobKind::Home => grbl::JobKind::Home(g.home_axis),
+            };
+            let (feed, thread) = grbl::spawn_job(board, &g.config, on_board)?;
+            g.capacity = feed.capacity();
+            return Ok(Job {
+                feed,
+                thread,
+                kind,
+                finishing: false,
+                flushed: false,
+                aborting: None,
+            });
+        }
         let config = g.config.clone();
         let start = self.control.status().pos_mm;
         let (feed, mut source) = motion::channel(&config, start)?;
@@ -1039,6 +1092,10 @@ impl Machine {
                 if g.job.is_some() {
                     return Step::Retry;
                 }
+                if let Some(board) = &self.grbl {
+                    // The board may be in alarm of its own (a reset in motion).
+                    board.request("$X");
+                }
                 if self.in_alarm(g) {
                     self.control.reset();
                     g.alarm = None;
@@ -1077,6 +1134,20 @@ impl Machine {
                 return Step::Done;
             }
             SystemCommand::WriteSetting { id, value } => match g.settings.write(id, value) {
+                Ok(change) if self.grbl.is_some() => {
+                    // The table is the board's: the write goes to it.
+                    if let Some(board) = &self.grbl {
+                        board.request(&format!("${id}={value}"));
+                    }
+                    g.message(
+                        conn,
+                        &format!(
+                            "${id} set to {} (was {}) on the grbl board",
+                            change.new, change.old
+                        ),
+                    );
+                    String::new()
+                }
                 Ok(change) => {
                     if change.machine {
                         let mut config = g.config.clone();
@@ -1126,6 +1197,7 @@ impl Machine {
         // Homing clears the alarm, as grbl's does.
         self.control.reset();
         g.alarm = None;
+        g.home_axis = axis;
         g.streamer = Some(conn);
         g.interp.set_position(to);
         info!("homing to {:?}", &to.0[..3]);
@@ -1177,6 +1249,9 @@ impl Machine {
     /// raises its alarm; re-applies commands the loop was not running for.
     pub fn tick(&self) {
         let mut g = self.lock();
+        if let Some(board) = &self.grbl {
+            self.board_events(&mut g, board);
+        }
         let done = g.job.as_ref().is_some_and(|j| j.thread.is_finished());
         if done && let Some(job) = g.job.take() {
             self.reap(&mut g, job);
@@ -1209,6 +1284,67 @@ impl Machine {
         if running && job.feed.queued() == 0 && st.feed_mm_s == 0.0 && !commands.hold {
             job.feed.finish();
             job.finishing = true;
+        }
+    }
+
+    /// What the grbl board said, for kerfd's clients: its connection, its
+    /// alarms outside a job, its messages.
+    fn board_events(&self, g: &mut Inner, board: &grbl::Board) {
+        for event in board.events() {
+            match event {
+                grbl::BoardEvent::Connected { mpos_mm, state } => {
+                    info!(
+                        port = board.port(),
+                        "grbl board at {mpos_mm:?} ({})",
+                        state.name()
+                    );
+                    if let Some(info) = board.info() {
+                        g.settings = Settings::from_board(&info.settings);
+                    }
+                    if g.job.is_none() {
+                        let pos = self.control.status().pos_mm;
+                        g.interp.set_position(position_of(&g.config, &pos));
+                    }
+                    g.broadcast_message(&format!(
+                        "grbl board on {} at X{:.3} Y{:.3} Z{:.3} ({})",
+                        board.port(),
+                        mpos_mm[0],
+                        mpos_mm[1],
+                        mpos_mm[2],
+                        state.name()
+                    ));
+                }
+                grbl::BoardEvent::Lost { why, last_mpos_mm } => {
+                    let at = last_mpos_mm.map_or(String::new(), |p| {
+                        format!(
+                            "; last known position X{:.3} Y{:.3} Z{:.3}",
+                            p[0], p[1], p[2]
+                        )
+                    });
+                    g.broadcast_message(&format!(
+                        "grbl board on {} gone ({why}){at}; opening it again every second",
+                        board.port()
+                    ));
+                }
+                grbl::BoardEvent::Alarm(n) => {
+                    let code = AlarmCode::from_number(n).unwrap_or(AlarmCode::HardLimit);
+                    warn!("the grbl board raised ALARM:{n}");
+                    if g.job.is_none() {
+                        g.alarm.get_or_insert(code);
+                        g.broadcast(&response::alarm(code));
+                    }
+                }
+                grbl::BoardEvent::Locked => {
+                    if g.job.is_none() && g.alarm.is_none() {
+                        g.alarm = Some(AlarmCode::AbortCycle);
+                        g.broadcast(&Message::AlarmLock.line());
+                    }
+                }
+                grbl::BoardEvent::Message(m) => g.broadcast_message(&format!("grbl: {m}")),
+                grbl::BoardEvent::Refused { line, code } => {
+                    g.broadcast_message(&format!("the grbl board refused {line}: error:{code}"));
+                }
+            }
         }
     }
 

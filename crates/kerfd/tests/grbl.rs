@@ -1,0 +1,458 @@
+//! kerfd in front of a grbl board (`daemon.backend = "grbl"`): a
+//! character-counting grbl sender drives kerfd, kerfd drives the fake grbl
+//! board on a pseudo-terminal. Every shipped program ends on its end point
+//! to one step with the executed path within the tolerance; hold, resume,
+//! overrides, jog and reset pass through (a reset as a hold, then the
+//! reset); a vanished sender holds the board; a board that went away is
+//! opened again and the last position it reported stays on show.
+
+mod common;
+
+use std::collections::HashMap;
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use common::{Client, mpos, options, program, stream};
+use kerf_grbl::convert::{interpret, program_path};
+use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use kerf_grbl::link::{Command, Link, LinkOptions, ProgramLine};
+use kerf_grbl::status::MachineState;
+use kerf_grbl::{Overrides, Realtime};
+use kerfd::server::Background;
+
+type P3 = [f64; 3];
+
+/// A grbl board away from the origin, with G54 set, 1000 steps/mm and fast
+/// axes.
+fn board_options() -> FakeOptions {
+    FakeOptions {
+        start_mm: [7.0, -3.0, 12.0],
+        work_offset_mm: [2.0, 1.0, 10.0],
+        settings: vec![
+            (12, 0.002),
+            (100, 1000.0),
+            (101, 1000.0),
+            (102, 1000.0),
+            (110, 30_000.0),
+            (111, 30_000.0),
+            (112, 30_000.0),
+            (120, 2000.0),
+        ],
+        ..FakeOptions::default()
+    }
+}
+
+const STEP_MM: f64 = 0.001;
+
+/// kerfd driving the grbl board on `port`.
+fn kerfd(port: &str, timeout_s: f64) -> Background {
+    let mut o = options(timeout_s, |c| {
+        c.daemon.backend = "grbl".into();
+        c.grbl.port = Some(port.into());
+    });
+    o.time_scale = 1.0;
+    Background::start(o).expect("kerfd starts")
+}
+
+/// Waits (10 s at most) for kerfd to report the board's position.
+fn wait_connected(c: &mut Client, at: P3) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let r = c.status();
+        let p = mpos(&r);
+        if (0..3).all(|i| (p[i] - at[i]).abs() < 1e-3) {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "kerfd never showed {at:?}: {r:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn programs() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs");
+    let mut files = Vec::new();
+    let mut dirs = vec![root];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "nc" || x == "ngc") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+fn dist(a: P3, b: P3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
+    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
+    let l2: f64 = ab.iter().map(|v| v * v).sum();
+    let t = if l2 > 0.0 {
+        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, std::array::from_fn(|i| a[i] + ab[i] * t))
+}
+
+/// Largest distance from a point of the polyline `from` (subdivided to
+/// 5 um) to the polyline `to`, with a grid of 0.25 mm cells.
+fn one_way(from: &[P3], to: &[P3]) -> f64 {
+    const CELL: f64 = 0.25;
+    let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for i in 0..to.len().saturating_sub(1) {
+        let n = ((dist(to[i], to[i + 1]) / CELL).ceil() as usize).max(1);
+        for k in 0..=n {
+            let f = k as f64 / n as f64;
+            let p: P3 = std::array::from_fn(|j| to[i][j] + (to[i + 1][j] - to[i][j]) * f);
+            let v = grid.entry(key(&p)).or_default();
+            if v.last() != Some(&i) {
+                v.push(i);
+            }
+        }
+    }
+    let mut worst = 0.0f64;
+    let mut check = |p: P3| {
+        let k = key(&p);
+        let mut best = f64::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &i in v {
+                            best = best.min(seg_dist(p, to[i], to[i + 1]));
+                        }
+                    }
+                }
+            }
+        }
+        worst = worst.max(best);
+    };
+    for w in from.windows(2) {
+        let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
+        for k in 0..n {
+            let f = k as f64 / n as f64;
+            check(std::array::from_fn(|j| w[0][j] + (w[1][j] - w[0][j]) * f));
+        }
+    }
+    if let Some(p) = from.last() {
+        check(*p);
+    }
+    worst
+}
+
+/// A character-counting grbl sender on kerfd: streams the program's own
+/// lines (kerfd plans the NURBS), then waits for Idle.
+fn send(addr: std::net::SocketAddr, text: &str) {
+    let stream = TcpStream::connect(addr).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_millis(5)))
+        .unwrap();
+    let mut link = Link::new(
+        stream,
+        LinkOptions {
+            allow_oversize_lines: true,
+            silence_timeout: Duration::from_secs(60),
+            ..LinkOptions::default()
+        },
+    );
+    link.connect().unwrap();
+    let lines: Vec<ProgramLine> = text
+        .lines()
+        .enumerate()
+        .map(|(i, t)| ProgramLine {
+            text: t.trim_end_matches('\r').to_string(),
+            source_line: i as u32 + 1,
+        })
+        .collect();
+    let (_tx, rx) = mpsc::channel::<Command>();
+    link.stream(&lines, &rx, &mut |_| {}).unwrap();
+}
+
+#[test]
+fn every_shipped_program_through_kerfd_to_a_grbl_board() {
+    let files = programs();
+    assert!(files.len() >= 9, "{files:?}");
+    let start = board_options().start_mm;
+    for file in &files {
+        let board = PtyBoard::start(board_options(), 50.0).unwrap();
+        let d = kerfd(&board.path, 30.0);
+        let mut c = Client::connect(d.addr);
+        wait_connected(&mut c, start);
+        drop(c);
+        let text = std::fs::read_to_string(file).unwrap();
+        send(d.addr, &text);
+        let mut c = Client::connect(d.addr);
+        let end_report = c.wait_state(MachineState::Idle);
+        drop(c);
+        drop(d);
+        let fake: FakeGrbl = board.finish().unwrap();
+        let name = file.display();
+        // kerfd's machine coordinates are the board's: the program starts
+        // at the board's machine position, in kerfd's (zero) work offsets.
+        let mut initial = kerf_gcode::Position::default();
+        initial.0[..3].copy_from_slice(&start);
+        let moves = interpret(
+            &text,
+            "p",
+            kerf_gcode::Config {
+                initial_position: initial,
+                ..kerf_gcode::Config::default()
+            },
+        )
+        .unwrap();
+        let expected = program_path(&moves, start, 0.005);
+        let end = *expected.last().unwrap();
+        let path = &fake.log().path;
+        let last = *path.last().unwrap();
+        for i in 0..3 {
+            assert!(
+                (last[i] - end[i]).abs() <= STEP_MM / 2.0 + 1e-9,
+                "{name}: the board ended at {last:?}, the program at {end:?}"
+            );
+            assert!(
+                (mpos(&end_report)[i] - last[i]).abs() < 1e-3,
+                "{name}: kerfd reports {end_report:?}, the board is at {last:?}"
+            );
+        }
+        assert_eq!(fake.log().overflowed_bytes, 0, "{name}");
+        let out = one_way(path, &expected);
+        let back = one_way(&expected, path);
+        let budget = 0.005 + STEP_MM + 1e-6;
+        assert!(
+            out <= budget && back <= budget,
+            "{name}: executed path {out} mm from the program's, the program's {back} mm from it"
+        );
+        eprintln!(
+            "{name}: {} blocks, executed path within {:.2} / {:.2} um",
+            path.len(),
+            out * 1e3,
+            back * 1e3
+        );
+    }
+}
+
+/// A board running, kerfd in front, a raw client streaming a long program.
+fn running(timeout_s: f64) -> (PtyBoard, Background, Client) {
+    let board = PtyBoard::start(
+        FakeOptions {
+            start_mm: [5.0, 5.0, 2.0],
+            ..FakeOptions::default()
+        },
+        1.0,
+    )
+    .unwrap();
+    let d = kerfd(&board.path, timeout_s);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [5.0, 5.0, 2.0]);
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90\nG1 X150 F3000\nG1 Y150\nG1 X5\nG1 Y5\n"),
+        128,
+    );
+    assert!(answers.iter().all(|a| a == "ok"), "{answers:?}");
+    common::wait_past_x(&mut c, 8.0);
+    (board, d, c)
+}
+
+#[test]
+fn hold_resume_overrides_and_reset_pass_through() {
+    let (board, d, mut c) = running(30.0);
+    c.send(b"!");
+    let held = c.wait_state(MachineState::Hold { complete: true });
+    let x = mpos(&held)[0];
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(mpos(&c.status())[0], x, "the board holds");
+    c.send(&[0x91, 0x91, 0x94]);
+    c.send(b"~");
+    common::wait_past_x(&mut c, x + 1.0);
+    // A reset in motion: kerfd's sender hears ALARM:3 as from grbl, but the
+    // board is held first and reset at rest: no alarm on the board, its
+    // position kept.
+    c.send(&[0x18]);
+    let mut saw_alarm = false;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        match c.try_line(Duration::from_millis(100)) {
+            Some(l) if l == "ALARM:3" => saw_alarm = true,
+            Some(l) if l == common::BANNER => break,
+            _ => {}
+        }
+    }
+    assert!(saw_alarm, "{:?}", c.log);
+    c.wait_state(MachineState::Alarm);
+    // $X waits for the stop to end: then the board is at rest.
+    let (_, ok) = c.command("$X");
+    assert_eq!(ok, "ok");
+    let r = c.wait_state(MachineState::Idle);
+    let stopped = mpos(&r);
+    assert!(stopped[0] > x + 1.0 && stopped[0] < 150.0, "{r:?}");
+    std::thread::sleep(Duration::from_millis(500));
+    drop(c);
+    drop(d);
+    let fake = board.finish().unwrap();
+    let rt = &fake.log().realtime;
+    let hold = rt.iter().position(|r| *r == Realtime::FeedHold).unwrap();
+    let resume = rt.iter().position(|r| *r == Realtime::CycleStart).unwrap();
+    let last_hold = rt.iter().rposition(|r| *r == Realtime::FeedHold).unwrap();
+    let reset = rt.iter().position(|r| *r == Realtime::SoftReset).unwrap();
+    assert!(
+        hold < resume && resume < last_hold && last_hold < reset,
+        "{rt:?}"
+    );
+    // The overrides as kerfd's sender set them: 100 + 10 + 10 - 1.
+    let mut ov = Overrides::default();
+    for r in &rt[..reset] {
+        ov.apply(*r);
+    }
+    assert_eq!(ov.feed_pct, 119, "{rt:?}");
+    assert!(
+        fake.log()
+            .lines
+            .iter()
+            .any(|(l, a)| l == "$X" && a.starts_with("ok")),
+        "the unlock reached the board"
+    );
+    assert_eq!(fake.state(), MachineState::Idle);
+    assert!((fake.position()[0] - stopped[0]).abs() < 0.01);
+}
+
+#[test]
+fn a_vanished_sender_holds_the_board() {
+    let (board, d, c) = running(0.5);
+    // The streaming client says nothing more: after 0.5 s kerfd holds.
+    std::mem::forget(c);
+    let mut other = Client::connect(d.addr);
+    let r = other.wait_state(MachineState::Hold { complete: true });
+    let x = mpos(&r)[0];
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(mpos(&other.status())[0], x);
+    other.send(&[0x18]);
+    std::thread::sleep(Duration::from_millis(500));
+    drop(other);
+    drop(d);
+    let fake = board.finish().unwrap();
+    assert!(fake.log().realtime.contains(&Realtime::FeedHold));
+    assert!(x > 8.0 && x < 150.0, "{x}");
+}
+
+#[test]
+fn jogs_go_to_the_board_as_grbl_jogs_and_cancel_without_alarm() {
+    let board = PtyBoard::start(FakeOptions::default(), 1.0).unwrap();
+    let d = kerfd(&board.path, 30.0);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [0.0; 3]);
+    let (_, ok) = c.command("$J=G91 X100 F1200");
+    assert_eq!(ok, "ok");
+    c.wait_state(MachineState::Jog);
+    common::wait_past_x(&mut c, 1.0);
+    c.send(&[0x85]);
+    let r = c.wait_state(MachineState::Idle);
+    let x = mpos(&r)[0];
+    assert!(x > 1.0 && x < 100.0, "{r:?}");
+    let (_, ok) = c.command("G0 X0");
+    assert_eq!(ok, "ok", "no alarm after a jog cancel");
+    c.wait_state(MachineState::Idle);
+    drop(c);
+    drop(d);
+    let fake = board.finish().unwrap();
+    assert!(
+        fake.log()
+            .lines
+            .iter()
+            .any(|(l, a)| l.starts_with("$J=G53G90X100") && a.starts_with("ok")),
+        "{:?}",
+        fake.log().lines
+    );
+    assert!(fake.log().realtime.contains(&Realtime::JogCancel));
+    assert_eq!(fake.position(), [0.0; 3]);
+}
+
+#[test]
+fn a_board_that_went_away_is_opened_again() {
+    let dir = std::env::temp_dir().join(format!("kerfd-grbl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = dir.join("ttyGRBL");
+    let link = |target: &str| {
+        let _ = std::fs::remove_file(&port);
+        std::os::unix::fs::symlink(target, &port).unwrap();
+    };
+    let first = PtyBoard::start(
+        FakeOptions {
+            start_mm: [3.0, 4.0, 5.0],
+            ..FakeOptions::default()
+        },
+        1.0,
+    )
+    .unwrap();
+    link(&first.path);
+    let d = kerfd(port.to_str().unwrap(), 30.0);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [3.0, 4.0, 5.0]);
+    // The board goes away: kerfd says so and keeps showing where it was.
+    first.finish().unwrap();
+    let _ = std::fs::remove_file(&port);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let gone = loop {
+        if let Some(l) = c.try_line(Duration::from_millis(100))
+            && l.contains("gone")
+        {
+            break l;
+        }
+        assert!(Instant::now() < deadline, "{:?}", c.log);
+    };
+    assert!(
+        gone.contains("last known position X3.000 Y4.000 Z5.000"),
+        "{gone}"
+    );
+    assert_eq!(mpos(&c.status()), [3.0, 4.0, 5.0]);
+    // Motion while it is gone is refused with an alarm that names the port.
+    c.send(b"G0 X1\n");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !c.log.iter().any(|l| l.starts_with("ALARM:")) {
+        assert!(Instant::now() < deadline, "{:?}", c.log);
+        let _ = c.try_line(Duration::from_millis(100));
+    }
+    // It comes back (another power-up, at another position): kerfd opens
+    // it again and shows where it is.
+    let second = PtyBoard::start(
+        FakeOptions {
+            start_mm: [1.0, 1.0, 1.0],
+            ..FakeOptions::default()
+        },
+        1.0,
+    )
+    .unwrap();
+    link(&second.path);
+    wait_connected(&mut c, [1.0, 1.0, 1.0]);
+    let (_, ok) = c.command("$X");
+    assert_eq!(ok, "ok");
+    let (_, ok) = c.command("G0 X2");
+    assert_eq!(ok, "ok");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let r = c.status();
+        if r.state == MachineState::Idle && (mpos(&r)[0] - 2.0).abs() < 1e-3 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "{r:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    drop(c);
+    drop(d);
+    let fake = second.finish().unwrap();
+    assert_eq!(fake.position(), [2.0, 1.0, 1.0]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
