@@ -51,6 +51,10 @@ pub struct ConvertOptions {
     /// coordinate offset, so that kerf's machine coordinates are the
     /// board's). Rounded to the printed decimals.
     pub offset_mm: [f64; 3],
+    /// A tool change (grbl has no M6) pauses the program (`T<n>` then `M0`)
+    /// for the operator; off, only `T<n>` is written (kerfd, which pauses
+    /// for nothing on any machine).
+    pub tool_change_pause: bool,
 }
 
 impl Default for ConvertOptions {
@@ -62,6 +66,7 @@ impl Default for ConvertOptions {
             arcs: GrblArcs::default(),
             start_mm: None,
             offset_mm: [0.0; 3],
+            tool_change_pause: true,
         }
     }
 }
@@ -336,7 +341,9 @@ impl Writer {
             MoveKind::ToolChange { tool } => {
                 // grbl has no M6: select the tool and pause for the operator.
                 e.push(line, format!("T{tool}"));
-                e.push(line, "M0".into());
+                if options.tool_change_pause {
+                    e.push(line, "M0".into());
+                }
             }
             MoveKind::Pause { optional } => {
                 e.push(line, if *optional { "M1".into() } else { "M0".into() })
@@ -1597,4 +1604,155 @@ pub fn program_path(moves: &[Move], start: [f64; 3], step_mm: f64) -> Vec<[f64; 
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn convert(text: &str, options: &ConvertOptions) -> Vec<String> {
+        convert_program(text, "t.nc", kerf_gcode::Config::default(), options)
+            .unwrap()
+            .lines
+            .into_iter()
+            .map(|l| l.text)
+            .collect()
+    }
+
+    #[test]
+    fn mc_arc_counts_its_segments_rounded_down() {
+        let a = GrblArcs::new(0.01);
+        // A half circle of radius 5: floor(7.854 / 0.31607) = 24.
+        assert_eq!(a.segments(5.0, std::f64::consts::PI), 24);
+        // Under one segment: grbl draws the chord.
+        assert_eq!(a.segments(5.0, 0.05), 0);
+        // The bulge of the rounded-down count: above $12, at most ~4x.
+        let e = a.executed_error(5.0, std::f64::consts::PI, 0.0);
+        assert!(e > 0.0107 && e < 0.0115, "{e}");
+        let worst = (1..200)
+            .map(|k| a.executed_error(5.0, k as f64 * 0.01, 0.0))
+            .fold(0.0, f64::max);
+        assert!(worst > 0.03 && worst < 0.045, "{worst}");
+        assert_eq!(GrblArcs::new(0.0).executed_error(5.0, 1.0, 100.0), 0.0);
+        // The chords end on the circle (up to the rotation's drift) and
+        // at the target.
+        let pts = a.chords(
+            [0.0, 0.0, 0.0],
+            [5.0, 0.0],
+            [10.0, 0.0, 1.0],
+            false,
+            Plane::XY,
+        );
+        assert_eq!(pts.len(), 24);
+        assert_eq!(*pts.last().unwrap(), [10.0, 0.0, 1.0]);
+        for p in &pts {
+            assert!(((p[0] - 5.0).hypot(p[1]) - 5.0).abs() < 1e-3, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn the_first_motion_names_every_axis_unless_the_start_is_known() {
+        let text = "G21 G90\nG0 X0 Y0 Z0\nG1 X10 F600\nG1 Y5\nG1 X0\nM2\n";
+        let lines = convert(text, &ConvertOptions::default());
+        assert_eq!(
+            lines,
+            [
+                "G21 G90 G94 G17",
+                "G0 X0 Y0 Z0",
+                "G1 X10 F600",
+                "Y5",
+                "X0",
+                "M2"
+            ]
+        );
+        // At a known start equal to the target, nothing needs saying.
+        let known = ConvertOptions {
+            start_mm: Some([0.0; 3]),
+            ..ConvertOptions::default()
+        };
+        assert_eq!(convert(text, &known)[1], "G1 X10 F600");
+        // An arc first from an unknown start: a rapid to its start first.
+        let lines = convert(
+            "G17 G90\nG2 X10 Y0 I5 J0 F600\n",
+            &ConvertOptions::default(),
+        );
+        assert_eq!(lines[1], "G0 X0 Y0 Z0");
+        assert!(lines[2].starts_with("G2 X10 Y0 I5 J0"), "{lines:?}");
+    }
+
+    #[test]
+    fn the_offset_turns_kerfs_coordinates_into_the_boards_work_coordinates() {
+        let o = ConvertOptions {
+            offset_mm: [2.0, 1.0, 10.0],
+            start_mm: Some([5.0, -4.0, 2.0]),
+            ..ConvertOptions::default()
+        };
+        let mut init = kerf_gcode::Config::default();
+        init.initial_position.0[..3].copy_from_slice(&[7.0, -3.0, 12.0]);
+        let c = convert_program("G1 X12 F600\nG2 X22 Y-3 I5 J0\n", "t", init, &o).unwrap();
+        let lines: Vec<&str> = c.lines.iter().map(|l| l.text.as_str()).collect();
+        assert_eq!(lines[1], "G1 X10 F600");
+        assert!(lines[2].starts_with("G2 X20 Y-4 I5 J0"), "{lines:?}");
+    }
+
+    #[test]
+    fn programmed_arcs_are_split_where_grbls_chords_would_leave_the_tolerance() {
+        // A radius-2 quarter: at $12 = 0.004 grbl's 12 chords bulge 4.3 um,
+        // within the 4.8 um budget; at $12 = 0.006 its 10 chords bulge
+        // 6.2 um: pieces.
+        let text = "G0 X2 Y0 Z0\nG3 X0 Y2 I-2 J0 F600\n";
+        let fits = ConvertOptions {
+            arcs: GrblArcs::new(0.004),
+            ..ConvertOptions::default()
+        };
+        let c = convert_program(text, "t", kerf_gcode::Config::default(), &fits).unwrap();
+        assert_eq!(c.stats.arcs_split + c.stats.arcs_as_lines, 0);
+        let coarse = ConvertOptions {
+            arcs: GrblArcs::new(0.006),
+            ..ConvertOptions::default()
+        };
+        let c = convert_program(text, "t", kerf_gcode::Config::default(), &coarse).unwrap();
+        assert_eq!(c.stats.arcs_split + c.stats.arcs_as_lines, 1, "{c:?}");
+        // Each piece, as grbl executes it, within the budget.
+        let arcs: Vec<&str> = c
+            .lines
+            .iter()
+            .map(|l| l.text.as_str())
+            .filter(|t| t.contains('I'))
+            .collect();
+        let budget = coarse.tolerance_mm - rounding_margin(4);
+        if c.stats.arcs_split == 1 {
+            let pieces = arcs.len() as f64;
+            let sweep = std::f64::consts::FRAC_PI_2 / pieces;
+            assert!(coarse.arcs.executed_error(2.0, sweep, 2.0) <= budget);
+        }
+        // A full circle with two extra turns: pieces under a turn each.
+        let c = convert_program(
+            "G0 X10 Y0 Z0\nG2 X10 Y0 Z-3 I-10 J0 P3 F600\n",
+            "t",
+            kerf_gcode::Config::default(),
+            &ConvertOptions::default(),
+        )
+        .unwrap();
+        let g2: Vec<&str> = c.lines.iter().map(|l| l.text.as_str()).skip(2).collect();
+        assert_eq!(g2.len(), 3, "{g2:?}");
+        assert!(g2[2].contains("Z-3"), "{g2:?}");
+    }
+
+    #[test]
+    fn program_end_names_the_motion_word_again() {
+        let mut moves = interpret(
+            "G0 X0 Y0 Z0\nG1 X1 F100\nM2\n",
+            "t",
+            kerf_gcode::Config::default(),
+        )
+        .unwrap();
+        // A stream that goes on after a program end (kerfd's programs
+        // follow one another).
+        let more = interpret("G1 X2 F100\n", "t", kerf_gcode::Config::default()).unwrap();
+        moves.extend(more);
+        let c = convert_moves(&moves, "t", &ConvertOptions::default()).unwrap();
+        let lines: Vec<&str> = c.lines.iter().map(|l| l.text.as_str()).collect();
+        assert_eq!(lines[3..], ["M2", "G1 X2"]);
+    }
 }

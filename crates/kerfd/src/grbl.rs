@@ -370,6 +370,7 @@ fn job_thread(
         arcs: info.settings.arcs(),
         start_mm: Some(std::array::from_fn(|i| mpos[i] - wco[i])),
         offset_mm: wco,
+        tool_change_pause: false,
         ..ConvertOptions::default()
     };
     let mut writer = match Writer::new(&options, "kerfd") {
@@ -505,6 +506,8 @@ struct Active {
     started: Instant,
     /// A feed hold is out (`!` sent, no `~` since).
     held: bool,
+    /// The cycle starts kerfd has seen (each one is a `~`).
+    resumes: Option<u32>,
     stopping: Option<Stopping>,
     /// Why the job ends, once known (the board is being stopped for it).
     end: Option<Outcome>,
@@ -589,6 +592,7 @@ fn board_thread(shared: &Shared) {
                 link,
                 started: Instant::now(),
                 held: false,
+                resumes: None,
                 stopping: None,
                 end: None,
                 sync_sent: false,
@@ -823,10 +827,13 @@ fn control_job(c: &mut Conn, j: &mut Active) -> kerf_grbl::Result<()> {
     if j.stopping.is_some() {
         return Ok(());
     }
+    let resumed = j.resumes.is_some_and(|r| r != commands.resumes);
+    j.resumes = Some(commands.resumes);
     if commands.hold && !j.held {
         c.link.realtime(Realtime::FeedHold)?;
         j.held = true;
-    } else if !commands.hold && j.held {
+    } else if (!commands.hold && j.held) || resumed {
+        // A cycle start also ends a pause of the board's own.
         c.link.realtime(Realtime::CycleStart)?;
         j.held = false;
     }
