@@ -10,7 +10,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use kerf_config::Config;
-use kerf_gcode::Position;
 use kerf_grbl::convert::{ConvertOptions, GrblArcs, convert_program};
 
 /// What to convert to.

@@ -1398,7 +1398,10 @@ impl Machine {
                     }
                     if g.job.is_none() {
                         let pos = self.control.status().pos_mm;
-                        g.interp.set_position(position_of(&g.config, &pos));
+                        g.program
+                            .machine_mut()
+                            .interp
+                            .set_position(position_of(&g.config, &pos));
                     }
                     g.broadcast_message(&format!(
                         "grbl board on {} at X{:.3} Y{:.3} Z{:.3} ({})",
