@@ -42,7 +42,7 @@ pub mod reference;
 pub use arc::Arc;
 pub use geometry::Geometry;
 pub use line::Line;
-pub use nurbs::{MAX_DEGREE, Nurbs, NurbsError};
+pub use nurbs::{MAX_DEGREE, MAX_WEIGHT_RATIO, Nurbs, NurbsError};
 
 /// A point or vector over `D` machine axes, in mm (degrees for rotary axes).
 pub type Point<const D: usize> = nalgebra::SVector<f64, D>;

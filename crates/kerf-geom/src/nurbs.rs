@@ -61,9 +61,29 @@ pub enum NurbsError {
     },
     #[error("weight {index} is {value}; weights must be positive")]
     WeightNotPositive { index: usize, value: f64 },
+    #[error(
+        "weight {index} is {value}, {ratio:.3e} times weight {other} ({other_value}) of the same span; at most {max:e} allowed (beyond it the curve is a corner the arithmetic cannot follow)",
+        ratio = value / other_value,
+        max = MAX_WEIGHT_RATIO
+    )]
+    WeightRatio {
+        index: usize,
+        value: f64,
+        other: usize,
+        other_value: f64,
+    },
     #[error("{what} {index} is not a finite number")]
     NonFinite { what: &'static str, index: usize },
 }
+
+/// Largest ratio between two weights of one knot span (the degree + 1
+/// consecutive weights that shape it). A span's weights set how unevenly its
+/// parameter runs along it: at a ratio of 1e6 the curve turns within a
+/// millionth of its parameter range, the arithmetic of its derivatives
+/// (curvature, its rate of change) cancels to noise there, and the planner
+/// could not follow the corner it makes (weights `1, 1e14, 1` ran at 13x the
+/// velocity limit). CAM output and LinuxCNC's examples stay under 500.
+pub const MAX_WEIGHT_RATIO: f64 = 1e4;
 
 /// Highest degree kerf evaluates. Fanuc allows rank 2..4 (degree 1..3); LinuxCNC
 /// programs use order 5 (degree 4); kerf goes to 7.
@@ -185,6 +205,32 @@ impl<const D: usize> Nurbs<D> {
                     index,
                     value: k,
                     previous: knots[index - 1],
+                });
+            }
+        }
+        // The weights of each span within MAX_WEIGHT_RATIO of each other.
+        for (start, w) in weights.windows(degree + 1).enumerate() {
+            let (mut lo, mut hi) = (0, 0);
+            for (i, &v) in w.iter().enumerate() {
+                if v < w[lo] {
+                    lo = i;
+                }
+                if v > w[hi] {
+                    hi = i;
+                }
+            }
+            if w[hi] > MAX_WEIGHT_RATIO * w[lo] {
+                // Name the weight that stands out: the one further from 1.
+                let (index, other) = if w[hi].ln().abs() >= w[lo].ln().abs() {
+                    (start + hi, start + lo)
+                } else {
+                    (start + lo, start + hi)
+                };
+                return Err(NurbsError::WeightRatio {
+                    index,
+                    value: weights[index],
+                    other,
+                    other_value: weights[other],
                 });
             }
         }
@@ -608,6 +654,24 @@ impl<const D: usize> Nurbs<D> {
             7 => self.derivs_taylor_k::<8, N>(span, u),
             _ => unreachable!("Nurbs::new admits degrees 1..=MAX_DEGREE only"),
         }
+    }
+
+    /// `[C, C', ...]` at `u` from the left: in the last non-empty knot span
+    /// ending at or after `u` (at an interior knot, the polynomial of the span
+    /// before it, where [`Path::derivs`] takes the one after). At a knot of
+    /// full multiplicity the two differ in the tangent, elsewhere at most in
+    /// the derivatives the knot's continuity does not fix. `N` in 1..=4.
+    pub fn derivs_from_left<const N: usize>(&self, u: f64) -> [Point<D>; N] {
+        let () = DerivCount::<N>::OK;
+        let p = self.degree;
+        let n = self.points.len();
+        // The first span k (p <= k < n) with knots[k + 1] >= u and a length.
+        let below = self.knots[p + 1..=n].partition_point(|&x| x < u);
+        let mut span = (p + below).min(n - 1);
+        while span > p && self.knots[span + 1] <= self.knots[span] {
+            span -= 1;
+        }
+        self.derivs_in_span::<N>(span, u)
     }
 
     /// Arc length from `knots[span]` to `u`, within the span.

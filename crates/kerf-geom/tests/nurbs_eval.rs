@@ -1,6 +1,9 @@
 //! NURBS evaluation against the Cox-de Boor definition, on the thesis curve
 //! and on random curves; arc length, curvature, bounding box and cursor.
 
+#[path = "../../kerf-interp/tests/support/proptest_ci.rs"]
+mod proptest_ci;
+
 mod common;
 
 use common::{THESIS_WEIGHTS, reference, thesis};
@@ -290,7 +293,7 @@ fn arb_curve() -> impl Strategy<Value = Nurbs<3>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(96))]
+    #![proptest_config(crate::proptest_ci::config(96))]
 
     #[test]
     fn random_curves_match_the_definition_to_1e_12(curve in arb_curve(), offsets in prop::collection::vec(0.0f64..1.0, 40)) {

@@ -33,24 +33,28 @@ fn moves(text: &str) -> Vec<Move> {
     out
 }
 
-fn run(config: &Config, program: Vec<Move>) -> Vec<P3> {
+fn run(config: &Config, program: Vec<Move>) -> (Vec<P3>, f64) {
     let mut s = PlannedSampler::<3, _>::new(
         config,
         P3::zeros(),
         AnyInterpolator::new(config.interpolator),
     )
-    .expect("config");
+    .expect("config")
+    // The figures are measured on the samples below; the checker runs too.
+    .with_verify(true);
     for m in program {
         s.push(m).expect("plans");
     }
     s.flush();
     let mut p = Vec::new();
-    while let Some(item) = s.next_item() {
+    while let Some(item) = s.next_item().expect("the samples keep every limit") {
         if let PlannedItem::Sample(x) = item {
             p.push(x.position);
         }
     }
-    p
+    // The chord error measured on the curve by the checker.
+    let chord = s.verifier().map_or(f64::NAN, |v| v.peaks().chord_mm);
+    (p, chord)
 }
 
 fn main() {
@@ -86,7 +90,7 @@ fn main() {
                 ("thesis NURBS".to_string(), nurbs),
                 (format!("thesis as {segments} G1 (1 um)"), g1),
             ] {
-                let p = run(&c, moves(&program));
+                let (p, chord) = run(&c, moves(&program));
                 let time = (p.len() - 1) as f64 * c.period_s;
                 let peaks = metrics::fd_peaks(&p, c.period_s);
                 let worst = |q: usize, lim: f64| {
@@ -98,7 +102,7 @@ fn main() {
                     worst(0, v),
                     worst(1, a),
                     worst(2, j),
-                    metrics::chord_error(&p) * 1e3
+                    chord * 1e3
                 );
             }
         }

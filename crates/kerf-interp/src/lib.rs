@@ -19,6 +19,10 @@
 //!   and M66 resolved before the planner.
 //! - [`sampler`]: the [`Sampler`] iterator: samples at t = k·Ts, each
 //!   segment ending exactly on its end point, joints sampled once.
+//! - [`verify`]: the sample stream's checker (per-axis velocity,
+//!   acceleration and jerk of the samples, the chord error measured on the
+//!   curve, the distance to the programmed path), run by the planned sampler
+//!   on every sample in debug builds and with `kerf run --verify`.
 
 pub mod feed;
 pub mod interpolator;
@@ -27,6 +31,7 @@ pub mod planned;
 pub mod sampler;
 pub mod segment;
 pub mod sim_world;
+pub mod verify;
 
 pub use feed::{ConstantFeed, FeedSource, StepReport};
 pub use interpolator::{
@@ -42,8 +47,25 @@ pub use segment::{Motion, MoveConverter, Segment, SegmentKind};
 pub enum InterpError {
     #[error("line {line}: feed {feed_mm_s} mm/s is not a positive number")]
     Feed { line: u32, feed_mm_s: f64 },
+    #[error(
+        "line {line}: feed {feed_mm_s} mm/s ({} mm/min) is below the slowest kerf plans, {} mm/s ({} mm/min)",
+        feed_mm_s * 60.0,
+        kerf_plan::MIN_FEED_MM_S,
+        kerf_plan::MIN_FEED_MM_S * 60.0
+    )]
+    FeedTooLow { line: u32, feed_mm_s: f64 },
     #[error("line {line}: dwell of {seconds} s is not a non-negative number")]
     Dwell { line: u32, seconds: f64 },
+    #[error(
+        "line {line}: dwell of {seconds} s is longer than the longest kerf holds, {max} s (24 h)",
+        max = segment::MAX_DWELL_S
+    )]
+    DwellTooLong { line: u32, seconds: f64 },
+    #[error(
+        "line {line}: the move reaches {value} mm on axis {axis}, beyond the ±{max} mm (1 km) kerf plans for",
+        max = segment::MAX_COORDINATE_MM
+    )]
+    Coordinate { line: u32, axis: char, value: f64 },
     #[error("line {line}: the arc's start or end point lies on its centre")]
     Arc { line: u32 },
     #[error("line {line}: the move changes axis {axis}, which the machine does not have")]
@@ -59,4 +81,10 @@ pub enum InterpError {
         "the machine must have 3 to 6 axes, X Y Z first, with positive velocity limits ({found} axes given)"
     )]
     Axes { found: usize },
+    #[error("the machine configuration: {0}")]
+    Limits(#[from] kerf_plan::LimitsError),
+    #[error(
+        "the sample stream broke its contract, a bug in kerf (please report it with the program): {0}"
+    )]
+    Verify(Box<verify::Violation>),
 }

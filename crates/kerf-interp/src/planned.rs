@@ -9,12 +9,19 @@
 //! passes the end of a piece continues on the next one; a piece's end is
 //! reached exactly where the planner stops on it. The first sample is the
 //! start position at t = 0.
+//!
+//! Every sample leaves through the checker of [`crate::verify`] when
+//! verification is on (always in debug builds; [`PlannedSampler::with_verify`]
+//! in release builds, `kerf run --verify`): the samples are the contract, and
+//! a sample that breaks it is not given out, the sampler fails with
+//! [`InterpError::Verify`] naming the line instead.
 
 use kerf_config::Config;
 use kerf_gcode::canonical::{IoCommand, Move, MoveKind, PathControl, Spindle};
 use kerf_geom::{Cursor, Path, Point};
 use kerf_plan::{Action, Limits, Output, PlanMove, Planner};
 
+use crate::verify::{self, At, Verifier, Violation};
 use crate::{InterpError, Interpolator, MoveConverter, Sample, SegmentKind, State};
 
 /// What the planned sampler gives each period (or between periods).
@@ -49,14 +56,23 @@ pub struct PlannedSampler<const D: usize, T> {
     last_plan: Option<kerf_plan::PlannedSample>,
     /// Scratch of [`PlannedSampler::braking_tail`].
     tail_plan: Vec<(u64, f64)>,
+    /// Check every sample ([`crate::verify`]).
+    verify: bool,
+    verifier: Option<Verifier<D>>,
+    names: Vec<String>,
+    /// The first breach found: the sampler gives nothing out after it.
+    failed: Option<Box<Violation>>,
 }
 
 impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
     /// A sampler at rest at `start`, planning with the machine `config`.
     pub fn new(config: &Config, start: Point<D>, interp: T) -> Result<Self, InterpError> {
-        let limits = Limits::<D>::from_config(config).map_err(|_| InterpError::Axes {
-            found: config.axes.len(),
-        })?;
+        if config.axes.len() != D {
+            return Err(InterpError::Axes {
+                found: config.axes.len(),
+            });
+        }
+        let limits = Limits::<D>::from_config(config)?;
         Ok(Self {
             planner: Planner::new(limits),
             converter: MoveConverter::from_config(config)?,
@@ -73,16 +89,49 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
             cursor: Cursor::default(),
             last_plan: None,
             tail_plan: Vec::new(),
+            verify: cfg!(debug_assertions),
+            verifier: None,
+            names: config.axes.iter().map(|a| a.name.clone()).collect(),
+            failed: None,
         })
     }
 
-    /// With another sample period than the configuration's (`kerf run --period`).
-    pub fn with_period(mut self, period_s: f64) -> Self {
-        self.period_s = period_s;
+    /// With another sample period than the configuration's (`kerf run
+    /// --period`): refused outside the range the planner plans for.
+    pub fn with_period(mut self, period_s: f64) -> Result<Self, InterpError> {
         let mut limits = self.planner.limits().clone();
         limits.period_s = period_s;
+        let names: Vec<&str> = self.names.iter().map(String::as_str).collect();
+        limits.validate(&names)?;
+        self.period_s = period_s;
         self.planner = Planner::new(limits);
+        Ok(self)
+    }
+
+    /// Checks every sample (on by default in debug builds): see
+    /// [`crate::verify`].
+    pub fn with_verify(mut self, on: bool) -> Self {
+        self.set_verify(on);
         self
+    }
+
+    /// As [`Self::with_verify`]; takes effect from the first sample (a
+    /// stream already started keeps its setting).
+    pub fn set_verify(&mut self, on: bool) {
+        if !self.started {
+            self.verify = on;
+        }
+    }
+
+    /// Whether every sample is checked.
+    pub fn verifies(&self) -> bool {
+        self.verify
+    }
+
+    /// The checker, once the first sample is out (with verification on): the
+    /// worst of everything it measured.
+    pub fn verifier(&self) -> Option<&Verifier<D>> {
+        self.verifier.as_ref()
     }
 
     pub fn planner(&self) -> &Planner<D> {
@@ -219,23 +268,118 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
 
     /// The next item; `None` when at rest with nothing ahead (the program is
     /// done, a hold or pause is in effect, or the stream waits for moves).
-    pub fn next_item(&mut self) -> Option<PlannedItem<D>> {
+    /// With verification on, a sample that breaks the contract is not given
+    /// out: the error names it (and every later call gives the same error).
+    pub fn next_item(&mut self) -> Result<Option<PlannedItem<D>>, InterpError> {
+        if let Some(v) = &self.failed {
+            return Err(InterpError::Verify(v.clone()));
+        }
         if !self.started {
             self.started = true;
-            return Some(PlannedItem::Sample(self.emit()));
+            if self.verify {
+                self.verifier = Some(Verifier::new(
+                    self.planner.limits(),
+                    &self.names,
+                    self.position,
+                ));
+            }
+            return Ok(Some(PlannedItem::Sample(self.emit())));
         }
-        match self.planner.next_output()? {
+        let Some(out) = self.planner.next_output() else {
+            let line = self.line;
+            self.checked(|me| me.check_rest(line))?;
+            return Ok(None);
+        };
+        match out {
             Output::Action { line, action } => {
                 self.line = line;
-                Some(PlannedItem::Action { line, action })
+                Ok(Some(PlannedItem::Action { line, action }))
             }
             Output::Sample(ps) => {
                 self.line = ps.line;
                 self.last_plan = Some(ps);
+                let from = self.at();
                 self.follow(ps.piece, ps.motion.s_mm);
-                Some(PlannedItem::Sample(self.emit()))
+                let sample = self.emit();
+                self.checked(|me| me.check(from, &sample))?;
+                Ok(Some(PlannedItem::Sample(sample)))
             }
         }
+    }
+
+    /// Runs a check; a breach is kept (the sampler is done) and returned.
+    fn checked(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<(), Violation>,
+    ) -> Result<(), InterpError> {
+        if self.verifier.is_none() {
+            return Ok(());
+        }
+        f(self).map_err(|v| {
+            let v = Box::new(v);
+            self.failed = Some(v.clone());
+            InterpError::Verify(v)
+        })
+    }
+
+    /// Where the current state is on the planned path.
+    fn at(&self) -> Option<At> {
+        self.state.as_ref().map(|s| At {
+            piece: self.piece,
+            u: s.u,
+        })
+    }
+
+    /// Checks the sample just emitted, which follows the one at `from`.
+    fn check(&mut self, from: Option<At>, sample: &Sample<D>) -> Result<(), Violation> {
+        let Some(v) = self.verifier.as_mut() else {
+            return Ok(());
+        };
+        let before = v.position();
+        v.sample(sample.position, sample.line)?;
+        let Some(to) = self.state.as_ref().map(|s| At {
+            piece: self.piece,
+            u: s.u,
+        }) else {
+            return Ok(());
+        };
+        // The first motion: from the start of the first piece held.
+        let from = from.unwrap_or_else(|| {
+            let mut k = to.piece;
+            while k > 0 && self.planner.piece(k - 1).is_some() {
+                k -= 1;
+            }
+            At {
+                piece: k,
+                u: self.planner.piece(k).map_or(to.u, |p| p.u0),
+            }
+        });
+        if before != sample.position
+            && let Some(e) =
+                verify::period_chord_error(&self.planner, from, to, &before, &sample.position)
+        {
+            v.chord(e, sample.line)?;
+        }
+        if let Some((d, tol)) = verify::path_deviation(&self.planner, to, &sample.position) {
+            v.deviation(d, tol, sample.line)?;
+        }
+        Ok(())
+    }
+
+    /// At rest with nothing to do now: the stream stays at rest, and unless
+    /// held (or aborted) it rests where the committed motion ends.
+    fn check_rest(&mut self, line: u32) -> Result<(), Violation> {
+        let Some(v) = self.verifier.as_mut() else {
+            return Ok(());
+        };
+        v.at_rest(line)?;
+        if !self.planner.is_held()
+            && !self.planner.is_aborted()
+            && let Some(last) = self.planner.last_piece()
+        {
+            v.end_point(last.end, line)?;
+        }
+        Ok(())
     }
 
     /// The planner's tangential state and active limit at the last sample
@@ -245,8 +389,16 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
     }
 
     /// A sample at the current position now (the machine held at rest).
-    pub fn rest_sample(&mut self) -> Sample<D> {
-        self.emit()
+    pub fn rest_sample(&mut self) -> Result<Sample<D>, InterpError> {
+        if let Some(v) = &self.failed {
+            return Err(InterpError::Verify(v.clone()));
+        }
+        let sample = self.emit();
+        self.checked(|me| match me.verifier.as_mut() {
+            Some(v) => v.sample(sample.position, sample.line),
+            None => Ok(()),
+        })?;
+        Ok(sample)
     }
 
     fn emit(&mut self) -> Sample<D> {
@@ -334,11 +486,39 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
         let u_from = state.u;
         self.interp.advance(p, state, ds);
         let u_to = state.u;
-        self.s_actual += kerf_geom::quad::gauss16(
-            &mut |u| p.geometry.derivs::<2>(u, &mut self.cursor)[1].norm(),
-            u_from,
-            u_to,
-        );
+        // One Gauss-Legendre rule over the step, exact to rounding on a
+        // smooth stretch; across a knot (where the parametric speed may jump)
+        // the curve's own arc length, span by span.
+        let crosses_knot = match &p.geometry {
+            kerf_geom::Geometry::Nurbs(n) => {
+                let k = n.knots();
+                let i = k.partition_point(|&x| x <= u_from);
+                k.get(i).is_some_and(|&x| x < u_to)
+            }
+            _ => false,
+        };
+        let travelled = if crosses_knot {
+            p.geometry.arc_length(u_from, u_to)
+        } else {
+            kerf_geom::quad::gauss16(
+                &mut |u| p.geometry.derivs::<2>(u, &mut self.cursor)[1].norm(),
+                u_from,
+                u_to,
+            )
+        };
+        // A chord of length ds spans an arc longer by about ds³κ²/24, a
+        // thousandth of ds where a step turns by 6 degrees. A step that went
+        // much further found a second root of the chord equation, beyond a
+        // corner of the path (where the distance from the last point comes
+        // back to ds): the point at the planned arc length instead.
+        if travelled > ds * (1.0 + 1e-3) + 1e-12 {
+            let u = p.u_at_length(s - p.s0_mm);
+            let [point, d1, d2] = p.geometry.derivs::<3>(u, &mut self.cursor);
+            (state.u, state.point, state.d1, state.d2) = (u, point, d1, d2);
+            self.s_actual = s;
+        } else {
+            self.s_actual += travelled;
+        }
         self.position = state.point;
     }
 }

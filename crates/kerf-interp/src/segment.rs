@@ -8,6 +8,17 @@ use kerf_geom::{Arc, Geometry, Line, Nurbs, Path, Point};
 
 use crate::InterpError;
 
+
+/// The longest dwell kerf holds, seconds (24 h): `G4 P1e14` is refused, not
+/// waited for (and a run's pre-check, which counts every period, stays
+/// bounded).
+pub const MAX_DWELL_S: f64 = 86_400.0;
+
+/// The farthest a coordinate may be from the origin, mm (1 km): beyond it no
+/// machine travels, and a move of 1e14 mm would take a pre-check, or a dry
+/// run, longer than anyone waits.
+pub const MAX_COORDINATE_MM: f64 = 1e6;
+
 /// A path to move along at a feed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Motion<const D: usize> {
@@ -101,11 +112,29 @@ impl<const D: usize> MoveConverter<D> {
     }
 
     fn feed(line: u32, feed_mm_s: f64) -> Result<f64, InterpError> {
-        if feed_mm_s.is_finite() && feed_mm_s > 0.0 {
-            Ok(feed_mm_s)
-        } else {
+        if !(feed_mm_s.is_finite() && feed_mm_s > 0.0) {
             Err(InterpError::Feed { line, feed_mm_s })
+        } else if feed_mm_s < kerf_plan::MIN_FEED_MM_S {
+            Err(InterpError::FeedTooLow { line, feed_mm_s })
+        } else {
+            Ok(feed_mm_s)
         }
+    }
+
+    /// Every coordinate of `points` within ±[`MAX_COORDINATE_MM`].
+    fn check_extent<'a>(
+        line: u32,
+        points: impl IntoIterator<Item = &'a Position>,
+    ) -> Result<(), InterpError> {
+        for p in points {
+            for (i, &value) in p.0.iter().enumerate() {
+                if !(value.abs() <= MAX_COORDINATE_MM) {
+                    let axis = "XYZABC".chars().nth(i).unwrap_or('?');
+                    return Err(InterpError::Coordinate { line, axis, value });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The fastest path speed along `delta` with no axis above its limit.
@@ -134,6 +163,7 @@ impl<const D: usize> MoveConverter<D> {
         let motion = match mv.kind {
             MoveKind::Rapid(g) => {
                 self.check_axes(line, &g.from, &g.to)?;
+                Self::check_extent(line, [&g.from, &g.to])?;
                 let path = Line::new(self.point(&g.from), self.point(&g.to));
                 let feed_mm_s = self.rapid_feed(path.delta());
                 Motion {
@@ -158,6 +188,7 @@ impl<const D: usize> MoveConverter<D> {
                 ..
             } => {
                 self.check_axes(line, &g.from, &g.to)?;
+                Self::check_extent(line, [&g.from, &g.to])?;
                 let path = Line::new(self.point(&g.from), self.point(&g.to));
                 if path.length() == 0.0 {
                     return Ok(None);
@@ -177,6 +208,13 @@ impl<const D: usize> MoveConverter<D> {
                 let (first, second, _) = g.plane.axes();
                 // X Y Z are output axes 0 1 2.
                 let center = [g.center[first], g.center[second]];
+                // The arc's farthest reach: its centre plus its radius.
+                let mut far = g.from;
+                let radius = (g.from.0[first] - center[0]).hypot(g.from.0[second] - center[1])
+                    .max((g.to.0[first] - center[0]).hypot(g.to.0[second] - center[1]));
+                far.0[first] = center[0].abs() + radius;
+                far.0[second] = center[1].abs() + radius;
+                Self::check_extent(line, [&g.from, &g.to, &far])?;
                 let arc = Arc::new(
                     self.point(&g.from),
                     self.point(&g.to),
@@ -198,6 +236,12 @@ impl<const D: usize> MoveConverter<D> {
                 ..
             } => {
                 self.check_axes(line, &g.from, &g.to)?;
+                Self::check_extent(line, [&g.from, &g.to])?;
+                for p in g.curve.points() {
+                    let mut at = g.from;
+                    at.0[..3].copy_from_slice(p.as_slice());
+                    Self::check_extent(line, [&at])?;
+                }
                 let g = *g;
                 let curve = self.nurbs(line, g.curve, &g.from)?;
                 Motion {
@@ -209,6 +253,9 @@ impl<const D: usize> MoveConverter<D> {
             MoveKind::Dwell { seconds } => {
                 if !(seconds.is_finite() && seconds >= 0.0) {
                     return Err(InterpError::Dwell { line, seconds });
+                }
+                if seconds > MAX_DWELL_S {
+                    return Err(InterpError::DwellTooLong { line, seconds });
                 }
                 return Ok(Some(Segment {
                     line,

@@ -1,21 +1,26 @@
 //! The planned profile end to end: part programs through the interpreter, the
-//! planner and the exact interpolator, checked on the sample stream itself.
-//!
-//! What is checked, from the samples alone:
+//! planner and the exact interpolator, checked on the sample stream itself by
+//! the library's checker (`kerf_interp::verify`, the one every backend's input
+//! goes through in debug builds and with `kerf run --verify`):
 //! - every axis' velocity, acceleration and jerk by finite differences
-//!   (first, second, third differences over Ts, Ts², Ts³) within the configured
-//!   limits. Allowance: 0.2% of the limit. The generator keeps its own
-//!   commands at 99.5% of every acceleration and jerk limit; the third
+//!   (first, second, third differences over Ts, Ts², Ts³), with the virtual
+//!   rest before the first sample and after the last: here within 0.2% of the
+//!   limits (stricter than the checker's own allowances). The generator keeps
+//!   its own commands at 99.5% of every acceleration and jerk limit; the third
 //!   difference is a weighted average of the jerk over three periods plus the
 //!   curvature's change across them (a second-order term, below 0.1% at these
 //!   speeds), so 0.2% covers it with room and would still catch a real breach;
-//! - the chord error of every period (the sagitta of the circle through three
-//!   consecutive samples, for the middle chord) within the chord tolerance plus
-//!   1%;
-//! - start and end at rest: from rest the first step of an axis under its jerk
-//!   limit is at most J Ts³ / 6, and so is the last step into rest (allowance
-//!   1%); the last sample is the program's end point exactly;
-//! - no sample further from the programmed path than the corner tolerance.
+//! - the chord error of every period measured on the curve (the largest
+//!   distance of the path between two samples from their segment) within the
+//!   chord tolerance;
+//! - every sample on the programmed path, or on a corner blend within its
+//!   tolerance of the moves it joins; the last sample the program's end point
+//!   exactly;
+//! - independently of the planner's pieces, no sample further from a dense
+//!   polyline of the programmed path than the corner tolerance.
+
+#[path = "support/proptest_ci.rs"]
+mod proptest_ci;
 
 use kerf_config::Config;
 use kerf_gcode::{Block, Interpreter, Move, MoveKind, parse_line_into};
@@ -50,53 +55,44 @@ fn moves(text: &str) -> Vec<Move> {
 
 struct Run {
     points: Vec<P3>,
+    peaks: kerf_interp::verify::Peaks<3>,
 }
 
+/// Runs `program` with the checker on; a breach fails the test with its line.
 fn run(config: &Config, program: Vec<Move>) -> Run {
     let mut s = PlannedSampler::<3, _>::new(
         config,
         P3::zeros(),
         AnyInterpolator::new(config.interpolator),
     )
-    .unwrap();
+    .unwrap()
+    .with_verify(true);
+    let next = |s: &mut PlannedSampler<3, AnyInterpolator>| match s.next_item() {
+        Ok(item) => item,
+        Err(e) => panic!("{e}"),
+    };
     for mv in program {
         s.push(mv).unwrap();
         // Keep the look-ahead bounded, as a streaming caller would.
         while s.planner().pieces_ahead() > config.lookahead_moves {
-            s.next_item().unwrap();
+            next(&mut s);
         }
     }
     s.flush();
     let mut points = Vec::new();
-    while let Some(item) = s.next_item() {
+    while let Some(item) = next(&mut s) {
         if let PlannedItem::Sample(sample) = item {
             points.push(sample.position);
         }
-        if points.len() > 200_000 {
-            let g = s.planner().generator();
-            for node in s.planner().window().iter().take(12) {
-                eprintln!(
-                    "node s={} v_limit={} env={} brk={} t={:?} feed={}",
-                    node.s_mm,
-                    node.v_limit_mm_s,
-                    node.envelope_mm_s,
-                    node.braking_mm_s2,
-                    node.tangent.as_slice(),
-                    node.feed_mm_s
-                );
-            }
-            panic!(
-                "runaway: at {:?} line {} {:?} held {} window last {:?} stats {:?}",
-                g.motion(),
-                points.len(),
-                points.last(),
-                s.planner().is_held(),
-                s.planner().window().last().map(|n| n.s_mm),
-                g.stats()
-            );
-        }
+        assert!(
+            points.len() <= 2_000_000,
+            "runaway: at {:?} stats {:?}",
+            s.planner().generator().motion(),
+            s.planner().generator().stats()
+        );
     }
-    Run { points }
+    let peaks = *s.verifier().unwrap().peaks();
+    Run { points, peaks }
 }
 
 /// The programmed geometry, for the distance check.
@@ -120,11 +116,24 @@ fn polyline(path: &[kerf_geom::Geometry<3>]) -> Vec<P3> {
     for g in path {
         let (u0, u1) = g.domain();
         let mut u = u0;
-        out.push(g.point(u, &mut c));
+        let mut last = g.point(u, &mut c);
+        out.push(last);
         while u < u1 {
+            // A step of 5 um by the local parametric speed, halved while the
+            // point it reaches is further than 10 um (the speed may change
+            // fast: a curve with uneven weights).
             let [_, d1] = g.derivs::<2>(u, &mut c);
-            u = (u + 0.005 / d1.norm().max(1e-9)).min(u1);
-            out.push(g.point(u, &mut c));
+            let mut du = (0.005 / d1.norm().max(1e-300)).min(u1 - u0);
+            let next = loop {
+                let v = (u + du).min(u1);
+                let q = g.point(v, &mut c);
+                if (q - last).norm() <= 0.01 || du <= 1e-15 * (u1 - u0) {
+                    break (v, q);
+                }
+                du *= 0.5;
+            };
+            (u, last) = next;
+            out.push(last);
         }
     }
     out
@@ -176,38 +185,15 @@ fn check_within(name: &str, config: &Config, program: Vec<Move>, corner_toleranc
     let run = run(config, program);
     let p = &run.points;
     let ts = config.period_s;
-    let mut worst = [0.0f64; 3];
-    let mut worst_at = [0usize; 3];
-    for ((peak, at), axis) in kerf_interp::metrics::fd_peaks(p, ts)
-        .iter()
-        .zip(&config.axes)
-    {
-        let limits = [
-            axis.max_velocity_mm_s,
-            axis.max_accel_mm_s2,
-            axis.max_jerk_mm_s3,
-        ];
-        for q in 0..3 {
-            if peak[q] / limits[q] > worst[q] {
-                worst[q] = peak[q] / limits[q];
-                worst_at[q] = at[q];
-            }
-        }
-    }
-    let chord = kerf_interp::metrics::chord_error(p);
-    let n = p.len();
-    let at_rest = |k: usize| {
-        (0..3).all(|i| {
-            (p[k + 1][i] - p[k][i]).abs()
-                <= 1.01 * config.axes[i].max_jerk_mm_s3 * ts.powi(3) / 6.0 + 1e-12
-        })
-    };
+    let peaks = &run.peaks;
+    let worst = peaks.worst();
     let deviation = deviation(&polyline(&path), p);
+    let n = p.len();
     let time = (n - 1) as f64 * ts;
     println!(
-        "{name}: {time:.3} s, {n} samples; v/a/j {worst:.4?} of the limits (at samples {worst_at:?}, jerk near {:?}); chord {:.3} um; deviation {:.4} mm",
-        p[worst_at[2] + 1].as_slice(),
-        chord * 1e3,
+        "{name}: {time:.3} s, {n} samples; v/a/j {worst:.4?} of the limits (samples {:?}); chord {:.3} um; deviation {:.4} mm",
+        peaks.at,
+        peaks.chord_mm * 1e3,
         deviation
     );
     assert!(
@@ -215,12 +201,9 @@ fn check_within(name: &str, config: &Config, program: Vec<Move>, corner_toleranc
         "{name}: finite differences exceed a limit: {worst:?}"
     );
     assert!(
-        chord <= config.chord_tolerance_mm * 1.01,
-        "{name}: chord error {chord} mm"
-    );
-    assert!(
-        at_rest(0) && at_rest(n - 2),
-        "{name}: not at rest at both ends"
+        peaks.chord_mm <= config.chord_tolerance_mm * 1.001,
+        "{name}: chord error {} mm",
+        peaks.chord_mm
     );
     assert_eq!(
         p[n - 1],
@@ -353,6 +336,108 @@ fn cam_polyline_of_the_thesis_curve_is_slower_than_the_nurbs() {
     assert!(t_nurbs < t_lines, "NURBS {t_nurbs} s vs G1 {t_lines} s");
 }
 
+/// The shipped machine with room to move.
+fn builtin_wide() -> Config {
+    let mut c = Config::builtin();
+    for axis in &mut c.axes {
+        axis.travel_mm = [-1000.0, 1000.0];
+    }
+    c
+}
+
+/// Issue 11, 1: after a rapid, a semicircle programmed at 10 mm/s ran at a
+/// 50 ms period in four samples at about 197 mm/s, chords across the arc,
+/// 4250 mm/s² on a 2000 limit. At every period the arc now keeps the chord
+/// tolerance, so it takes at least its length over the chord speed.
+#[test]
+fn a_rapid_into_an_arc_keeps_every_limit_at_long_periods() {
+    let mut c = builtin_wide();
+    for period in [0.015, 0.05, 0.1] {
+        c.period_s = period;
+        let t = check(
+            &format!("rapid into an arc at {period} s"),
+            &c,
+            program("rapid_into_arc.ngc"),
+        );
+        let v = kerf_plan::speed::chord_speed(10.0, c.chord_tolerance_mm, period).min(10.0);
+        let least = std::f64::consts::PI * 10.0 / v;
+        assert!(t > least, "{period} s: {t} s, the arc alone takes {least} s");
+    }
+    // The exact circle of radius 10 took 0.65 s at 50 ms (7.6 s at 1 ms).
+    c.period_s = 0.05;
+    let t = check(
+        "G06.2 circle at 50 ms",
+        &c,
+        moves(include_str!("../../../programs/fanuc_g062_circle_r10.nc")),
+    );
+    assert!(t > 7.6, "{t} s");
+}
+
+/// Issue 11, 4: 1.027 um on a 1 um chord tolerance at 2 ms and 500 mm/s on the
+/// thesis curve: the chord limit of a node's own curvature is no bound where
+/// the curvature grows along the chord. Measured on the curve, it now holds.
+#[test]
+fn the_chord_tolerance_is_a_bound_where_the_curvature_varies() {
+    let thesis = include_str!("../../../programs/thesis-nurbs.nc").replace("F12000.", "F30000.");
+    for j in [1e7, 50_000.0] {
+        let c = config(500.0, 5000.0, j, 0.002);
+        check(&format!("thesis at 500 mm/s, 2 ms, j={j}"), &c, moves(&thesis));
+    }
+}
+
+/// Issue 11, 6: CamBam output (UGS's test files, GPL-3.0, see the README
+/// beside it): a 1.3 um G3 arc right after a helix, where the planner stopped
+/// for ever 1.3 um before the arc's end. It ends, within every limit, at every
+/// period.
+#[test]
+fn a_tiny_arc_after_a_helix_ends() {
+    let mut c = builtin_wide();
+    for period in [0.001, 0.002, 0.01, 0.05] {
+        c.period_s = period;
+        check_within(
+            &format!("1.3 um arc after a helix at {period} s"),
+            &c,
+            program("ugs-gpl-3.0/enclosure_tiny_arc.nc"),
+            c.corner_tolerance_mm,
+        );
+    }
+}
+
+/// Issue 11, 3: weights of 1e14 or 1e6 against 1 are refused, with the line
+/// and column of the weight (the curve they make is a corner finer than the
+/// arithmetic can follow: it ran at 13x the velocity limit); what is accepted
+/// (here 1e4 against 1, the largest ratio within a span) runs within every
+/// limit.
+#[test]
+fn extreme_weights_are_refused_and_the_largest_accepted_run_right() {
+    let curve = |w: &str| {
+        format!(
+            "G21 G90 G17\nG0 X0 Y0\nG06.2 P3 K0 X0 Y0 R1 F600\nK0 X10 Y0 R{w}\nK0 X10 Y10 R1\nK1 X20 Y10 R1\nK2 X20 Y20 R1\nK3\nK3\nK3\nM2\n"
+        )
+    };
+    for w in ["100000000000000", "1000000", "10001"] {
+        let text = curve(w);
+        let mut interp = Interpreter::new(Default::default());
+        let mut block = Block::default();
+        let mut out = Vec::new();
+        let mut err = None;
+        for (i, line) in text.lines().enumerate() {
+            parse_line_into((i + 1) as u32, line.as_bytes(), &mut block).unwrap();
+            if let Err(e) = interp.block(&block, &mut out) {
+                err = Some(e);
+                break;
+            }
+        }
+        let e = err.unwrap_or_else(|| panic!("weight {w} accepted"));
+        assert_eq!((e.line, e.column), (4, 4), "{e}");
+        assert!(e.to_string().contains("times weight"), "{e}");
+    }
+    let c = config(200.0, 2000.0, 50_000.0, 0.001);
+    for w in ["10000", "0.0001", "1000", "75.2"] {
+        check(&format!("weight {w}"), &c, moves(&curve(w)));
+    }
+}
+
 mod random_curves {
     use super::*;
     use kerf_gcode::{NurbsDialect, NurbsMove, PathControl, Position};
@@ -393,7 +478,7 @@ mod random_curves {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+        #![proptest_config(crate::proptest_ci::config(12))]
 
         /// Any curve, run from rest to rest, keeps every axis within its limits
         /// and ends exactly on its end point.

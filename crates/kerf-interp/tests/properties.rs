@@ -1,6 +1,9 @@
 //! Invariants of the interpolators and the sampler, over random curves,
 //! random feeds and random programs.
 
+#[path = "support/proptest_ci.rs"]
+mod proptest_ci;
+
 use kerf_config::Interpolator as Kind;
 use kerf_geom::{Arc, Cursor, Geometry, Line, Nurbs, Path, Point};
 use kerf_interp::{
@@ -58,7 +61,7 @@ impl FeedSource<3> for Varying {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(crate::proptest_ci::config(64))]
 
     /// Every state an interpolator reaches is on the curve at its parameter,
     /// the parameter only grows, and the last state is the end point.
@@ -191,7 +194,7 @@ fn run(program: Vec<Segment<3>>, kind: Kind, period_s: f64) -> Vec<Sample<3>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(crate::proptest_ci::config(64))]
 
     /// The stream ends exactly (bit for bit) on the programmed end point.
     #[test]

@@ -84,6 +84,7 @@ pub fn join<const D: usize>(
             let mut piece =
                 Piece::whole(Geometry::Nurbs(blend), b.line, a.feed_mm_s.min(b.feed_mm_s));
             piece.kind = PieceKind::Blend;
+            piece.tolerance_mm = tol;
             piece.seq = a.seq;
             piece.start = ea.end;
             piece.end = eb.start;

@@ -22,7 +22,7 @@
 
 use crate::limits::Limits;
 use crate::quintic::{Motion, Quintic, shortest_free_stop, shortest_stop};
-use crate::window::{Limit, Window, accel_bounds, jerk_bounds_with};
+use crate::window::{Limit, SPEED_MARGIN, Window, accel_bounds, jerk_bounds_with};
 
 /// A committed final approach to a stop.
 #[derive(Debug, Clone, Copy)]
@@ -55,15 +55,47 @@ pub struct Generator<const D: usize> {
     /// Global index of the window node at or before `m.s_mm`.
     at: u64,
     approach: Option<Approach>,
-    /// (window version, global index, arc length) of the next stop.
-    stop_cache: Option<(u64, u64, f64)>,
-    /// The nodes ahead for the braking test: (arc length, envelope, least
-    /// braking available from the current position up to the node).
-    scratch: Vec<(f64, f64, f64)>,
+    /// (window stops version, global index, arc length, whether the node is
+    /// a stop rather than only the last node) of the next stop.
+    stop_cache: Option<(u64, u64, f64, bool)>,
+    /// The nodes ahead for the braking and chord tests: (arc length,
+    /// envelope, least braking available from the current position up to the
+    /// node, largest curvature from the current interval up to the node).
+    scratch: Vec<(f64, f64, f64, f64)>,
     limit: Limit,
     stats: GeneratorStats,
     /// Feed hold: brake to rest within the limits and stay there.
     hold: bool,
+    /// Arc length at the start of the sample period (the chord of the period
+    /// runs from here; see [`step_s`]).
+    period_start_mm: f64,
+    /// Steps taken in the current sample period.
+    step_in_period: u32,
+}
+
+/// Longest step the generator integrates over. A sample period longer than
+/// this is generated in equal steps of at most this and sampled at its end:
+/// jerk changes within the period, and the bounds are checked at every step,
+/// so the look-ahead's continuous-time braking (ramps of a / J, shorter than
+/// a long period) can be followed. Everything about the samples themselves
+/// (the chord of a period, the finite differences) stays at the period.
+pub const MAX_STEP_S: f64 = 1e-3;
+const DBG: bool = false;
+
+/// The generator's step for sample period `period_s`: the period itself up
+/// to [`MAX_STEP_S`], else the period divided into equal steps no longer.
+pub fn step_s(period_s: f64) -> f64 {
+    period_s / steps_per_period(period_s) as f64
+}
+
+/// Generator steps per sample period (see [`step_s`]).
+pub fn steps_per_period(period_s: f64) -> u32 {
+    let n = (period_s / MAX_STEP_S * (1.0 - 1e-9)).ceil();
+    if n.is_finite() && n >= 1.0 {
+        n.min(1e6) as u32
+    } else {
+        1
+    }
 }
 
 impl<const D: usize> Generator<D> {
@@ -81,7 +113,17 @@ impl<const D: usize> Generator<D> {
             limit: Limit::End,
             stats: GeneratorStats::default(),
             hold: false,
+            period_start_mm: s_mm,
+            step_in_period: 0,
         }
+    }
+
+    /// Marks the start of a sample period: the next [`steps_per_period`]
+    /// steps make one period (see [`step_s`]). Steps count periods by
+    /// themselves; this only realigns them.
+    pub fn begin_period(&mut self) {
+        self.period_start_mm = self.m.s_mm;
+        self.step_in_period = 0;
     }
 
     /// Starts (true) or ends (false) a feed hold.
@@ -127,11 +169,15 @@ impl<const D: usize> Generator<D> {
 
     /// Advances one period. Returns the new state.
     pub fn step(&mut self, w: &Window<D>, limits: &Limits<D>) -> Motion {
+        if self.step_in_period == 0 {
+            self.period_start_mm = self.m.s_mm;
+        }
+        self.step_in_period = (self.step_in_period + 1) % steps_per_period(limits.period_s);
         if w.is_empty() {
             return self.m;
         }
         self.stats.steps += 1;
-        let ts = limits.period_s;
+        let ts = step_s(limits.period_s);
         let hint = w.local(self.at).unwrap_or(0);
 
         if self.approach.is_some() {
@@ -215,7 +261,7 @@ impl<const D: usize> Generator<D> {
     /// within its limits and the speed from going negative once the braking is
     /// ramped out; near rest, a quintic lands the machine at rest.
     fn hold_step(&mut self, w: &Window<D>, limits: &Limits<D>, hint: usize) -> Motion {
-        let ts = limits.period_s;
+        let ts = step_s(limits.period_s);
         if self.is_at_rest() {
             self.m.j_mm_s3 = 0.0;
             self.limit = Limit::End;
@@ -238,7 +284,7 @@ impl<const D: usize> Generator<D> {
             return self.approach_step(w, hint, ts);
         }
         let share_a = limits.shares.accel_generator;
-        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m, 0.0);
+        let (jlo, jhi) = self.jerk_interval(w, limits, hint, m, 0.0, true);
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
         } else {
@@ -322,7 +368,6 @@ impl<const D: usize> Generator<D> {
                 self.approach = None;
             }
         }
-        self.stop_cache = None;
     }
 
     /// Tangential acceleration and jerk for a final approach into the stop at
@@ -392,22 +437,43 @@ impl<const D: usize> Generator<D> {
         true
     }
 
+    /// The next stop ahead. Cached: appending nodes moves it only if it was
+    /// the old last node (the scan then resumes there), dropping nodes behind
+    /// never does; anything else (a hold, a corner found late) rescans. Each
+    /// node is scanned about once as the machine passes it: linear in the
+    /// path, whatever its length.
     fn next_stop(&mut self, w: &Window<D>, hint: usize) -> Option<(usize, f64)> {
-        if let Some((version, index, s)) = self.stop_cache
-            && version == w.version()
-            && s > self.m.s_mm
+        let here = self.m.s_mm;
+        let mut from = None;
+        if let Some((version, index, s, real)) = self.stop_cache
+            && version == w.stops_version()
+            && s > here
             && let Some(local) = w.local(index)
+            && w.node(local).s_mm == s
         {
-            return Some((local, s));
+            if real || local + 1 == w.len() {
+                return Some((local, s));
+            }
+            from = Some(local);
         }
-        let found = w.next_stop_after(self.m.s_mm, hint);
-        self.stop_cache = found.map(|(k, s)| (w.version(), w.first_index() + k as u64, s));
+        let found = match from {
+            Some(k) => w.next_stop_from(here, k),
+            None => w.next_stop_after(here, hint),
+        };
+        self.stop_cache = found.map(|(k, s)| {
+            (
+                w.stops_version(),
+                w.first_index() + k as u64,
+                s,
+                w.node(k).is_stop(),
+            )
+        });
         found
     }
 
     /// The largest jerk for this period that keeps every constraint.
     fn normal_step(&mut self, w: &Window<D>, limits: &Limits<D>, hint: usize) -> Motion {
-        let ts = limits.period_s;
+        let ts = step_s(limits.period_s);
         let m = self.m;
         let share_a = limits.shares.accel_generator;
         let kin = |j: f64| Motion {
@@ -421,14 +487,30 @@ impl<const D: usize> Generator<D> {
         // At the end the acceleration is a + Ts j: the bounds there are linear
         // in j through it (the speed and position are taken at j = 0; the jerk
         // moves them by Ts²/2 j and Ts³/6 j only).
-        let (mut jlo, mut jhi) = self.jerk_interval(w, limits, hint, m, 0.0);
         let end = Motion {
             a_mm_s2: m.a_mm_s2,
             ..kin(0.0)
         };
-        let (lo2, hi2) = self.jerk_interval(w, limits, hint, end, ts);
-        jhi = jhi.min(hi2);
-        jlo = jlo.max(lo2);
+        let both = |me: &Self, reserve: bool| {
+            let (lo, hi) = me.jerk_interval(w, limits, hint, m, 0.0, reserve);
+            let (lo2, hi2) = me.jerk_interval(w, limits, hint, end, ts, reserve);
+            (lo.max(lo2), hi.min(hi2))
+        };
+        let (mut jlo, mut jhi) = both(self, true);
+        if jlo > jhi {
+            // The jerk a curvature step nearby will show leaves none for the
+            // motion itself: the step's share goes first (a small excess in
+            // one finite difference), never the braking that keeps the
+            // machine under the envelope.
+            (jlo, jhi) = both(self, false);
+        }
+        if DBG && jhi - jlo < 1.0 {
+            let a = both(self, true);
+            let b = both(self, false);
+            let (l0, h0) = self.jerk_interval(w, limits, hint, m, 0.0, false);
+            let (l1, h1) = self.jerk_interval(w, limits, hint, end, ts, false);
+            eprintln!("DBG s={} v={} a={} res={:?} nores={:?} start=({l0},{h0}) end=({l1},{h1}) k={} kend={} reserve={:?}", m.s_mm, m.v_mm_s, m.a_mm_s2, a, b, w.interval(m.s_mm, hint), w.interval(end.s_mm, hint), self.jump_reserve(w, limits, hint, m));
+        }
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
         } else {
@@ -456,7 +538,11 @@ impl<const D: usize> Generator<D> {
         let v_top = m.v_mm_s + m.a_mm_s2.abs() * ts + jhi.abs().max(jlo.abs()) * ts * ts;
         let a_top = m.a_mm_s2.abs() + jhi.abs().max(jlo.abs()) * ts;
         let vp_top = v_top + a_top * a_top / (2.0 * j_pred);
-        self.fill_scratch(w, hint, m.s_mm, vp_top, j_pred);
+        self.fill_scratch(w, hint, m.s_mm, vp_top, j_pred, limits.period_s);
+        let kappa0 = w
+            .node(w.interval(self.period_start_mm.min(m.s_mm), hint))
+            .curvature
+            .norm();
         // Above the envelope (the override or the feed just dropped): brake
         // towards it, but no harder than lets the braking ramp out at it.
         let recovering = m.v_mm_s > w.envelope_at(m.s_mm, hint) * (1.0 + 1e-9) + 1e-9;
@@ -484,6 +570,19 @@ impl<const D: usize> Generator<D> {
             lo > hi || lo > 0.0 || n.a_mm_s2 >= lo
         };
         let upper_ok = |me: &Self, n: &Motion| {
+            // At the end of the step and half way: a speed falling while the
+            // tangent turns into an axis peaks inside the step on that axis.
+            let half = 0.5 * ts;
+            let j = n.j_mm_s3;
+            let mid = Motion {
+                s_mm: m.s_mm + half * (m.v_mm_s + half * (0.5 * m.a_mm_s2 + half * j / 6.0)),
+                v_mm_s: m.v_mm_s + half * (m.a_mm_s2 + 0.5 * half * j),
+                a_mm_s2: m.a_mm_s2 + half * j,
+                j_mm_s3: j,
+            };
+            if !axis_speeds_ok(w, limits, hint, n) || !axis_speeds_ok(w, limits, hint, &mid) {
+                return false;
+            }
             let (lo, hi) = me.accel_interval(w, limits, hint, n.s_mm, n.v_mm_s, share_a);
             if lo > hi {
                 if n.a_mm_s2 > 0.0 {
@@ -503,6 +602,7 @@ impl<const D: usize> Generator<D> {
             };
             let e_sp = w.envelope_at(sp, hint);
             vp <= e_sp
+                && me.chord_fits(me.period_start_mm.min(m.s_mm), n.s_mm, kappa0, limits)
                 && me.passes_under(m.s_mm, n)
                 && me.ramps_under(n, vp, sp)
                 && me.can_brake(vp, sp, e_sp, (-n.a_mm_s2).max(0.0), j_pred)
@@ -578,10 +678,15 @@ impl<const D: usize> Generator<D> {
         hint: usize,
         m: Motion,
         ahead_s: f64,
+        reserve: bool,
     ) -> (f64, f64) {
         let k = w.interval(m.s_mm, hint);
         let share = limits.shares.accel_generator;
-        let reserved = self.jump_reserve(w, limits, hint, m);
+        let reserved = if reserve {
+            self.jump_reserve(w, limits, hint, m)
+        } else {
+            [0.0; D]
+        };
         let (mut lo, mut hi) = jerk_bounds_with(
             w.node(k),
             m.v_mm_s,
@@ -628,28 +733,57 @@ impl<const D: usize> Generator<D> {
     /// three that straddle it, on top of the motion's own jerk. A third
     /// difference spans three periods, so steps within four periods' travel
     /// either side of the state count.
+    ///
+    /// The step costs jerk at the speed it is crossed at, not at the speed of
+    /// the state: the machine crosses it under the envelope there (the
+    /// generator never passes a node above its envelope), so the speed taken
+    /// is the lower of the fastest the machine can be within the reach and the
+    /// step's envelope (with the margin the envelope itself plans with). At a
+    /// long period the reach is many millimetres: taking the state's speed
+    /// would reserve the whole jerk for a step far ahead and leave none to
+    /// brake for it.
     fn jump_reserve(&self, w: &Window<D>, limits: &Limits<D>, hint: usize, m: Motion) -> [f64; D] {
         let ts = limits.period_s;
         let v = m.v_mm_s.max(self.m.v_mm_s);
-        let reach = jump_reach(v, m.a_mm_s2.max(self.m.a_mm_s2), ts);
+        let acc = m.a_mm_s2.abs().max(self.m.a_mm_s2.abs());
+        let reach = jump_reach(v, acc, ts);
+        let v_reach = v + 4.0 * acc * ts;
+        // Above the envelope (recovering from an override or feed drop) the
+        // state's own speed bounds the crossing.
+        let above = self.m.v_mm_s > w.envelope_at(self.m.s_mm, hint) * (1.0 + 1e-9) + 1e-9;
         let mut out = [0.0f64; D];
         let mut k = w.interval((self.m.s_mm.min(m.s_mm) - reach).max(0.0), hint);
         let end = self.m.s_mm.max(m.s_mm) + reach;
         while k + 1 < w.len() && w.node(k).s_mm <= end {
             let (a, b) = (w.node(k), w.node(k + 1));
             if b.s_mm == a.s_mm {
-                // The step itself, and the step of the coupling terms
-                // 3 K_i v a + K'_i v³ across it (the bounds are evaluated on one
-                // side, the period may end on the other).
-                let acc = m.a_mm_s2.abs().max(self.m.a_mm_s2.abs());
+                // The step of centripetal acceleration. The step of the
+                // jerk's own terms 3 K_i v a + K'_i v³ across it needs
+                // nothing kept: a third difference averages the jerk, and the
+                // period crossing the step holds the jerk bounds of both its
+                // nodes (`jerk_interval` takes every node swept).
+                let v = if above {
+                    v_reach
+                } else {
+                    // Within a generator step the speed moves by at most
+                    // acc times the step.
+                    let e = a.envelope_mm_s.max(b.envelope_mm_s);
+                    v_reach.min(e * (1.0 + SPEED_MARGIN) + acc * step_s(ts))
+                };
                 for (i, r) in out.iter_mut().enumerate() {
                     let dk = (b.curvature[i] - a.curvature[i]).abs();
-                    let dkp = (b.curvature_rate[i] - a.curvature_rate[i]).abs();
-                    let step = 0.75 * v * v * dk / ts + 3.0 * dk * v * acc + dkp * v * v * v;
-                    *r = f64::max(*r, step);
+                    *r = f64::max(*r, 0.75 * v * v * dk / ts);
                 }
             }
             k += 1;
+        }
+        // The step's speed limit holds it to its share of the jerk where it
+        // is crossed (`speed::curvature_jump_speed`); more is an estimate
+        // beyond what the envelope lets happen, and would leave no jerk to
+        // brake for the step with.
+        let share = limits.shares.curvature_jump * limits.shares.accel_generator;
+        for (r, j) in out.iter_mut().zip(&limits.jerk_mm_s3) {
+            *r = r.min(share * j);
         }
         out
     }
@@ -686,24 +820,37 @@ impl<const D: usize> Generator<D> {
 
     /// Collects the nodes ahead of `s` the braking test needs for speeds up to
     /// `v_top` (see [`Self::can_brake`]).
-    fn fill_scratch(&mut self, w: &Window<D>, hint: usize, s: f64, v_top: f64, j_pred: f64) {
+    #[allow(clippy::too_many_arguments)]
+    fn fill_scratch(
+        &mut self,
+        w: &Window<D>,
+        hint: usize,
+        s: f64,
+        v_top: f64,
+        j_pred: f64,
+        ts: f64,
+    ) {
         self.scratch.clear();
         let mut k = w.interval(s, hint);
         let mut cap = w.node(k).braking_mm_s2;
         let mut cap_hi = cap;
+        let mut kappa = w.node(k).curvature.norm();
         k += 1;
         while k < w.len() && self.scratch.len() < 100_000 {
             let n = w.node(k);
             cap = cap.min(n.braking_mm_s2);
             cap_hi = cap_hi.max(n.braking_mm_s2);
-            self.scratch.push((n.s_mm, n.envelope_mm_s, cap));
+            kappa = kappa.max(n.curvature.norm());
+            self.scratch.push((n.s_mm, n.envelope_mm_s, cap, kappa));
             // Beyond this even the fastest candidate has room to brake at the
             // least braking seen, after the longest ramp: the envelope's own
-            // backward pass covers what lies further.
+            // backward pass covers what lies further. The period itself (and
+            // the next) lie within it whatever the period: the chord and
+            // sweep tests look at the nodes the period covers.
             let d = n.s_mm - s;
             let room = v_top * v_top / (2.0 * cap.max(1e-6))
                 + v_top * cap_hi / (2.0 * j_pred)
-                + v_top * 1e-3;
+                + v_top * (1e-3 + 2.0 * ts);
             if d > room {
                 break;
             }
@@ -717,13 +864,39 @@ impl<const D: usize> Generator<D> {
         jump_reach(self.m.v_mm_s, self.m.a_mm_s2, limits.period_s)
     }
 
+    /// Whether the period's chord from `s0` to `s1` stays within the chord
+    /// tolerance: its length (at most the arc length s1 - s0) at most the
+    /// chord of the circle of the largest curvature on the way (the nodes of
+    /// the intervals the period touches, from `kappa0` of the one holding
+    /// `s0`). A curve within that curvature lies within that circle's
+    /// sagitta (see `Window::chord_window`).
+    fn chord_fits(&self, s0: f64, s1: f64, kappa0: f64, limits: &Limits<D>) -> bool {
+        let tol = limits.chord_tolerance_mm;
+        // Within 2 tol of travel any path is within tol of its chord.
+        if !(tol > 0.0) || s1 - s0 <= 2.0 * tol {
+            return true;
+        }
+        // The first node beyond s1 closes the last interval touched.
+        let k = self.scratch.partition_point(|&(s, _, _, _)| s < s1);
+        let kappa = match self.scratch.get(k).or(self.scratch.last()) {
+            Some(&(_, _, _, kappa)) => kappa.max(kappa0),
+            None => kappa0,
+        };
+        if !(kappa > 0.0) {
+            return true;
+        }
+        let l_max = limits.period_s
+            * crate::speed::chord_speed(1.0 / kappa, tol, limits.period_s);
+        s1 - s0 <= l_max * (1.0 - 1e-9)
+    }
+
     /// Whether the period from `s0` to `n` stays under the envelope at every
     /// node it sweeps over (a curvature step or a short peak may lie wholly
     /// inside one period). The speed on the way is at most the larger of the
     /// two ends; the state at `s0` is under the envelope already.
     fn passes_under(&self, s0: f64, n: &Motion) -> bool {
-        let start = self.scratch.partition_point(|&(s, _, _)| s <= s0);
-        for &(s_k, e_k, _) in &self.scratch[start..] {
+        let start = self.scratch.partition_point(|&(s, _, _, _)| s <= s0);
+        for &(s_k, e_k, _, _) in &self.scratch[start..] {
             if s_k > n.s_mm {
                 break;
             }
@@ -742,8 +915,8 @@ impl<const D: usize> Generator<D> {
         if n.a_mm_s2 <= 0.0 {
             return true;
         }
-        let start = self.scratch.partition_point(|&(s, _, _)| s <= n.s_mm);
-        for &(s_k, e_k, _) in &self.scratch[start..] {
+        let start = self.scratch.partition_point(|&(s, _, _, _)| s <= n.s_mm);
+        for &(s_k, e_k, _, _) in &self.scratch[start..] {
             if s_k > sp {
                 break;
             }
@@ -769,8 +942,8 @@ impl<const D: usize> Generator<D> {
     /// ramp and braking, sqrt((vp² - E_k²) j / vp), where the least braking
     /// available on the way allows it.
     fn can_brake(&self, vp: f64, sp: f64, e_sp: f64, a0: f64, j: f64) -> bool {
-        let start = self.scratch.partition_point(|&(s, _, _)| s <= sp);
-        for &(s_k, e_k, cap) in &self.scratch[start..] {
+        let start = self.scratch.partition_point(|&(s, _, _, _)| s <= sp);
+        for &(s_k, e_k, cap, _) in &self.scratch[start..] {
             let x = vp * vp - e_k * e_k;
             if x <= 0.0 {
                 continue;
@@ -801,6 +974,27 @@ impl<const D: usize> Generator<D> {
         }
         true
     }
+}
+
+/// Whether every axis' speed at state `n` is within its share of the axis'
+/// velocity limit, with the tangent between the two nodes around `n`
+/// interpolated. The nodes' own limits hold at the nodes; between them the
+/// envelope interpolates v², which over-estimates V / |T_i| where the
+/// tangent turns into an axis (by half a percent at three degrees of turn).
+fn axis_speeds_ok<const D: usize>(w: &Window<D>, limits: &Limits<D>, hint: usize, n: &Motion) -> bool {
+    let k = w.interval(n.s_mm, hint);
+    let a = w.node(k);
+    let t = match w.get(w.first_index() + k as u64 + 1) {
+        Some(b) if b.s_mm > a.s_mm => {
+            let f = ((n.s_mm - a.s_mm) / (b.s_mm - a.s_mm)).clamp(0.0, 1.0);
+            let t = a.tangent * (1.0 - f) + b.tangent * f;
+            let norm = t.norm();
+            if norm > 0.0 { t / norm } else { a.tangent }
+        }
+        _ => a.tangent,
+    };
+    let share = limits.shares.velocity;
+    (0..D).all(|i| n.v_mm_s * t[i].abs() <= share * limits.vel_mm_s[i] * (1.0 + 1e-12))
 }
 
 /// Travel within which a curvature step still shows in the third differences

@@ -27,7 +27,7 @@ pub mod speed;
 pub mod window;
 
 pub use generator::{Generator, GeneratorStats};
-pub use limits::{Limits, LimitsError, Shares};
+pub use limits::{Limits, LimitsError, MIN_FEED_MM_S, Shares};
 pub use piece::{Piece, PieceKind};
 pub use planner::{Action, Output, PlanError, PlanMove, PlannedSample, Planner};
 pub use quintic::Motion;

@@ -43,6 +43,10 @@ pub struct Piece<const D: usize> {
     /// For a blend: its largest curvature and largest |dK/ds|, which cap the
     /// speed at all its nodes (a peak between nodes is never missed).
     pub peaks: Option<(f64, f64)>,
+    /// Largest distance of the piece from the programmed path, mm: 0 for a
+    /// move (the piece is the programmed geometry), the corner tolerance it was
+    /// built within for a blend.
+    pub tolerance_mm: f64,
 }
 
 impl<const D: usize> Piece<D> {
@@ -65,6 +69,7 @@ impl<const D: usize> Piece<D> {
             start,
             end,
             peaks: None,
+            tolerance_mm: 0.0,
         }
     }
 
@@ -75,6 +80,19 @@ impl<const D: usize> Piece<D> {
     /// Differential geometry at parameter `u`.
     pub fn geometric(&self, u: f64, cursor: &mut Cursor) -> Geometric<D> {
         self.geometry.geometric(u, cursor)
+    }
+
+    /// Differential geometry at `u` approached from below: at an interior
+    /// knot of a NURBS, the span before it (where the tangent may differ: a
+    /// knot of full multiplicity). A stretch ending at a knot is the span
+    /// before it; the one after is a corner for the knot's own nodes.
+    fn geometric_before(&self, u: f64, cursor: &mut Cursor) -> Geometric<D> {
+        match &self.geometry {
+            Geometry::Nurbs(n) if n.knots().binary_search_by(|k| k.total_cmp(&u)).is_ok() => {
+                Geometric::from_derivatives(&n.derivs_from_left::<4>(u))
+            }
+            _ => self.geometric(u, cursor),
+        }
     }
 
     /// Unit tangent at the start and at the end.
@@ -195,9 +213,50 @@ impl<const D: usize> Piece<D> {
         let first = out.len();
         // Arc length between neighbouring nodes by one 16-point Gauss-Legendre
         // rule: the nodes are close enough (3 degrees of turn) that it is exact to
-        // rounding; the total is then scaled onto the exact length.
+        // rounding on a smooth stretch. At every knot (and at the end) the arc
+        // length is the curve's own (adaptive, to 1e-13) and the nodes since
+        // the last knot are scaled onto it: a corner or a stop at a knot is
+        // where the curve has it, whatever the weights do to the parametric
+        // speed between the nodes.
         let speed = |u: f64, c: &mut Cursor| self.geometry.derivs::<2>(u, c)[1].norm();
+        let knots: &[f64] = match &self.geometry {
+            Geometry::Nurbs(n) => n.knots(),
+            _ => &[],
+        };
+        let is_break =
+            |u: f64| u >= self.u1 || knots.binary_search_by(|k| k.total_cmp(&u)).is_ok();
+        let (mut span_first, mut span_s0) = (out.len(), self.s0_mm);
+        // Knot jumps and cusps are sorted by parameter, as `params` is: walk
+        // them alongside (a search per parameter is quadratic in the knots).
+        cusps.sort_by(f64::total_cmp);
+        let (mut next_jump, mut next_cusp) = (0usize, 0usize);
         for (i, &u) in params.iter().enumerate() {
+            while next_jump < jumps.len() && jumps[next_jump].0 < u {
+                next_jump += 1;
+            }
+            while next_cusp < cusps.len() && cusps[next_cusp] < u {
+                next_cusp += 1;
+            }
+            let stop_here = jumps
+                .get(next_jump)
+                .is_some_and(|j| j.0 == u && j.3 <= 0.0)
+                || cusps.get(next_cusp) == Some(&u);
+            if i > 0
+                && stop_here
+                && u > prev_u
+                && out.len() > first
+                && out.last().is_some_and(|n| n.is_stop())
+            {
+                // Two stops in a row with nothing between: a node between
+                // them, or the machine could never leave the first (the
+                // envelope between two stops is zero).
+                let mid = 0.5 * (prev_u + u);
+                let s_mid = s + kerf_geom::quad::gauss16(&mut |x| speed(x, &mut cursor), prev_u, mid);
+                let g = self.geometric(mid, &mut cursor);
+                out.push(self.node(s_mid, &g, limits));
+                s = s_mid;
+                prev_u = mid;
+            }
             if i > 0 {
                 s += if matches!(self.geometry, Geometry::Line(_)) {
                     self.geometry.arc_length(prev_u, u)
@@ -206,7 +265,27 @@ impl<const D: usize> Piece<D> {
                 };
             }
             prev_u = u;
-            if let Some((_, left, right, v_jump)) = jumps.iter().find(|j| j.0 == u) {
+            let at_break = i > 0 && is_break(u);
+            if at_break {
+                let exact = (self.s0_mm + self.geometry.arc_length(self.u0, u)).min(self.s1_mm());
+                let measured = s - span_s0;
+                if measured > 0.0 {
+                    let scale = (exact - span_s0) / measured;
+                    for n in &mut out[span_first..] {
+                        n.s_mm = span_s0 + (n.s_mm - span_s0) * scale;
+                    }
+                }
+                s = exact;
+            }
+            // The nodes of this parameter (pushed below) are at their exact
+            // arc length; at a knot the next span starts after them.
+            let restart = |span_first: &mut usize, span_s0: &mut f64, out: &Vec<Node<D>>| {
+                if at_break {
+                    *span_first = out.len();
+                    *span_s0 = s;
+                }
+            };
+            if let Some((_, left, right, v_jump)) = jumps.get(next_jump).filter(|j| j.0 == u) {
                 // The curvature steps at this knot: a node on each side, at the
                 // same arc length, both at the step's speed limit.
                 for g in [left, right] {
@@ -217,9 +296,10 @@ impl<const D: usize> Piece<D> {
                     }
                     out.push(node);
                 }
+                restart(&mut span_first, &mut span_s0, out);
                 continue;
             }
-            if cusps.contains(&u) {
+            if cusps.get(next_cusp) == Some(&u) {
                 // A stop where the tangent reverses: a node on each side at the
                 // same arc length, arriving along the tangent of the node before
                 // and leaving along that of the node after. The curvature at
@@ -236,23 +316,87 @@ impl<const D: usize> Piece<D> {
                     node.limit = Limit::Corner;
                     out.push(node);
                 }
+                restart(&mut span_first, &mut span_s0, out);
                 continue;
             }
             let g = self.geometric(u, &mut cursor);
             let node = self.node(s, &g, limits);
             out.push(node);
-        }
-        let measured = s - self.s0_mm;
-        if measured > 0.0 && out.len() > first + 1 {
-            let scale = self.length_mm / measured;
-            for n in &mut out[first..] {
-                n.s_mm = self.s0_mm + (n.s_mm - self.s0_mm) * scale;
-            }
+            restart(&mut span_first, &mut span_s0, out);
         }
         // Exact placement of the last node (the sum of the pieces' lengths may
         // differ from the whole length by rounding).
         if let Some(last) = out.last_mut() {
             last.s_mm = self.s1_mm();
+        }
+        self.calm_singular_points(&mut out[first..], &mut cursor, limits);
+    }
+
+    /// Near a point where the parametric speed vanishes (a cusp, or an end at
+    /// repeated control points) the curvature and its rate computed from the
+    /// derivatives are rounding noise (they divide by powers of a speed that
+    /// goes to zero), and the speed limits they give, down to 1e-17 mm/s,
+    /// would keep the machine there for ever. The machine is at rest at such
+    /// a point (a cusp is a stop, and so is a junction with an undefined
+    /// tangent), and leaving it jerk-limited its centripetal acceleration
+    /// v² |K| vanishes with the distance (the curvature grows no faster than
+    /// s^(-2/3) at repeated points, the speed from rest as s^(2/3)): within a
+    /// millionth of the piece's length of such a point the nodes keep their
+    /// tangent's limits only.
+    fn calm_singular_points(
+        &self,
+        nodes: &mut [Node<D>],
+        cursor: &mut Cursor,
+        limits: &Limits<D>,
+    ) {
+        if nodes.is_empty() || matches!(self.geometry, Geometry::Line(_)) {
+            return;
+        }
+        let typical = self.length_mm / (self.u1 - self.u0);
+        let vanishes = |u: f64, c: &mut Cursor| {
+            let v = self.geometry.derivs::<2>(u, c)[1].norm();
+            !(v > 1e-9 * typical)
+        };
+        let mut spots: Vec<f64> = Vec::new();
+        if vanishes(self.u0, cursor) {
+            spots.push(self.s0_mm);
+        }
+        if vanishes(self.u1, cursor) {
+            spots.push(self.s1_mm());
+        }
+        // The cusps' own nodes are the stop pairs at their arc length.
+        spots.extend(
+            nodes
+                .windows(2)
+                .filter(|w| w[0].is_stop() && w[1].is_stop() && w[0].s_mm == w[1].s_mm)
+                .map(|w| w[0].s_mm),
+        );
+        if spots.is_empty() {
+            return;
+        }
+        spots.sort_by(f64::total_cmp);
+        let eps = 1e-6 * self.length_mm;
+        let mut k = 0;
+        for n in nodes.iter_mut() {
+            // The spots are in order, as the nodes are: the nearest one ahead
+            // or just behind.
+            while k + 1 < spots.len() && spots[k + 1] <= n.s_mm {
+                k += 1;
+            }
+            let near = (n.s_mm - spots[k]).abs() <= eps
+                || spots.get(k + 1).is_some_and(|&s| (s - n.s_mm).abs() <= eps);
+            if n.limit == Limit::Corner || !near {
+                continue;
+            }
+            n.curvature = Point::zeros();
+            n.curvature_rate = Point::zeros();
+            let (v, limit) = if n.tangent.norm() > 0.0 {
+                speed_limit(&n.tangent, &n.curvature, &n.curvature_rate, limits)
+            } else {
+                (0.0, Limit::Corner)
+            };
+            n.v_limit_mm_s = v;
+            n.limit = limit;
         }
     }
 
@@ -314,7 +458,7 @@ impl<const D: usize> Piece<D> {
                 b,
             );
             let ga = self.geometric(a, cursor);
-            let gb = self.geometric(b, cursor);
+            let gb = self.geometric_before(b, cursor);
             let kmax = ga
                 .curvature
                 .norm()
@@ -356,7 +500,7 @@ impl<const D: usize> Piece<D> {
         depth: u32,
     ) {
         let ga = self.geometric(a, cursor);
-        let gb = self.geometric(b, cursor);
+        let gb = self.geometric_before(b, cursor);
         let m = 0.5 * (a + b);
         let gm = self.geometric(m, cursor);
         let turn = ga.tangent.dot(&gb.tangent).clamp(-1.0, 1.0).acos();
@@ -427,13 +571,13 @@ impl<const D: usize> Piece<D> {
     /// At every interior knot inside the piece where the curvature vector
     /// steps, the node at the knot takes the left-hand geometry and a node
     /// at the same arc length on the right-hand one; both carry the speed limit of the
-    /// step.
+    /// step, 0 where the tangent turns (a corner: a knot of full
+    /// multiplicity).
     fn knot_jumps(
         &self,
         n: &Nurbs<D>,
         limits: &Limits<D>,
     ) -> Vec<(f64, Geometric<D>, Geometric<D>, f64)> {
-        let eps = 1e-9 * (self.u1 - self.u0);
         let mut out = Vec::new();
         let mut cursor = Cursor::default();
         for w in n.knots().windows(2) {
@@ -441,8 +585,17 @@ impl<const D: usize> Piece<D> {
             if w[0] == k || k <= self.u0 || k >= self.u1 {
                 continue;
             }
-            let left = self.geometric(k - eps, &mut cursor);
-            let right = self.geometric(k + eps, &mut cursor);
+            // The geometry of the spans either side, at the knot itself.
+            let left = Geometric::from_derivatives(&n.derivs_from_left::<4>(k));
+            let right = self.geometric(k, &mut cursor);
+            // A knot of full multiplicity may turn the tangent: a corner, where
+            // the machine must stop (a tangent that jumps would be an
+            // acceleration without bound).
+            let turn = left.tangent.dot(&right.tangent).clamp(-1.0, 1.0).acos();
+            if !turn.is_finite() || turn > crate::blend::TANGENT_ANGLE {
+                out.push((k, left, right, 0.0));
+                continue;
+            }
             let dk = (right.curvature - left.curvature).amax();
             let threshold = 1e-9 * left.curvature.amax().max(right.curvature.amax()).max(1e-6);
             if dk.is_nan() || dk <= threshold {

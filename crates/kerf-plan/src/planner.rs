@@ -101,7 +101,10 @@ pub enum PlanError {
         "line {line}: the move does not start where the previous one ended ({gap_mm:.6} mm apart)"
     )]
     Discontinuous { line: u32, gap_mm: f64 },
-    #[error("line {line}: feed {feed_mm_s} mm/s is not a positive number")]
+    #[error(
+        "line {line}: feed {feed_mm_s} mm/s is not a number of at least {min} mm/s (the slowest the planner plans)",
+        min = crate::limits::MIN_FEED_MM_S
+    )]
     Feed { line: u32, feed_mm_s: f64 },
     #[error("the machine was aborted: reset it before new motion")]
     Aborted,
@@ -121,6 +124,11 @@ struct Pending<const D: usize> {
 /// The planner. See the module comment.
 #[derive(Debug, Clone)]
 pub struct Planner<const D: usize> {
+    /// The machine's limits, as given (what the samples are checked against).
+    given: Limits<D>,
+    /// What the planner plans with: the given limits, each axis' jerk at most
+    /// what changes its acceleration from nothing to the limit over four
+    /// generator steps (see [`Planner::new`]).
     limits: Limits<D>,
     window: Window<D>,
     generator: Generator<D>,
@@ -129,6 +137,8 @@ pub struct Planner<const D: usize> {
     first_piece: u64,
     /// Index into `pieces` of the piece at the generator's position.
     piece_at: usize,
+    /// Global index of the piece of the last sample.
+    sample_piece: u64,
     pending: Option<Pending<D>>,
     /// Arc length where committed motion ends, mm.
     s_end: f64,
@@ -147,14 +157,32 @@ pub struct Planner<const D: usize> {
 }
 
 impl<const D: usize> Planner<D> {
+    /// A planner for a machine with `limits`.
+    ///
+    /// A jerk limit that lets an axis' acceleration go from nothing to its
+    /// limit in less than a few generator steps is more than the planner can
+    /// use: its look-ahead assumes acceleration ramps it can follow step by
+    /// step, and a ramp shorter than a step is followed by overshooting it
+    /// (the acceleration swinging from limit to limit every period, the speed
+    /// over its limit between samples). The planner plans with each axis'
+    /// jerk at most A / (4 Ts) for its step Ts; less jerk is always within the
+    /// limit.
     pub fn new(limits: Limits<D>) -> Self {
+        let given = limits.clone();
+        let mut limits = limits;
+        let step = crate::generator::step_s(limits.period_s);
+        for (j, a) in limits.jerk_mm_s3.iter_mut().zip(&limits.accel_mm_s2) {
+            *j = j.min(a / (4.0 * step));
+        }
         Self {
+            given,
             limits,
             window: Window::new(),
             generator: Generator::at_rest(0.0),
             pieces: VecDeque::new(),
             first_piece: 0,
             piece_at: 0,
+            sample_piece: 0,
             pending: None,
             s_end: 0.0,
             next_seq: 0,
@@ -169,7 +197,7 @@ impl<const D: usize> Planner<D> {
     }
 
     pub fn limits(&self) -> &Limits<D> {
-        &self.limits
+        &self.given
     }
 
     pub fn window(&self) -> &Window<D> {
@@ -196,7 +224,8 @@ impl<const D: usize> Planner<D> {
     /// caller that pushes many moves between periods may call it to spread the
     /// work).
     pub fn refresh(&mut self) {
-        self.window.refresh(&self.limits);
+        self.window
+            .refresh_after(&self.limits, self.generator.motion().s_mm);
     }
 
     /// Drops everything but the newest `keep` pieces, as if the machine had
@@ -226,12 +255,23 @@ impl<const D: usize> Planner<D> {
         self.pending.is_some()
     }
 
+    /// The motion waiting for its successor, as it stands (its start may
+    /// already be trimmed for a blend into it).
+    pub fn pending_piece(&self) -> Option<&Piece<D>> {
+        self.pending.as_ref().map(|p| &p.piece)
+    }
+
+    /// The last committed piece: where committed motion ends.
+    pub fn last_piece(&self) -> Option<&Piece<D>> {
+        self.pieces.back()
+    }
+
     /// Adds a motion.
     pub fn push(&mut self, mv: PlanMove<D>) -> Result<(), PlanError> {
         if self.aborted {
             return Err(PlanError::Aborted);
         }
-        if mv.feed_mm_s.is_nan() || mv.feed_mm_s <= 0.0 {
+        if !(mv.feed_mm_s >= crate::limits::MIN_FEED_MM_S) {
             return Err(PlanError::Feed {
                 line: mv.line,
                 feed_mm_s: mv.feed_mm_s,
@@ -320,7 +360,8 @@ impl<const D: usize> Planner<D> {
                     }
                     // The previous motion was flushed: join it exactly.
                     next.start_stop = true;
-                    self.window.refresh(&self.limits);
+                    self.window
+            .refresh_after(&self.limits, self.generator.motion().s_mm);
                     self.window.stop_at_last(&self.limits);
                 }
             }
@@ -448,8 +489,20 @@ impl<const D: usize> Planner<D> {
         {
             return None;
         }
-        self.window.refresh(&self.limits);
-        self.generator.step(&self.window, &self.limits);
+        // A long period is generated in steps (see `generator::step_s`). Come
+        // to rest (at a stop, a corner, where an action waits), the period
+        // ends there: the sample is the stop itself, and the machine leaves it
+        // in a period of its own (a period that passed through a corner would
+        // cut it, and an action must take effect before the machine moves on).
+        self.generator.begin_period();
+        for _ in 0..crate::generator::steps_per_period(self.limits.period_s) {
+            self.window
+                .refresh_after(&self.limits, self.generator.motion().s_mm);
+            self.generator.step(&self.window, &self.limits);
+            if self.generator.is_at_rest() {
+                break;
+            }
+        }
         let out = self.sample_here();
         // Keep the nodes a curvature step behind the state could still be felt
         // from (the generator reserves jerk for it), drop the rest.
@@ -460,11 +513,18 @@ impl<const D: usize> Planner<D> {
             k += 1;
         }
         self.window.drop_before(k);
-        while self.piece_at > 0 {
+        // Pieces passed are dropped, but the one before the previous sample's
+        // stays: a sample's path back to the previous one (every piece it
+        // crossed, and the move a blend leaves) can still be looked at, by the
+        // sample stream's checker (`kerf_interp::verify`).
+        let here = self.first_piece + self.piece_at as u64;
+        let keep_from = self.sample_piece.min(here).saturating_sub(1);
+        while self.piece_at > 0 && self.first_piece < keep_from {
             self.pieces.pop_front();
             self.first_piece += 1;
             self.piece_at -= 1;
         }
+        self.sample_piece = here;
         Some(out)
     }
 

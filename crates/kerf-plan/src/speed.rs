@@ -86,10 +86,16 @@ pub fn peak_speed_limit<const D: usize>(kappa: f64, rate: f64, limits: &Limits<D
 }
 
 /// Highest speed at which one period's chord on a circle of radius `rho`
-/// stays within `tol` of the arc: v <= (2/Ts) sqrt(2 rho tol - tol²).
+/// stays within `tol` of the arc: v <= (2/Ts) sqrt(2 rho tol - tol²); and
+/// never below 2 tol / Ts, whatever the curvature: every point of a path of
+/// length L lies within L / 2 of one of its ends, so a period of at most
+/// 2 tol of travel is within the tolerance on any curve (the bound takes over
+/// where rho < tol: at a corner finer than the tolerance, or where the
+/// curvature grows without bound, near a point where a curve's parametric
+/// speed vanishes).
 pub fn chord_speed(rho: f64, tol: f64, period_s: f64) -> f64 {
     if tol >= rho {
-        2.0 * rho / period_s
+        2.0 * tol / period_s
     } else {
         2.0 / period_s * (2.0 * rho * tol - tol * tol).sqrt()
     }

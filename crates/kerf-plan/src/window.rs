@@ -193,6 +193,10 @@ pub struct Window<const D: usize> {
     feed_scale: f64,
     /// Bumped on every change of nodes or envelope, so readers can keep caches.
     version: u64,
+    /// Bumped when a stop may have appeared, moved or gone anywhere but at
+    /// the end (a hold inserted or cleared, the last node made a stop): a
+    /// cached next stop stays valid across appends and drops otherwise.
+    stops_version: u64,
     /// Nodes were added by [`Window::extend_lazy`] after the node with this
     /// global index (the old last one): the envelope is stale until
     /// [`Window::refresh`].
@@ -208,6 +212,7 @@ impl<const D: usize> Default for Window<D> {
             first: 0,
             feed_scale: 1.0,
             version: 0,
+            stops_version: 0,
             stale_after: None,
             visited: 0,
         }
@@ -262,6 +267,12 @@ impl<const D: usize> Window<D> {
         self.version
     }
 
+    /// Changes when stops may have changed other than by nodes appended at
+    /// the end or dropped at the front (see [`Window::next_stop_from`]).
+    pub fn stops_version(&self) -> u64 {
+        self.stops_version
+    }
+
     /// Appends nodes (arc length non-decreasing) and updates the envelope.
     pub fn extend(&mut self, nodes: impl IntoIterator<Item = Node<D>>, limits: &Limits<D>) {
         self.extend_lazy(nodes);
@@ -288,12 +299,255 @@ impl<const D: usize> Window<D> {
 
     /// Brings the envelope up to date after [`Window::extend_lazy`].
     pub fn refresh(&mut self, limits: &Limits<D>) {
+        self.refresh_after(limits, f64::NEG_INFINITY);
+    }
+
+    /// As [`Window::refresh`], for a machine at arc length `s_now`: nodes the
+    /// chord's cones need (see [`Window::chord_window`]) are inserted only
+    /// after it, so the global index of every node at or before the machine
+    /// stays.
+    pub fn refresh_after(&mut self, limits: &Limits<D>, s_now: f64) {
         if let Some(after) = self.stale_after.take()
             && !self.nodes.is_empty()
         {
-            let unchanged = after.checked_sub(self.first).map(|i| i as usize);
+            let mut unchanged = after.checked_sub(self.first).map(|i| i as usize);
+            let changed = self.chord_window(unchanged.unwrap_or(0), limits, s_now);
+            if let Some(c) = changed {
+                unchanged = Some(unchanged.map_or(c, |u| u.min(c)));
+            }
             self.backward_pass(unchanged, limits);
         }
+    }
+
+    /// Limits the speed at the nodes whose period's chord may reach node
+    /// `from` or beyond to what the chord tolerance allows over the stretch
+    /// one period covers; returns the first local index changed.
+    ///
+    /// A node's own curvature is no bound: a chord running into a tighter
+    /// spot has the sagitta of the tightest point on it. A curve whose
+    /// curvature is at most κ along a chord of length L lies within the
+    /// sagitta of the circle of radius 1/κ over L (curves of bounded
+    /// curvature), so the limit at a node is the largest v whose chord speed
+    /// at the largest curvature within v Ts of the node is at least v. The
+    /// curvature between two nodes is at most that of the two (every peak is
+    /// a node): a node's curvature counts from where the stretch reaches into
+    /// the interval before it. The speed is at most the node's other limits
+    /// and twice its feed (the highest override).
+    ///
+    /// At a long period this makes a cone around a tight spot: one period
+    /// before it the machine must already be slow enough to cross it, the
+    /// limit grows as d / Ts with the distance d. Where the limit between
+    /// two nodes changes more than twofold over more than a period's travel,
+    /// nodes are inserted (geometry interpolated, as for a hold) at distances
+    /// doubling from the slower one, so the envelope follows the cone rather
+    /// than the straight interpolation of v² between the two.
+    fn chord_window(&mut self, from: usize, limits: &Limits<D>, s_now: f64) -> Option<usize> {
+        let n = self.nodes.len();
+        if n == 0 || limits.chord_tolerance_mm <= 0.0 {
+            return None;
+        }
+        let ts = limits.period_s;
+        // The fastest any node can be: the path speed within every axis' limit.
+        let v_max = limits.vel_mm_s.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let from = from.min(n - 1);
+        let mut start = from;
+        while start > 0 && self.nodes[from].s_mm - self.nodes[start - 1].s_mm <= 2.0 * v_max * ts
+        {
+            start -= 1;
+        }
+        let mut changed = self.chord_caps(start, limits);
+        if self.insert_cones(start, limits, s_now) {
+            self.stops_version += 1;
+            self.version += 1;
+            let again = self.chord_caps(start, limits);
+            changed = match (changed, again) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            // Every node from `start` on may have moved: recompute them all.
+            changed = Some(changed.map_or(start, |c| c.min(start)));
+        }
+        changed
+    }
+
+    /// The chord's limit at every node from `start` (see
+    /// [`Window::chord_window`]).
+    fn chord_caps(&mut self, start: usize, limits: &Limits<D>) -> Option<usize> {
+        let n = self.nodes.len();
+        let ts = limits.period_s;
+        let tol = limits.chord_tolerance_mm;
+        let chord = |kappa: f64| {
+            if kappa > 0.0 {
+                // Infinite curvature (a vanishing parametric speed) leaves
+                // the bound of any path: 2 tol / Ts.
+                crate::speed::chord_speed(1.0 / kappa, tol, ts)
+            } else if kappa == 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            }
+        };
+        let mut changed = None;
+        // Range maxima of the curvature, built the first time a stretch
+        // covers more nodes than a short walk: dense nodes (a sharp spot
+        // refined deep) would make the walk quadratic.
+        let mut table: Option<RangeMax> = None;
+        for i in start..n {
+            let node = &self.nodes[i];
+            let v_cap = node.v_limit_mm_s.min(2.0 * node.feed_mm_s);
+            // A point limit (a stop, a corner, a curvature step) holds at its
+            // node only; the nodes beside it carry the chord's limit there.
+            if !(v_cap > 0.0) || node.limit == Limit::Corner {
+                continue;
+            }
+            let s_i = node.s_mm;
+            let kappa_of = |k: usize| self.nodes[k].curvature.norm();
+            // The intervals either side count from the start.
+            let mut kappa = kappa_of(i);
+            if i > 0 {
+                kappa = kappa.max(kappa_of(i - 1));
+            }
+            if i + 1 < n {
+                kappa = kappa.max(kappa_of(i + 1));
+            }
+            let (mut l, mut r) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let mut steps = 0usize;
+            let v = loop {
+                let c = v_cap.min(chord(kappa));
+                // Where the stretch next reaches into a new interval.
+                let dl = if l > 0 { s_i - self.nodes[l].s_mm } else { f64::INFINITY };
+                let dr = if r + 1 < n { self.nodes[r].s_mm - s_i } else { f64::INFINITY };
+                let d = dl.min(dr);
+                if c * ts <= d {
+                    break c;
+                }
+                steps += 1;
+                if steps > WALK_MAX {
+                    // The rest by bisection on the stretch's half-width,
+                    // between what the walk has shown feasible (d) and the
+                    // cap, with the curvature's range maxima.
+                    let t = table.get_or_insert_with(|| {
+                        RangeMax::new(self.nodes.iter().map(|n| n.curvature.norm()))
+                    });
+                    let kappa_within = |w: f64| {
+                        let a = self.nodes.partition_point(|n| n.s_mm < s_i - w);
+                        let b = self.nodes.partition_point(|n| n.s_mm <= s_i + w);
+                        t.max(a.saturating_sub(1), b.min(n - 1))
+                    };
+                    let feasible = |w: f64| v_cap.min(chord(kappa_within(w))) * ts >= w;
+                    let (mut lo, mut hi) = (d, v_cap * ts);
+                    if feasible(hi) {
+                        break v_cap;
+                    }
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        if feasible(mid) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                        if hi - lo <= 1e-12 * hi {
+                            break;
+                        }
+                    }
+                    break lo / ts;
+                }
+                let k = if dl <= dr {
+                    l -= 1;
+                    l
+                } else {
+                    r += 1;
+                    r
+                };
+                let wider = kappa.max(kappa_of(k));
+                let c2 = v_cap.min(chord(wider));
+                if c2 * ts < d {
+                    break c2.max(d / ts * (1.0 - 1e-12));
+                }
+                kappa = wider;
+            };
+            let node = &mut self.nodes[i];
+            if v < node.v_limit_mm_s {
+                node.v_limit_mm_s = v;
+                node.limit = Limit::Chord;
+                changed.get_or_insert(i);
+            }
+        }
+        changed
+    }
+
+    /// Inserts the nodes of the chord's cones between `start` and the end,
+    /// after `s_now` only; true if any were.
+    fn insert_cones(&mut self, start: usize, limits: &Limits<D>, s_now: f64) -> bool {
+        let ts = limits.period_s;
+        let n = self.nodes.len();
+        let cap = |node: &Node<D>| node.v_limit_mm_s.min(2.0 * node.feed_mm_s).max(0.0);
+        let needs = |a: &Node<D>, b: &Node<D>| {
+            let ds = b.s_mm - a.s_mm;
+            let (va, vb) = (cap(a), cap(b));
+            let (lo, hi, chord) = if va < vb {
+                (va, vb, a.limit == Limit::Chord)
+            } else {
+                (vb, va, b.limit == Limit::Chord)
+            };
+            chord && hi > 2.0 * lo && ds > 2.0 * lo * ts && b.s_mm > s_now
+        };
+        if !(start..n.saturating_sub(1)).any(|k| needs(&self.nodes[k], &self.nodes[k + 1])) {
+            return false;
+        }
+        let tail: Vec<Node<D>> = self.nodes.drain(start..).collect();
+        let mut out = Vec::with_capacity(tail.len() + 64);
+        for k in 0..tail.len() {
+            let a = &tail[k];
+            out.push(a.clone());
+            let Some(b) = tail.get(k + 1) else { break };
+            if !needs(a, b) {
+                continue;
+            }
+            let ds = b.s_mm - a.s_mm;
+            let (va, vb) = (cap(a), cap(b));
+            let forward = va < vb;
+            let (lo, hi) = if forward { (va, vb) } else { (vb, va) };
+            // Distances from the slower end, doubling, while the cone is
+            // below the faster end's limit.
+            let mut marks = Vec::new();
+            let mut d = 2.0 * lo.max(1e-9) * ts;
+            while d < ds && d / ts < hi && marks.len() < 64 {
+                marks.push(d);
+                d *= 2.0;
+            }
+            if !forward {
+                marks.reverse();
+            }
+            for d in marks {
+                let at = if forward { a.s_mm + d } else { b.s_mm - d };
+                if at <= s_now || at <= a.s_mm || at >= b.s_mm {
+                    continue;
+                }
+                let f = (at - a.s_mm) / ds;
+                let mut node = a.clone();
+                node.s_mm = at;
+                let t = a.tangent * (1.0 - f) + b.tangent * f;
+                node.tangent = if t.norm() > 0.0 { t.normalize() } else { a.tangent };
+                node.curvature = a.curvature * (1.0 - f) + b.curvature * f;
+                node.curvature_rate = a.curvature_rate * (1.0 - f) + b.curvature_rate * f;
+                // The hard limits of the geometry there (but no faster than
+                // the faster end); the cone (`chord_caps`) lowers it.
+                let (v, limit) = crate::speed::speed_limit(
+                    &node.tangent,
+                    &node.curvature,
+                    &node.curvature_rate,
+                    limits,
+                );
+                node.v_limit_mm_s = v.min(va.max(vb));
+                node.limit = limit;
+                node.feed_mm_s = if f < 0.5 { a.feed_mm_s } else { b.feed_mm_s };
+                node.hold = false;
+                out.push(node);
+            }
+        }
+        self.nodes.extend(out);
+        true
     }
 
     /// Nodes the backward pass has visited so far.
@@ -313,6 +567,7 @@ impl<const D: usize> Window<D> {
         {
             last.v_limit_mm_s = 0.0;
             last.limit = Limit::Corner;
+            self.stops_version += 1;
             self.backward_pass(None, limits);
         }
     }
@@ -450,6 +705,7 @@ impl<const D: usize> Window<D> {
         node.limit = Limit::End;
         node.hold = true;
         self.nodes.insert(k + 1, node);
+        self.stops_version += 1;
         self.backward_pass(None, limits);
         true
     }
@@ -459,13 +715,19 @@ impl<const D: usize> Window<D> {
         let before = self.nodes.len();
         self.nodes.retain(|n| !n.hold);
         if self.nodes.len() != before && !self.nodes.is_empty() {
+            self.stops_version += 1;
             self.backward_pass(None, limits);
         }
     }
 
     /// Arc length of the first stop strictly after `s` (the last node if none).
     pub fn next_stop_after(&self, s: f64, hint: usize) -> Option<(usize, f64)> {
-        let mut k = self.interval(s, hint);
+        self.next_stop_from(s, self.interval(s, hint))
+    }
+
+    /// As [`Window::next_stop_after`], scanning from local index `k` (at or
+    /// before the first node after `s`).
+    pub fn next_stop_from(&self, s: f64, mut k: usize) -> Option<(usize, f64)> {
         while k < self.nodes.len() {
             let n = &self.nodes[k];
             if n.s_mm > s && (n.is_stop() || k + 1 == self.nodes.len()) {
@@ -491,6 +753,41 @@ impl<const D: usize> Window<D> {
 
     pub fn iter(&self) -> impl Iterator<Item = &Node<D>> {
         self.nodes.iter()
+    }
+}
+
+/// Nodes a chord's stretch is walked over before the range maxima take over.
+const WALK_MAX: usize = 48;
+
+/// Range maxima over a sequence (a sparse table: O(n log n) to build, O(1)
+/// per query).
+struct RangeMax {
+    levels: Vec<Vec<f64>>,
+}
+
+impl RangeMax {
+    fn new(values: impl Iterator<Item = f64>) -> Self {
+        let base: Vec<f64> = values.collect();
+        let mut levels = vec![base];
+        let mut width = 1;
+        while 2 * width <= levels[0].len() {
+            let prev = &levels[levels.len() - 1];
+            let next: Vec<f64> = (0..prev.len() - width)
+                .map(|i| prev[i].max(prev[i + width]))
+                .collect();
+            levels.push(next);
+            width *= 2;
+        }
+        Self { levels }
+    }
+
+    /// The largest value at indices `a..=b`.
+    fn max(&self, a: usize, b: usize) -> f64 {
+        let (a, b) = (a.min(b), a.max(b));
+        let len = b - a + 1;
+        let k = (usize::BITS - 1 - len.leading_zeros()) as usize;
+        let row = &self.levels[k];
+        row[a].max(row[b + 1 - (1 << k)])
     }
 }
 
@@ -579,7 +876,7 @@ fn inv_sqrt_root(c0: f64, c1: f64) -> f64 {
 
 /// Relative speed above the envelope at which the envelope's braking is
 /// still available (see `max_feasible_x`).
-const SPEED_MARGIN: f64 = 0.05;
+pub const SPEED_MARGIN: f64 = 0.05;
 const MARGIN2: f64 = (1.0 + SPEED_MARGIN) * (1.0 + SPEED_MARGIN);
 
 /// The largest x = v² in [0, x_cap] at `node` from which some tangential

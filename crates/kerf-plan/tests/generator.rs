@@ -85,7 +85,13 @@ fn a_circle_is_followed_within_every_axis_limit() {
         w.extend(circle_nodes(r, 1.0, 200.0, &limits), &limits);
         let (s, g) = run(&w, &limits, 100_000);
         let len = std::f64::consts::TAU * r;
-        assert!((s.last().unwrap() - len).abs() < 1e-9);
+        assert!(
+            (s.last().unwrap() - len).abs() < 1e-9,
+            "jerk {jerk}: ends at {} of {len}, {} steps, {:?}",
+            s.last().unwrap(),
+            s.len(),
+            g.stats()
+        );
         let p: Vec<P2> = s
             .iter()
             .map(|&s| P2::new((s / r).cos(), (s / r).sin()) * r)

@@ -259,6 +259,18 @@ impl PlannedSource {
         }
     }
 
+    fn rest_sample(&mut self) -> Result<kerf_interp::Sample<AXES>, InterpError> {
+        self.sampler.rest_sample().inspect_err(|_| {
+            self.shared.ended.store(true, Ordering::Release);
+        })
+    }
+
+    /// Checks every sample with `kerf_interp::verify` (on by default in debug
+    /// builds): a breach ends the job with an error naming the line.
+    pub fn set_verify(&mut self, on: bool) {
+        self.sampler.set_verify(on);
+    }
+
     fn sample(&self, s: kerf_interp::Sample<AXES>) -> Item {
         Item::Sample(self.to_sample(&s))
     }
@@ -300,7 +312,15 @@ impl MotionSource for PlannedSource {
             return Err(e);
         }
         self.obey(cmd);
-        let item = self.sampler.next_item();
+        let item = match self.sampler.next_item() {
+            Ok(item) => item,
+            Err(e) => {
+                // The sample stream's checker found a breach (kerf_interp::verify):
+                // the sample is not executed, the job ends in alarm.
+                self.shared.ended.store(true, Ordering::Release);
+                return Err(e);
+            }
+        };
         self.account();
         match item {
             Some(PlannedItem::Sample(s)) => {
@@ -342,7 +362,7 @@ impl MotionSource for PlannedSource {
                     return Ok(None);
                 }
                 if planner.is_held() {
-                    let rest = self.sampler.rest_sample();
+                    let rest = self.rest_sample()?;
                     if !self.held_reported {
                         self.held_reported = true;
                         let item = self.sample(rest);
@@ -356,7 +376,7 @@ impl MotionSource for PlannedSource {
                     return Ok(None);
                 }
                 // Waiting for moves: hold the position, time goes on.
-                let rest = self.sampler.rest_sample();
+                let rest = self.rest_sample()?;
                 Ok(Some(self.sample(rest)))
             }
         }

@@ -172,6 +172,12 @@ impl SampleSink for Feed {
 
 fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let mut setup = run::Setup::new(&args.sample)?;
+    setup.verify |= args.verify;
+    if args.verify && setup.profile != run::Profile::Planned {
+        return Err(Failure::Usage(
+            "--verify checks the planned profile's contract; the constant profile keeps no limits by design".into(),
+        ));
+    }
     let config = &setup.config.clone();
     let program = setup.program.display().to_string();
     if choice != Choice::StepDir && args.output.is_some() {
@@ -207,6 +213,12 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     if let Some(why) = check.refused.take() {
         return Err(Failure::Invalid(vec![format!("{program}: {why}")]));
     }
+    // A breach of the sample stream's contract found before motion: the
+    // program is refused, nothing moves.
+    let checked = checked.map_err(|f| match f {
+        Failure::Stopped(m) => Failure::Invalid(vec![m]),
+        f => f,
+    });
     checked?;
     sim::check_travel(&check.bounds, &sim::machine_axes(config))
         .map_err(|e| Failure::Invalid(vec![format!("{program}: {e}")]))?;
@@ -263,8 +275,9 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
             let mut cfg = config.clone();
             cfg.period_s = setup.period_s;
             cfg.interpolator = setup.interp;
-            let (feeder, planned) = kerf_rt::planned::channel(&cfg, start_mm)
+            let (feeder, mut planned) = kerf_rt::planned::channel(&cfg, start_mm)
                 .map_err(|e| Failure::Usage(e.to_string()))?;
+            planned.set_verify(setup.verify);
             let mut moves = run::ProgramMoves::open(&setup)?;
             let state_tx = state_tx.clone();
             std::thread::Builder::new()
@@ -304,6 +317,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
                         Ok(_) | Err(Failure::BrokenPipe) => {}
                         Err(Failure::Usage(m)) => drop(feed.tx.send(Err(m))),
                         Err(Failure::Invalid(m)) => drop(feed.tx.send(Err(m.join("; ")))),
+                        Err(Failure::Stopped(m)) => drop(feed.tx.send(Err(m))),
                     }
                 })
                 .map_err(|e| Failure::Usage(format!("cannot start the sampler: {e}")))?;

@@ -15,7 +15,14 @@
 //! serde_json uses the same algorithm, so CSV and JSON lines show the same
 //! digits).
 //!
-//! Exit status: 0 done, 1 the program failed validation, 2 a usage or IO error.
+//! `--verify` checks every sample on its way out (`kerf_interp::verify`:
+//! per-axis velocity, acceleration and jerk of the samples, the chord error
+//! measured on the curve, the distance to the programmed path; always on in
+//! debug builds): a breach stops the run with the line it happened at, as a
+//! bug report. With `--verify` the closing line reports the worst of each.
+//!
+//! Exit status: 0 done, 1 the program failed validation, 2 a usage or IO
+//! error, 3 stopped by a breach of the sample stream's contract.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -116,6 +123,11 @@ pub struct Args {
     /// `[board] port` or `[grbl] port`).
     #[arg(long, value_name = "DEVICE")]
     pub port: Option<String>,
+    /// Check every sample against the machine's limits, the chord tolerance
+    /// and the programmed path before it goes out (always on in debug
+    /// builds; planned profile): a breach stops the run, naming the line.
+    #[arg(long)]
+    pub verify: bool,
 }
 
 /// Why a command stopped.
@@ -127,6 +139,8 @@ pub enum Failure {
     Invalid(Vec<String>),
     /// The reader of the output went away (`kerf run ... | head`): exit 0.
     BrokenPipe,
+    /// The sample stream broke its contract (`--verify`): exit 3.
+    Stopped(String),
 }
 
 impl Failure {
@@ -144,6 +158,11 @@ impl Failure {
                 ExitCode::from(1)
             }
             Failure::BrokenPipe => ExitCode::SUCCESS,
+            Failure::Stopped(m) => {
+                eprintln!("kerf {command}: {m}");
+                eprintln!("kerf {command}: stopped; the run did not complete");
+                ExitCode::from(3)
+            }
         }
     }
 }
@@ -171,6 +190,8 @@ pub struct Setup {
     pub axes: Vec<String>,
     /// The machine's state file and tool table (none for the built-in one).
     pub files: crate::state::MachineFiles,
+    /// Check every sample (`--verify`; always in debug builds).
+    pub verify: bool,
 }
 
 impl Setup {
@@ -208,6 +229,7 @@ impl Setup {
             config,
             config_file: args.config.clone(),
             axes,
+            verify: cfg!(debug_assertions),
         })
     }
 
@@ -606,6 +628,17 @@ pub struct Summary {
     pub stats: Stats,
     /// The machine state the program left (offsets, tools ...).
     pub machine: kerf_gcode::MachineState,
+    /// With `--verify`: the worst the checker measured.
+    pub verified: Option<Verified>,
+}
+
+/// The worst of what the sample stream's checker measured over a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verified {
+    /// Largest velocity, acceleration, jerk of any axis over its limit.
+    pub worst: [f64; 3],
+    pub chord_mm: f64,
+    pub deviation_mm: f64,
 }
 
 /// Receives samples: `t`, the source line, one position per configured axis.
@@ -720,6 +753,7 @@ fn sample_d<const D: usize>(
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats,
         machine: segments.moves.machine.clone(),
+        verified: None,
     })
 }
 
@@ -733,8 +767,11 @@ fn sample_planned<const D: usize>(
     start: Point<D>,
 ) -> Result<Summary, Failure> {
     let mut sampler = PlannedSampler::new(&setup.config, start, AnyInterpolator::new(setup.interp))
+        .and_then(|s| s.with_period(setup.period_s))
         .map_err(|e| Failure::Usage(e.to_string()))?
-        .with_period(setup.period_s);
+        .with_verify(setup.verify);
+    let path = segments.moves.path.clone();
+    let stopped = |e: kerf_interp::InterpError| Failure::Stopped(format!("{path}: {e}"));
     let lookahead = setup.config.lookahead_moves;
     let mut exhausted = false;
     let mut last: Option<Sample<D>> = None;
@@ -750,7 +787,7 @@ fn sample_planned<const D: usize>(
                 }
             }
         }
-        match sampler.next_item() {
+        match sampler.next_item().map_err(stopped)? {
             Some(PlannedItem::Sample(s)) => {
                 if let Some(p) = sampler.last_plan()
                     && s.index > 0
@@ -782,6 +819,14 @@ fn sample_planned<const D: usize>(
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats: sampler.interpolator().stats(),
         machine: segments.moves.machine.clone(),
+        verified: sampler.verifier().map(|v| {
+            let p = v.peaks();
+            Verified {
+                worst: p.worst(),
+                chord_mm: p.chord_mm,
+                deviation_mm: p.deviation_mm,
+            }
+        }),
     })
 }
 
@@ -813,6 +858,12 @@ pub fn run(args: &Args) -> ExitCode {
 
 fn run_inner(args: &Args) -> Result<(), Failure> {
     let mut setup = Setup::new(&args.sample)?;
+    setup.verify |= args.verify;
+    if args.verify && setup.profile != Profile::Planned {
+        return Err(Failure::Usage(
+            "--verify checks the planned profile's contract; the constant profile keeps no limits by design".into(),
+        ));
+    }
     let out: Box<dyn Write + Send> = match &args.output {
         None => Box::new(io::stdout()),
         Some(path) => Box::new(
@@ -858,6 +909,16 @@ pub fn describe(setup: &Setup, summary: &Summary) -> String {
         text += &format!(
             "; {} unconverged steps, {} Taylor fallbacks",
             s.unconverged, s.fallbacks
+        );
+    }
+    if let Some(v) = summary.verified {
+        text += &format!(
+            "; verified: velocity, acceleration, jerk at most {:.4}, {:.4}, {:.4} of the limits, chord error {:.4} um, {:.6} mm from the programmed path",
+            v.worst[0],
+            v.worst[1],
+            v.worst[2],
+            v.chord_mm * 1e3,
+            v.deviation_mm
         );
     }
     text

@@ -192,19 +192,62 @@ impl Exec<'_> {
 }
 
 impl Interpreter {
-    /// A block while a NURBS definition is open.
+    /// A block while a NURBS definition is open. All or nothing: a block in
+    /// error leaves the definition as it was. The definition is taken out and
+    /// put back (a copy per block made a curve of n points cost n²: 101 s to
+    /// check 100 000 points).
     pub(super) fn nurbs_continue(
         &mut self,
         block: &Block,
         codes: &Codes,
         out: &mut Vec<Move>,
     ) -> Result<(), Error> {
+        let Some(mut b) = self.nurbs.take() else {
+            return Ok(());
+        };
+        let before = (
+            b.order,
+            b.points.len(),
+            b.weights.len(),
+            b.knots.len(),
+            b.point_sites.len(),
+            b.knot_sites.len(),
+            b.knot_only_blocks,
+        );
+        match self.nurbs_block(&mut b, block, codes) {
+            Ok(false) => {
+                self.nurbs = Some(b);
+                Ok(())
+            }
+            Ok(true) => {
+                let first_col = block.words.first().map_or(1, |w| w.column);
+                self.nurbs_complete(b, block.line, first_col, out)
+            }
+            Err(e) => {
+                b.order = before.0;
+                b.points.truncate(before.1);
+                b.weights.truncate(before.2);
+                b.knots.truncate(before.3);
+                b.point_sites.truncate(before.4);
+                b.knot_sites.truncate(before.5);
+                b.knot_only_blocks = before.6;
+                self.nurbs = Some(b);
+                Err(e)
+            }
+        }
+    }
+
+    /// One block of an open definition into `b`: true when it completes the
+    /// curve. On an error `b` may be part-changed (the caller restores it).
+    fn nurbs_block(
+        &mut self,
+        b: &mut NurbsBuild,
+        block: &Block,
+        codes: &Codes,
+    ) -> Result<bool, Error> {
         let line = block.line;
         let at = |col: u32, kind: ErrorKind| Error::new(line, col, kind);
         let first_col = block.words.first().map_or(1, |w| w.column);
-        let Some(mut b) = self.nurbs.clone() else {
-            return Ok(());
-        };
         let s = self.state;
         let g52 = b.dialect == NurbsDialect::LinuxCncG52;
         let own_code = if g52 { G_5_2 } else { G_6_2 };
@@ -282,10 +325,10 @@ impl Interpreter {
                         },
                     ));
                 }
-                return self.nurbs_complete(b, line, first_col, out);
+                return Ok(true);
             }
             let has_point = g52_has_point(&s, codes);
-            g52_order(&mut self.warnings, &mut b, codes, line)?;
+            g52_order(&mut self.warnings, b, codes, line)?;
             if has_point {
                 let w = match codes.get('P') {
                     None => return Err(at(first_col, ErrorKind::NurbsMissingWeight)),
@@ -300,8 +343,8 @@ impl Interpreter {
                     }
                     Some((p, _)) => p,
                 };
-                push_point_checked(&self.config, &b, line, first_col)?;
-                let p = nurbs_point(&s, &self.machine, codes, unit, &b, start);
+                push_point_checked(&self.config, b, line, first_col)?;
+                let p = nurbs_point(&s, &self.machine, codes, unit, b, start);
                 b.points.push(p);
                 b.weights.push(w);
                 b.point_sites
@@ -316,8 +359,7 @@ impl Interpreter {
                     },
                 ));
             }
-            self.nurbs = Some(b);
-            return Ok(());
+            return Ok(false);
         }
         // G06.2 / G6.2
         if codes.has_axis() {
@@ -329,26 +371,25 @@ impl Interpreter {
                 .get('K')
                 .ok_or_else(|| at(first_col, ErrorKind::NurbsMissingKnot))?;
             let w = g62_weight(codes, line)?;
-            push_point_checked(&self.config, &b, line, first_col)?;
+            push_point_checked(&self.config, b, line, first_col)?;
             let base = if b.dialect == NurbsDialect::LinuxCncG62 {
                 start
             } else {
                 *b.points.last().unwrap_or(&start)
             };
-            let p = nurbs_point(&s, &self.machine, codes, unit, &b, base);
+            let p = nurbs_point(&s, &self.machine, codes, unit, b, base);
             b.points.push(p);
             b.weights.push(w);
             b.knots.push(k);
             b.point_sites
                 .push((line, codes.first_axis_column().unwrap_or(first_col)));
             b.knot_sites.push((line, kcol));
-            self.nurbs = Some(b);
-            return Ok(());
+            return Ok(false);
         }
         let Some((k, kcol)) = codes.get('K') else {
             if codes.g(group::MOTION).is_some() && block.words.len() == 1 {
                 // A bare G6.2 inside the definition: nothing to add.
-                return Ok(());
+                return Ok(false);
             }
             return Err(at(first_col, ErrorKind::NurbsMissingKnot));
         };
@@ -364,11 +405,7 @@ impl Interpreter {
         b.knots.push(k);
         b.knot_sites.push((line, kcol));
         b.knot_only_blocks += 1;
-        if b.knot_only_blocks == b.order {
-            return self.nurbs_complete(b, line, first_col, out);
-        }
-        self.nurbs = Some(b);
-        Ok(())
+        Ok(b.knot_only_blocks == b.order)
     }
 
     /// Builds and emits the curve; the definition closes whether or not it is valid.
@@ -401,6 +438,7 @@ impl Interpreter {
                         index,
                     } => b.knot_sites.get(*index).copied(),
                     NurbsError::WeightNotPositive { index, .. }
+                    | NurbsError::WeightRatio { index, .. }
                     | NurbsError::NonFinite { index, .. } => b.point_sites.get(*index).copied(),
                     _ => None,
                 };
