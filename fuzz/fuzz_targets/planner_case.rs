@@ -60,9 +60,12 @@ impl<'a> Bytes<'a> {
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
     }
-    /// Log-uniform in [lo, hi].
+    /// Log-uniform in [lo, hi] (clamped: exp(ln hi) may round above hi, and
+    /// a period of 0.10000000000000006 s is refused as out of range).
     fn log(&mut self, lo: f64, hi: f64) -> f64 {
-        (lo.ln() + (hi.ln() - lo.ln()) * self.unit()).exp()
+        (lo.ln() + (hi.ln() - lo.ln()) * self.unit())
+            .exp()
+            .clamp(lo, hi)
     }
     fn pick(&mut self, n: usize) -> usize {
         usize::from(self.u8()) % n.max(1)

@@ -502,3 +502,78 @@ mod random_curves {
         }
     }
 }
+
+/// The curves `planned.proptest-regressions` records (its `shrinks to`
+/// comments), as programs. proptest replays the file's seeds through the
+/// strategy, which has changed since they were found (a seed no longer gives
+/// the curve it shrank to), so the curves themselves are kept here.
+fn recorded_curves() -> Vec<Vec<Move>> {
+    let text = include_str!("planned.proptest-regressions");
+    fn numbers(s: &str) -> Vec<f64> {
+        s.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+            .filter(|t| !t.is_empty())
+            .map(|t| t.parse().unwrap())
+            .collect()
+    }
+    fn between<'a>(s: &'a str, from: &str, to: &str) -> &'a str {
+        let a = s.find(from).unwrap() + from.len();
+        &s[a..a + s[a..].find(to).unwrap()]
+    }
+    let mut out = Vec::new();
+    for line in text.lines().filter(|l| l.starts_with("cc ")) {
+        let degree: usize = between(line, "degree: ", ",").parse().unwrap();
+        let flat = numbers(between(line, "points: ", ", weights:"));
+        let points: Vec<P3> = flat.chunks(3).map(|p| P3::new(p[0], p[1], p[2])).collect();
+        let weights = numbers(between(line, "weights: ", "]"));
+        let knots = numbers(between(line, "knots: ", "]"));
+        let curve = kerf_geom::Nurbs::new(degree, points, weights, knots).unwrap();
+        let end = curve.end();
+        let mut to = kerf_gcode::Position::default();
+        to.0[..3].copy_from_slice(end.as_slice());
+        out.push(vec![Move {
+            line: 1,
+            kind: MoveKind::Nurbs {
+                geometry: Box::new(kerf_gcode::NurbsMove {
+                    from: kerf_gcode::Position::default(),
+                    to,
+                    curve,
+                    dialect: kerf_gcode::NurbsDialect::FanucG062,
+                }),
+                feed_mm_s: 150.0,
+                path: kerf_gcode::PathControl::default(),
+            },
+        }]);
+    }
+    assert_eq!(out.len(), 8);
+    out
+}
+
+/// The recorded curves that still break a limit (see the ignored test).
+const RECORDED_KNOWN_FAILURES: &[usize] = &[1, 7];
+
+/// Issue 11, 2: a random NURBS of the proptest below (degree 2, uneven knots)
+/// broke the jerk limit 6.6x on Y and 2.6x on Z. Every curve the proptest has
+/// recorded keeps every limit and ends on its end point, but those listed in
+/// [`RECORDED_KNOWN_FAILURES`].
+#[test]
+fn the_curves_proptest_once_found_keep_every_limit() {
+    let c = config(200.0, 2000.0, 50_000.0, 0.001);
+    for (k, program) in recorded_curves().into_iter().enumerate() {
+        if !RECORDED_KNOWN_FAILURES.contains(&k) {
+            check(&format!("recorded case {k}"), &c, program);
+        }
+    }
+}
+
+/// The recorded curves that still fail (issue 11, not fixed): a third
+/// difference about 1% over the jerk limit.
+#[test]
+#[ignore = "known failures (issue 11): recorded proptest curves about 1% over the jerk limit"]
+fn the_recorded_curves_that_still_fail() {
+    let c = config(200.0, 2000.0, 50_000.0, 0.001);
+    for (k, program) in recorded_curves().into_iter().enumerate() {
+        if RECORDED_KNOWN_FAILURES.contains(&k) {
+            check(&format!("recorded case {k}"), &c, program);
+        }
+    }
+}

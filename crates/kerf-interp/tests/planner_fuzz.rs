@@ -45,3 +45,29 @@ fn random_programs_from_a_fixed_seed_keep_every_limit_and_end() {
         check(&format!("seed case {k}"), &data);
     }
 }
+
+/// What the fuzzer found that is not fixed yet (`fuzz/known/planner/`, each
+/// described in its README): ignored so CI stays green on what is fixed, run
+/// with `cargo test -p kerf-interp --test planner_fuzz -- --ignored`. A case
+/// moves to `fuzz/corpus/planner/` (the test above) once it passes.
+#[test]
+#[ignore = "known planner failures found by the fuzz target (issue 11): fuzz/known/planner/README.md"]
+fn the_known_failures_of_the_fuzz_target() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/known/planner");
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_none())
+        .collect();
+    files.sort();
+    let mut failed = Vec::new();
+    for f in files {
+        let data = std::fs::read(&f).unwrap();
+        if let Some(case) = planner_case::case(&data)
+            && let Err(e) = planner_case::run(&case)
+        {
+            failed.push(format!("{}: {e}", f.display()));
+        }
+    }
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}
