@@ -118,11 +118,7 @@ fn machine(b: &mut Bytes) -> Config {
     } else {
         b.log(1e-5, 0.1)
     };
-    c.corner_tolerance_mm = if b.chance(0.2) {
-        0.0
-    } else {
-        b.log(1e-4, 1.0)
-    };
+    c.corner_tolerance_mm = if b.chance(0.2) { 0.0 } else { b.log(1e-4, 1.0) };
     c.interpolator = InterpKind::Exact;
     c.lookahead_moves = [2000, 1, 2, 5][b.pick(4)];
     c
@@ -231,7 +227,11 @@ fn nurbs(b: &mut Bytes, from: &P3) -> Option<(MoveKind, P3)> {
         })
         .collect();
     let knot_scale = b.log(1e-3, 1e3);
-    let knot_base = if b.chance(0.3) { b.range(-100.0, 100.0) } else { 0.0 };
+    let knot_base = if b.chance(0.3) {
+        b.range(-100.0, 100.0)
+    } else {
+        0.0
+    };
     let mut knots = vec![knot_base; degree + 1];
     let mut k = knot_base;
     let mut run = 0;
@@ -394,26 +394,25 @@ pub fn run(case: &Case) -> Result<Outcome, String> {
     .with_verify(true);
     let mut periods = 0u64;
     let bound = case.bound_periods;
-    let step = |s: &mut PlannedSampler<3, AnyInterpolator>,
-                    periods: &mut u64|
-     -> Result<bool, String> {
-        match s.next_item() {
-            Ok(Some(PlannedItem::Sample(_))) => {
-                *periods += 1;
-                if *periods > bound {
-                    return Err(format!(
-                        "did not finish within {bound} periods (at s = {} mm, {:?})",
-                        s.planner().generator().motion().s_mm,
-                        s.planner().generator().stats()
-                    ));
+    let step =
+        |s: &mut PlannedSampler<3, AnyInterpolator>, periods: &mut u64| -> Result<bool, String> {
+            match s.next_item() {
+                Ok(Some(PlannedItem::Sample(_))) => {
+                    *periods += 1;
+                    if *periods > bound {
+                        return Err(format!(
+                            "did not finish within {bound} periods (at s = {} mm, {:?})",
+                            s.planner().generator().motion().s_mm,
+                            s.planner().generator().stats()
+                        ));
+                    }
+                    Ok(true)
                 }
-                Ok(true)
+                Ok(Some(PlannedItem::Action { .. })) => Ok(true),
+                Ok(None) => Ok(false),
+                Err(e) => Err(e.to_string()),
             }
-            Ok(Some(PlannedItem::Action { .. })) => Ok(true),
-            Ok(None) => Ok(false),
-            Err(e) => Err(e.to_string()),
-        }
-    };
+        };
     for mv in &case.moves {
         s.push(mv.clone()).map_err(|e| format!("push: {e}"))?;
         while s.planner().pieces_ahead() > config.lookahead_moves {

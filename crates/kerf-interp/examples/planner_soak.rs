@@ -22,21 +22,50 @@ fn describe(case: &planner_case::Case) {
     }
     use kerf_gcode::canonical::MoveKind;
     for m in &case.moves {
-        let p = |p: &kerf_gcode::canonical::Position| format!("({:.6}, {:.6}, {:.6})", p.0[0], p.0[1], p.0[2]);
+        let p = |p: &kerf_gcode::canonical::Position| {
+            format!("({:.6}, {:.6}, {:.6})", p.0[0], p.0[1], p.0[2])
+        };
         match &m.kind {
             MoveKind::Rapid(g) => println!("{}: G0 {} -> {}", m.line, p(&g.from), p(&g.to)),
-            MoveKind::Line { geometry: g, feed_mm_s, path } => {
-                println!("{}: G1 {} -> {} F{feed_mm_s} mm/s {path:?}", m.line, p(&g.from), p(&g.to))
+            MoveKind::Line {
+                geometry: g,
+                feed_mm_s,
+                path,
+            } => {
+                println!(
+                    "{}: G1 {} -> {} F{feed_mm_s} mm/s {path:?}",
+                    m.line,
+                    p(&g.from),
+                    p(&g.to)
+                )
             }
-            MoveKind::Arc { geometry: g, feed_mm_s, path } => println!(
+            MoveKind::Arc {
+                geometry: g,
+                feed_mm_s,
+                path,
+            } => println!(
                 "{}: arc {:?} cw {} {} -> {} centre {:?} turns {} F{feed_mm_s} {path:?}",
-                m.line, g.plane, g.clockwise, p(&g.from), p(&g.to), g.center, g.extra_turns
+                m.line,
+                g.plane,
+                g.clockwise,
+                p(&g.from),
+                p(&g.to),
+                g.center,
+                g.extra_turns
             ),
-            MoveKind::Nurbs { geometry: g, feed_mm_s, path } => println!(
+            MoveKind::Nurbs {
+                geometry: g,
+                feed_mm_s,
+                path,
+            } => println!(
                 "{}: NURBS degree {} points {:?} weights {:?} knots {:?} F{feed_mm_s} {path:?}",
                 m.line,
                 g.curve.degree(),
-                g.curve.points().iter().map(|q| [q[0], q[1], q[2]]).collect::<Vec<_>>(),
+                g.curve
+                    .points()
+                    .iter()
+                    .map(|q| [q[0], q[1], q[2]])
+                    .collect::<Vec<_>>(),
                 g.curve.weights(),
                 g.curve.knots()
             ),
@@ -47,7 +76,10 @@ fn describe(case: &planner_case::Case) {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    if let Some(file) = std::env::args().nth(2).filter(|_| std::env::args().nth(1).as_deref() == Some("replay")) {
+    if let Some(file) = std::env::args()
+        .nth(2)
+        .filter(|_| std::env::args().nth(1).as_deref() == Some("replay"))
+    {
         let data = std::fs::read(&file).expect("the case file");
         let case = planner_case::case(&data).expect("a case");
         describe(&case);

@@ -70,7 +70,9 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(1_000_000);
     let config = Config::builtin();
-    println!("| control points | check NURBS | check as G1 (peer) | plan NURBS (nodes, envelope) |");
+    println!(
+        "| control points | check NURBS | check as G1 (peer) | plan NURBS (nodes, envelope) |"
+    );
     println!("|---|---|---|---|");
     let mut n = 10_000;
     while n <= max {

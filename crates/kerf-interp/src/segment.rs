@@ -8,7 +8,6 @@ use kerf_geom::{Arc, Geometry, Line, Nurbs, Path, Point};
 
 use crate::InterpError;
 
-
 /// The longest dwell kerf holds, seconds (24 h): `G4 P1e14` is refused, not
 /// waited for (and a run's pre-check, which counts every period, stays
 /// bounded).
@@ -210,7 +209,8 @@ impl<const D: usize> MoveConverter<D> {
                 let center = [g.center[first], g.center[second]];
                 // The arc's farthest reach: its centre plus its radius.
                 let mut far = g.from;
-                let radius = (g.from.0[first] - center[0]).hypot(g.from.0[second] - center[1])
+                let radius = (g.from.0[first] - center[0])
+                    .hypot(g.from.0[second] - center[1])
                     .max((g.to.0[first] - center[0]).hypot(g.to.0[second] - center[1]));
                 far.0[first] = center[0].abs() + radius;
                 far.0[second] = center[1].abs() + radius;

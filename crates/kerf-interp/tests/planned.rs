@@ -361,7 +361,10 @@ fn a_rapid_into_an_arc_keeps_every_limit_at_long_periods() {
         );
         let v = kerf_plan::speed::chord_speed(10.0, c.chord_tolerance_mm, period).min(10.0);
         let least = std::f64::consts::PI * 10.0 / v;
-        assert!(t > least, "{period} s: {t} s, the arc alone takes {least} s");
+        assert!(
+            t > least,
+            "{period} s: {t} s, the arc alone takes {least} s"
+        );
     }
     // The exact circle of radius 10 took 0.65 s at 50 ms (7.6 s at 1 ms).
     c.period_s = 0.05;
@@ -381,7 +384,11 @@ fn the_chord_tolerance_is_a_bound_where_the_curvature_varies() {
     let thesis = include_str!("../../../programs/thesis-nurbs.nc").replace("F12000.", "F30000.");
     for j in [1e7, 50_000.0] {
         let c = config(500.0, 5000.0, j, 0.002);
-        check(&format!("thesis at 500 mm/s, 2 ms, j={j}"), &c, moves(&thesis));
+        check(
+            &format!("thesis at 500 mm/s, 2 ms, j={j}"),
+            &c,
+            moves(&thesis),
+        );
     }
 }
 

@@ -31,7 +31,10 @@ fn convert_last(text: &str) -> Result<(), InterpError> {
 fn a_feed_below_the_slowest_planned_is_refused_with_its_line() {
     let e = convert_last("G21 G90\nG1 X10 F0.000001\n").unwrap_err();
     assert!(matches!(e, InterpError::FeedTooLow { line: 2, .. }), "{e}");
-    assert!(e.to_string().contains("below the slowest kerf plans"), "{e}");
+    assert!(
+        e.to_string().contains("below the slowest kerf plans"),
+        "{e}"
+    );
     // 0.06 mm/min is the slowest accepted.
     convert_last("G21 G90\nG1 X10 F0.06\n").unwrap();
 }
@@ -39,7 +42,10 @@ fn a_feed_below_the_slowest_planned_is_refused_with_its_line() {
 #[test]
 fn a_dwell_beyond_a_day_is_refused_with_its_line() {
     let e = convert_last("G21 G90\nG4 P100000000000000\n").unwrap_err();
-    assert!(matches!(e, InterpError::DwellTooLong { line: 2, .. }), "{e}");
+    assert!(
+        matches!(e, InterpError::DwellTooLong { line: 2, .. }),
+        "{e}"
+    );
     convert_last("G21 G90\nG4 P86400\n").unwrap();
 }
 
@@ -61,18 +67,39 @@ fn coordinates_beyond_a_kilometre_are_refused_with_their_line() {
 #[test]
 fn machine_limits_the_planner_cannot_plan_for_are_refused() {
     let start = Point::<3>::zeros();
-    let sampler = |c: &Config| PlannedSampler::<3, _>::new(c, start, AnyInterpolator::new(kerf_config::Interpolator::Exact));
+    let sampler = |c: &Config| {
+        PlannedSampler::<3, _>::new(
+            c,
+            start,
+            AnyInterpolator::new(kerf_config::Interpolator::Exact),
+        )
+    };
     for (what, set) in [
-        ("max_velocity_mm_s", (|c: &mut Config| c.axes[1].max_velocity_mm_s = 1e-300) as fn(&mut Config)),
-        ("max_accel_mm_s2", |c: &mut Config| c.axes[0].max_accel_mm_s2 = 1e-300),
-        ("max_jerk_mm_s3", |c: &mut Config| c.axes[2].max_jerk_mm_s3 = 1e-300),
-        ("max_jerk_mm_s3", |c: &mut Config| c.axes[2].max_jerk_mm_s3 = 1e300),
-        ("chord_tolerance_mm", |c: &mut Config| c.chord_tolerance_mm = 1e-300),
-        ("corner_tolerance_mm", |c: &mut Config| c.corner_tolerance_mm = f64::NAN),
+        (
+            "max_velocity_mm_s",
+            (|c: &mut Config| c.axes[1].max_velocity_mm_s = 1e-300) as fn(&mut Config),
+        ),
+        ("max_accel_mm_s2", |c: &mut Config| {
+            c.axes[0].max_accel_mm_s2 = 1e-300
+        }),
+        ("max_jerk_mm_s3", |c: &mut Config| {
+            c.axes[2].max_jerk_mm_s3 = 1e-300
+        }),
+        ("max_jerk_mm_s3", |c: &mut Config| {
+            c.axes[2].max_jerk_mm_s3 = 1e300
+        }),
+        ("chord_tolerance_mm", |c: &mut Config| {
+            c.chord_tolerance_mm = 1e-300
+        }),
+        ("corner_tolerance_mm", |c: &mut Config| {
+            c.corner_tolerance_mm = f64::NAN
+        }),
     ] {
         let mut c = Config::builtin();
         set(&mut c);
-        let e = sampler(&c).err().unwrap_or_else(|| panic!("{what} accepted"));
+        let e = sampler(&c)
+            .err()
+            .unwrap_or_else(|| panic!("{what} accepted"));
         assert!(e.to_string().contains(what), "{what}: {e}");
     }
     // And a period outside 10 us .. 100 ms given to the sampler.
@@ -82,5 +109,10 @@ fn machine_limits_the_planner_cannot_plan_for_are_refused() {
         .err()
         .unwrap();
     assert!(e.to_string().contains("period_s"), "{e}");
-    assert!(sampler(&Config::builtin()).unwrap().with_period(0.1).is_ok());
+    assert!(
+        sampler(&Config::builtin())
+            .unwrap()
+            .with_period(0.1)
+            .is_ok()
+    );
 }

@@ -509,7 +509,17 @@ impl<const D: usize> Generator<D> {
             let b = both(self, false);
             let (l0, h0) = self.jerk_interval(w, limits, hint, m, 0.0, false);
             let (l1, h1) = self.jerk_interval(w, limits, hint, end, ts, false);
-            eprintln!("DBG s={} v={} a={} res={:?} nores={:?} start=({l0},{h0}) end=({l1},{h1}) k={} kend={} reserve={:?}", m.s_mm, m.v_mm_s, m.a_mm_s2, a, b, w.interval(m.s_mm, hint), w.interval(end.s_mm, hint), self.jump_reserve(w, limits, hint, m));
+            eprintln!(
+                "DBG s={} v={} a={} res={:?} nores={:?} start=({l0},{h0}) end=({l1},{h1}) k={} kend={} reserve={:?}",
+                m.s_mm,
+                m.v_mm_s,
+                m.a_mm_s2,
+                a,
+                b,
+                w.interval(m.s_mm, hint),
+                w.interval(end.s_mm, hint),
+                self.jump_reserve(w, limits, hint, m)
+            );
         }
         let (jlo, jhi) = if jlo <= jhi {
             (jlo, jhi)
@@ -885,8 +895,7 @@ impl<const D: usize> Generator<D> {
         if !(kappa > 0.0) {
             return true;
         }
-        let l_max = limits.period_s
-            * crate::speed::chord_speed(1.0 / kappa, tol, limits.period_s);
+        let l_max = limits.period_s * crate::speed::chord_speed(1.0 / kappa, tol, limits.period_s);
         s1 - s0 <= l_max * (1.0 - 1e-9)
     }
 
@@ -981,7 +990,12 @@ impl<const D: usize> Generator<D> {
 /// interpolated. The nodes' own limits hold at the nodes; between them the
 /// envelope interpolates v², which over-estimates V / |T_i| where the
 /// tangent turns into an axis (by half a percent at three degrees of turn).
-fn axis_speeds_ok<const D: usize>(w: &Window<D>, limits: &Limits<D>, hint: usize, n: &Motion) -> bool {
+fn axis_speeds_ok<const D: usize>(
+    w: &Window<D>,
+    limits: &Limits<D>,
+    hint: usize,
+    n: &Motion,
+) -> bool {
     let k = w.interval(n.s_mm, hint);
     let a = w.node(k);
     let t = match w.get(w.first_index() + k as u64 + 1) {

@@ -223,8 +223,7 @@ impl<const D: usize> Piece<D> {
             Geometry::Nurbs(n) => n.knots(),
             _ => &[],
         };
-        let is_break =
-            |u: f64| u >= self.u1 || knots.binary_search_by(|k| k.total_cmp(&u)).is_ok();
+        let is_break = |u: f64| u >= self.u1 || knots.binary_search_by(|k| k.total_cmp(&u)).is_ok();
         let (mut span_first, mut span_s0) = (out.len(), self.s0_mm);
         // Knot jumps and cusps are sorted by parameter, as `params` is: walk
         // them alongside (a search per parameter is quadratic in the knots).
@@ -237,9 +236,7 @@ impl<const D: usize> Piece<D> {
             while next_cusp < cusps.len() && cusps[next_cusp] < u {
                 next_cusp += 1;
             }
-            let stop_here = jumps
-                .get(next_jump)
-                .is_some_and(|j| j.0 == u && j.3 <= 0.0)
+            let stop_here = jumps.get(next_jump).is_some_and(|j| j.0 == u && j.3 <= 0.0)
                 || cusps.get(next_cusp) == Some(&u);
             if i > 0
                 && stop_here
@@ -251,7 +248,8 @@ impl<const D: usize> Piece<D> {
                 // them, or the machine could never leave the first (the
                 // envelope between two stops is zero).
                 let mid = 0.5 * (prev_u + u);
-                let s_mid = s + kerf_geom::quad::gauss16(&mut |x| speed(x, &mut cursor), prev_u, mid);
+                let s_mid =
+                    s + kerf_geom::quad::gauss16(&mut |x| speed(x, &mut cursor), prev_u, mid);
                 let g = self.geometric(mid, &mut cursor);
                 out.push(self.node(s_mid, &g, limits));
                 s = s_mid;
@@ -343,12 +341,7 @@ impl<const D: usize> Piece<D> {
     /// s^(-2/3) at repeated points, the speed from rest as s^(2/3)): within a
     /// millionth of the piece's length of such a point the nodes keep their
     /// tangent's limits only.
-    fn calm_singular_points(
-        &self,
-        nodes: &mut [Node<D>],
-        cursor: &mut Cursor,
-        limits: &Limits<D>,
-    ) {
+    fn calm_singular_points(&self, nodes: &mut [Node<D>], cursor: &mut Cursor, limits: &Limits<D>) {
         if nodes.is_empty() || matches!(self.geometry, Geometry::Line(_)) {
             return;
         }

@@ -361,7 +361,7 @@ impl<const D: usize> Planner<D> {
                     // The previous motion was flushed: join it exactly.
                     next.start_stop = true;
                     self.window
-            .refresh_after(&self.limits, self.generator.motion().s_mm);
+                        .refresh_after(&self.limits, self.generator.motion().s_mm);
                     self.window.stop_at_last(&self.limits);
                 }
             }

@@ -351,8 +351,7 @@ impl<const D: usize> Window<D> {
         let v_max = limits.vel_mm_s.iter().map(|v| v * v).sum::<f64>().sqrt();
         let from = from.min(n - 1);
         let mut start = from;
-        while start > 0 && self.nodes[from].s_mm - self.nodes[start - 1].s_mm <= 2.0 * v_max * ts
-        {
+        while start > 0 && self.nodes[from].s_mm - self.nodes[start - 1].s_mm <= 2.0 * v_max * ts {
             start -= 1;
         }
         let mut changed = self.chord_caps(start, limits);
@@ -415,8 +414,16 @@ impl<const D: usize> Window<D> {
             let v = loop {
                 let c = v_cap.min(chord(kappa));
                 // Where the stretch next reaches into a new interval.
-                let dl = if l > 0 { s_i - self.nodes[l].s_mm } else { f64::INFINITY };
-                let dr = if r + 1 < n { self.nodes[r].s_mm - s_i } else { f64::INFINITY };
+                let dl = if l > 0 {
+                    s_i - self.nodes[l].s_mm
+                } else {
+                    f64::INFINITY
+                };
+                let dr = if r + 1 < n {
+                    self.nodes[r].s_mm - s_i
+                } else {
+                    f64::INFINITY
+                };
                 let d = dl.min(dr);
                 if c * ts <= d {
                     break c;
@@ -528,7 +535,11 @@ impl<const D: usize> Window<D> {
                 let mut node = a.clone();
                 node.s_mm = at;
                 let t = a.tangent * (1.0 - f) + b.tangent * f;
-                node.tangent = if t.norm() > 0.0 { t.normalize() } else { a.tangent };
+                node.tangent = if t.norm() > 0.0 {
+                    t.normalize()
+                } else {
+                    a.tangent
+                };
                 node.curvature = a.curvature * (1.0 - f) + b.curvature * f;
                 node.curvature_rate = a.curvature_rate * (1.0 - f) + b.curvature_rate * f;
                 // The hard limits of the geometry there (but no faster than

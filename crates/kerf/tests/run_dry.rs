@@ -469,3 +469,23 @@ fn planned_plot_legend_names_the_limits_that_occur_and_only_those() {
         }
     }
 }
+
+/// Issue 11: `kerf run --verify` checks every sample with the sample stream's
+/// checker and says the worst of what it measured; the constant profile,
+/// which keeps no limits by design, is refused with it.
+#[test]
+fn verify_checks_the_planned_stream_and_reports_its_worst() {
+    let program = repo("programs/fanuc_g062_circle_r10.nc");
+    let program = program.to_str().unwrap();
+    let (code, out, err) = kerf(&[
+        "run", "--backend", "dry-run", "--verify", "--period", "0.05", program,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.is_empty());
+    assert!(err.contains("verified: velocity, acceleration, jerk at most"), "{err}");
+    let (code, _, err) = kerf(&[
+        "run", "--backend", "dry-run", "--verify", "--profile", "constant", program,
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--verify checks the planned profile"), "{err}");
+}

@@ -68,9 +68,9 @@ pub fn config(cases: u32) -> Config {
         } else {
             RngSeed::Fixed(SEED)
         },
-        failure_persistence: Some(Box::new(ReadOnly(
-            FileFailurePersistence::SourceParallel("proptest-regressions"),
-        ))),
+        failure_persistence: Some(Box::new(ReadOnly(FileFailurePersistence::SourceParallel(
+            "proptest-regressions",
+        )))),
         ..Config::default()
     }
 }
