@@ -343,7 +343,7 @@ pub fn case(data: &[u8]) -> Option<Case> {
         match segment.map(|s| s.kind) {
             Some(SegmentKind::Motion(m)) => {
                 let length = m.path.length();
-                if !(length.is_finite()) {
+                if !length.is_finite() {
                     continue;
                 }
                 time_s += length / m.feed_mm_s.min(v_min);
@@ -364,7 +364,8 @@ pub fn case(data: &[u8]) -> Option<Case> {
     let ts = config.period_s;
     let step_s = ts.min(1e-3);
     let est_s = time_s + stops * t_stop;
-    if !(est_s / step_s <= MAX_STEPS) {
+    let steps = est_s / step_s;
+    if steps.is_nan() || steps > MAX_STEPS {
         return None;
     }
     let bound_periods = (20.0 * est_s / ts).ceil() as u64 + 100 * (stops as u64 + 1) + 1000;

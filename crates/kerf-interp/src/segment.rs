@@ -127,7 +127,7 @@ impl<const D: usize> MoveConverter<D> {
     ) -> Result<(), InterpError> {
         for p in points {
             for (i, &value) in p.0.iter().enumerate() {
-                if !(value.abs() <= MAX_COORDINATE_MM) {
+                if value.is_nan() || value.abs() > MAX_COORDINATE_MM {
                     let axis = "XYZABC".chars().nth(i).unwrap_or('?');
                     return Err(InterpError::Coordinate { line, axis, value });
                 }

@@ -308,6 +308,8 @@ impl<const D: usize> Verifier<D> {
         Ok(())
     }
 
+    // Axis i indexes the four positions, the limits and the peaks alike.
+    #[allow(clippy::needless_range_loop)]
     fn differences(&mut self, h: &[Point<D>; 4], line: u32, record: bool) -> Result<(), Violation> {
         let ts = self.period_s;
         let inv = [1.0 / ts, 1.0 / (ts * ts), 1.0 / (ts * ts * ts)];
@@ -376,7 +378,12 @@ impl<const D: usize> Verifier<D> {
         self.peaks.deviation_mm = self.peaks.deviation_mm.max(distance_mm);
         let scale = self.hist[3].amax().max(1.0);
         let rounding = 1e-9 + 1e-12 * scale;
-        if !(distance_mm <= tolerance_mm * (1.0 + self.tol.path) + rounding) {
+        let allowed = tolerance_mm * (1.0 + self.tol.path) + rounding;
+        // A NaN on either side is a breach.
+        if distance_mm
+            .partial_cmp(&allowed)
+            .is_none_or(|o| o == std::cmp::Ordering::Greater)
+        {
             return Err(self.violation(
                 line,
                 Breach::OffPath {
@@ -416,7 +423,7 @@ const SAMPLES: usize = 16;
 /// The largest of `f` over `u0..=u1`: the best of `SAMPLES` + 1 evenly
 /// spaced points, refined by golden-section search between its neighbours.
 fn max_over(u0: f64, u1: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
-    if !(u1 > u0) {
+    if u1.partial_cmp(&u0) != Some(std::cmp::Ordering::Greater) {
         return f(u0);
     }
     let h = (u1 - u0) / SAMPLES as f64;

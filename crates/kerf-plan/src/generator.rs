@@ -883,7 +883,7 @@ impl<const D: usize> Generator<D> {
     fn chord_fits(&self, s0: f64, s1: f64, kappa0: f64, limits: &Limits<D>) -> bool {
         let tol = limits.chord_tolerance_mm;
         // Within 2 tol of travel any path is within tol of its chord.
-        if !(tol > 0.0) || s1 - s0 <= 2.0 * tol {
+        if tol.is_nan() || tol <= 0.0 || s1 - s0 <= 2.0 * tol {
             return true;
         }
         // The first node beyond s1 closes the last interval touched.
@@ -892,7 +892,7 @@ impl<const D: usize> Generator<D> {
             Some(&(_, _, _, kappa)) => kappa.max(kappa0),
             None => kappa0,
         };
-        if !(kappa > 0.0) {
+        if kappa.is_nan() || kappa <= 0.0 {
             return true;
         }
         let l_max = limits.period_s * crate::speed::chord_speed(1.0 / kappa, tol, limits.period_s);

@@ -348,7 +348,7 @@ impl<const D: usize> Piece<D> {
         let typical = self.length_mm / (self.u1 - self.u0);
         let vanishes = |u: f64, c: &mut Cursor| {
             let v = self.geometry.derivs::<2>(u, c)[1].norm();
-            !(v > 1e-9 * typical)
+            v.partial_cmp(&(1e-9 * typical)) != Some(std::cmp::Ordering::Greater)
         };
         let mut spots: Vec<f64> = Vec::new();
         if vanishes(self.u0, cursor) {

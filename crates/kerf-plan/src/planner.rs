@@ -196,6 +196,9 @@ impl<const D: usize> Planner<D> {
         }
     }
 
+    /// The machine's limits as given (what the samples are checked against),
+    /// not the tightened ones it plans with.
+    #[allow(clippy::misnamed_getters)]
     pub fn limits(&self) -> &Limits<D> {
         &self.given
     }
@@ -271,7 +274,7 @@ impl<const D: usize> Planner<D> {
         if self.aborted {
             return Err(PlanError::Aborted);
         }
-        if !(mv.feed_mm_s >= crate::limits::MIN_FEED_MM_S) {
+        if mv.feed_mm_s.is_nan() || mv.feed_mm_s < crate::limits::MIN_FEED_MM_S {
             return Err(PlanError::Feed {
                 line: mv.line,
                 feed_mm_s: mv.feed_mm_s,

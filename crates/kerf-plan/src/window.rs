@@ -396,7 +396,7 @@ impl<const D: usize> Window<D> {
             let v_cap = node.v_limit_mm_s.min(2.0 * node.feed_mm_s);
             // A point limit (a stop, a corner, a curvature step) holds at its
             // node only; the nodes beside it carry the chord's limit there.
-            if !(v_cap > 0.0) || node.limit == Limit::Corner {
+            if v_cap.is_nan() || v_cap <= 0.0 || node.limit == Limit::Corner {
                 continue;
             }
             let s_i = node.s_mm;

@@ -478,13 +478,28 @@ fn verify_checks_the_planned_stream_and_reports_its_worst() {
     let program = repo("programs/fanuc_g062_circle_r10.nc");
     let program = program.to_str().unwrap();
     let (code, out, err) = kerf(&[
-        "run", "--backend", "dry-run", "--verify", "--period", "0.05", program,
+        "run",
+        "--backend",
+        "dry-run",
+        "--verify",
+        "--period",
+        "0.05",
+        program,
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(!out.is_empty());
-    assert!(err.contains("verified: velocity, acceleration, jerk at most"), "{err}");
+    assert!(
+        err.contains("verified: velocity, acceleration, jerk at most"),
+        "{err}"
+    );
     let (code, _, err) = kerf(&[
-        "run", "--backend", "dry-run", "--verify", "--profile", "constant", program,
+        "run",
+        "--backend",
+        "dry-run",
+        "--verify",
+        "--profile",
+        "constant",
+        program,
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--verify checks the planned profile"), "{err}");
