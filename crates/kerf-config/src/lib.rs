@@ -69,6 +69,8 @@ pub struct Config {
     pub probe: Option<ProbeSurface>,
     #[serde(default)]
     pub gcode: Gcode,
+    #[serde(default)]
+    pub smoothing: Smoothing,
 }
 
 /// What the simulated probe touches, in machine coordinates of the tool tip
@@ -136,6 +138,32 @@ impl ProbeSurface {
         None
     }
 }
+
+/// The path smoother: runs of short G1 moves become one curvature-continuous
+/// curve within a path tolerance of the programmed polyline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Smoothing {
+    /// Path tolerance of `G64` without P, mm (`G64 P` sets it in the
+    /// program); 0 plans every move as programmed.
+    pub tolerance_mm: f64,
+    /// A vertex turning by more than this, degrees, is a real corner: the
+    /// curve ends there and the planner blends the corner.
+    pub corner_deg: f64,
+    /// Longest G1 move that is smoothed, mm; a longer one stays a line.
+    pub max_segment_mm: f64,
+}
+
+impl Default for Smoothing {
+    fn default() -> Self {
+        Self {
+            tolerance_mm: 0.01,
+            corner_deg: 30.0,
+            max_segment_mm: 25.0,
+        }
+    }
+}
+
 
 /// The interpolator: how the next curve parameter is found for a step length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -552,6 +580,10 @@ impl Config {
                 format!("holds an empty directory name {d:?}"),
             ));
         }
+        let sm = &self.smoothing;
+        c.range(&["smoothing", "tolerance_mm"], sm.tolerance_mm, 0.0, 1.0)?;
+        c.range(&["smoothing", "corner_deg"], sm.corner_deg, 0.1, 179.0)?;
+        c.range(&["smoothing", "max_segment_mm"], sm.max_segment_mm, 1e-3, 1000.0)?;
         Ok(())
     }
 }
@@ -842,6 +874,27 @@ mod tests {
             .replacen("watchdog_s = 0.25", "watchdog_s = 2.0", 1);
         let err = Config::parse(&text).unwrap_err().to_string();
         assert!(err.contains("board.timeout_s"), "{err}");
+    }
+
+    #[test]
+    fn smoothing_keys_are_checked() {
+        let c = Config::builtin();
+        assert_eq!(c.smoothing, Smoothing::default());
+        let base = include_str!("../../../config/kerf.toml");
+        for (from, to) in [
+            ("\ntolerance_mm = 0.01", "\ntolerance_mm = -1"),
+            ("\ntolerance_mm = 0.01", "\ntolerance_mm = 2.0"),
+            ("corner_deg = 30.0", "corner_deg = 180.0"),
+            ("corner_deg = 30.0", "corner_deg = 0.0"),
+            ("max_segment_mm = 25.0", "max_segment_mm = 0.0"),
+        ] {
+            assert!(base.contains(from), "{from}");
+            let text = base.replace(from, to);
+            let err = Config::parse(&text).unwrap_err().to_string();
+            assert!(err.contains("smoothing."), "{err}");
+        }
+        let off = base.replace("\ntolerance_mm = 0.01", "\ntolerance_mm = 0");
+        assert_eq!(Config::parse(&off).unwrap().smoothing.tolerance_mm, 0.0);
     }
 
     #[test]

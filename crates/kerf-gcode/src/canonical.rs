@@ -63,18 +63,46 @@ impl Plane {
 }
 
 /// How a motion move joins the next (G61 / G64).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum PathControl {
     /// G61: stop exactly at the end of the move.
     ExactStop,
-    /// G64: blend into the next move; `tolerance_mm` is G64 P (None: the
-    /// machine's configured corner tolerance).
-    Blend { tolerance_mm: Option<f64> },
+    /// G64: blend into the next move; `tolerance_mm` is G64 P, the path
+    /// tolerance of corner blends and of the smoother (None: the machine's
+    /// configured tolerances); `naive_cam_mm` is G64 Q, LinuxCNC's naive CAM
+    /// tolerance (moves collinear within it are merged into one line).
+    Blend {
+        tolerance_mm: Option<f64>,
+        naive_cam_mm: Option<f64>,
+    },
+}
+
+/// As derived, but G64's Q only when given (most programs have none).
+impl std::fmt::Debug for PathControl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PathControl::ExactStop => f.write_str("ExactStop"),
+            PathControl::Blend {
+                tolerance_mm,
+                naive_cam_mm,
+            } => {
+                let mut s = f.debug_struct("Blend");
+                s.field("tolerance_mm", tolerance_mm);
+                if let Some(q) = naive_cam_mm {
+                    s.field("naive_cam_mm", q);
+                }
+                s.finish()
+            }
+        }
+    }
 }
 
 impl Default for PathControl {
     fn default() -> Self {
-        PathControl::Blend { tolerance_mm: None }
+        PathControl::Blend {
+            tolerance_mm: None,
+            naive_cam_mm: None,
+        }
     }
 }
 

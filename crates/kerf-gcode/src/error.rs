@@ -517,8 +517,6 @@ pub enum WarningKind {
     G52LowOrderIgnored { value: f64 },
     #[error("blocks after the end of the program ({end}) are not executed")]
     AfterProgramEnd { end: &'static str },
-    #[error("G64 Q{value} (naive CAM tolerance) is ignored")]
-    G64QIgnored { value: f64 },
     #[error(
         "tool {tool} is not in the tool table: its offsets and diameter are taken as 0 (no tool table was given)"
     )]
@@ -545,7 +543,6 @@ impl WarningKind {
             WarningKind::G62QIgnored { .. } => "W0001",
             WarningKind::G52LowOrderIgnored { .. } => "W0002",
             WarningKind::AfterProgramEnd { .. } => "W0003",
-            WarningKind::G64QIgnored { .. } => "W0004",
             WarningKind::ToolNotInTable { .. } => "W0005",
             WarningKind::ConstantSurfaceSpeed { .. } => "W0006",
             WarningKind::M73TopLevel => "W0007",
@@ -557,5 +554,5 @@ impl WarningKind {
 
 /// Every warning code, in order.
 pub const WARNING_CODES: &[&str] = &[
-    "W0001", "W0002", "W0003", "W0004", "W0005", "W0006", "W0007", "W0008", "W0101",
+    "W0001", "W0002", "W0003", "W0005", "W0006", "W0007", "W0008", "W0101",
 ];

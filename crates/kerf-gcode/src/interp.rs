@@ -1962,14 +1962,23 @@ impl Exec<'_> {
                     Some((p, _)) => Some(p * self.unit),
                     None => None,
                 };
-                self.s.path = PathControl::Blend { tolerance_mm };
-                if let Some((q, col)) = self.codes.get('Q') {
-                    self.warnings.push(Warning {
-                        line: self.line,
-                        column: col,
-                        kind: WarningKind::G64QIgnored { value: q },
-                    });
-                }
+                let naive_cam_mm = match self.codes.get('Q') {
+                    Some((q, col)) if q < 0.0 => {
+                        return Err(self.at(
+                            col,
+                            ErrorKind::NegativeValue {
+                                letter: 'Q',
+                                value: q,
+                            },
+                        ));
+                    }
+                    Some((q, _)) => Some(q * self.unit),
+                    None => None,
+                };
+                self.s.path = PathControl::Blend {
+                    tolerance_mm,
+                    naive_cam_mm,
+                };
             }
             None => {}
         }

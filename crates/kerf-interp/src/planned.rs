@@ -13,9 +13,39 @@
 use kerf_config::Config;
 use kerf_gcode::canonical::{IoCommand, Move, MoveKind, PathControl, Spindle};
 use kerf_geom::{Cursor, Path, Point};
-use kerf_plan::{Action, Limits, Output, PlanMove, Planner};
+use kerf_plan::{Action, Limits, Output, PlanMove, Planner, Smoothing};
 
 use crate::{InterpError, Interpolator, MoveConverter, Sample, SegmentKind, State};
+
+/// Below this look-ahead the smoother's window would not fit: smoothing is off.
+pub const MIN_LOOKAHEAD_FOR_SMOOTHING: usize = 16;
+
+/// The smoother's window for a look-ahead of `lookahead_moves`: at most half
+/// of it (a streaming sender may queue that many moves; the smoother must
+/// emit before the queue is full).
+pub fn smoothing_window(lookahead_moves: usize) -> usize {
+    (lookahead_moves / 2).min(kerf_plan::planner::SMOOTHING_WINDOW_MOVES)
+}
+
+/// The smoothing a move asks for: G64 (P, Q) on a G1 move, with the
+/// machine's `[smoothing]` settings (G64 without P: its tolerance); `None`
+/// for G61 and anything but a G1.
+pub fn smoothing_for(mv: &Move, config: &kerf_config::Smoothing) -> Option<Smoothing> {
+    match &mv.kind {
+        MoveKind::Line {
+            path:
+                PathControl::Blend {
+                    tolerance_mm,
+                    naive_cam_mm,
+                },
+            ..
+        } => {
+            let tol = tolerance_mm.unwrap_or(config.tolerance_mm);
+            Some(Smoothing::from_config(config, tol, *naive_cam_mm))
+        }
+        _ => None,
+    }
+}
 
 /// What the planned sampler gives each period (or between periods).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +63,9 @@ pub struct PlannedSampler<const D: usize, T> {
     planner: Planner<D>,
     converter: MoveConverter<D>,
     corner_tolerance_mm: f64,
+    smoothing: kerf_config::Smoothing,
+    /// Smoothing is off: the look-ahead is too short to hold a window.
+    smoothing_off: bool,
     interp: T,
     period_s: f64,
     next_index: u64,
@@ -57,10 +90,14 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
         let limits = Limits::<D>::from_config(config).map_err(|_| InterpError::Axes {
             found: config.axes.len(),
         })?;
+        let mut planner = Planner::new(limits);
+        planner.set_smoothing_window(smoothing_window(config.lookahead_moves));
         Ok(Self {
-            planner: Planner::new(limits),
+            planner,
             converter: MoveConverter::from_config(config)?,
             corner_tolerance_mm: config.corner_tolerance_mm,
+            smoothing: config.smoothing.clone(),
+            smoothing_off: config.lookahead_moves < MIN_LOOKAHEAD_FOR_SMOOTHING,
             interp,
             period_s: config.period_s,
             next_index: 0,
@@ -81,7 +118,9 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
         self.period_s = period_s;
         let mut limits = self.planner.limits().clone();
         limits.period_s = period_s;
+        let window = self.planner.smoothing_window();
         self.planner = Planner::new(limits);
+        self.planner.set_smoothing_window(window);
         self
     }
 
@@ -102,13 +141,20 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
     /// Feeds one canonical move.
     pub fn push(&mut self, mv: Move) -> Result<(), InterpError> {
         let line = mv.line;
+        // G64 P Q, G61: smoothing of the G1 moves that follow (modal).
+        let smoothing = if self.smoothing_off {
+            None
+        } else {
+            smoothing_for(&mv, &self.smoothing)
+        };
+        self.planner.set_smoothing(smoothing);
         let tolerance = match &mv.kind {
             MoveKind::Rapid(_) => Some(self.corner_tolerance_mm),
             MoveKind::Line { path, .. }
             | MoveKind::Arc { path, .. }
             | MoveKind::Nurbs { path, .. } => match path {
                 PathControl::ExactStop => None,
-                PathControl::Blend { tolerance_mm } => {
+                PathControl::Blend { tolerance_mm, .. } => {
                     Some(tolerance_mm.unwrap_or(self.corner_tolerance_mm))
                 }
             },
@@ -233,6 +279,13 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
                 self.line = ps.line;
                 self.last_plan = Some(ps);
                 self.follow(ps.piece, ps.motion.s_mm);
+                // A piece the smoother made of several moves: the line of the
+                // programmed segment the tool is on.
+                if let (Some(p), Some(state)) = (self.planner.piece(self.piece), &self.state)
+                    && let Some(m) = p.mark_at(state.u)
+                {
+                    self.line = m.line;
+                }
                 Some(PlannedItem::Sample(self.emit()))
             }
         }

@@ -15,6 +15,8 @@
 //! - [`quintic`]: the exact final approach into a stop.
 //! - [`speed`]: the speed limit at a point from the hard limits.
 //! - [`generator`]: the per-period tangential motion generator.
+//! - [`smooth`]: the path smoother: runs of short G1 moves become C2 curves
+//!   within the path tolerance of the polyline, checked both ways.
 
 pub mod bezier;
 pub mod blend;
@@ -23,6 +25,7 @@ pub mod limits;
 pub mod piece;
 pub mod planner;
 pub mod quintic;
+pub mod smooth;
 pub mod speed;
 pub mod window;
 
@@ -31,4 +34,5 @@ pub use limits::{Limits, LimitsError, Shares};
 pub use piece::{Piece, PieceKind};
 pub use planner::{Action, Output, PlanError, PlanMove, PlannedSample, Planner};
 pub use quintic::Motion;
+pub use smooth::{LineMap, LineMark, SmoothStats, Smoother, Smoothing};
 pub use window::{Limit, Node, Window};

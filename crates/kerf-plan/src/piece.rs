@@ -43,6 +43,9 @@ pub struct Piece<const D: usize> {
     /// For a blend: its largest curvature and largest |dK/ds|, which cap the
     /// speed at all its nodes (a peak between nodes is never missed).
     pub peaks: Option<(f64, f64)>,
+    /// For a piece the smoother made of several moves: where along it (in
+    /// the geometry's parameter) each source line begins.
+    pub lines: Option<std::sync::Arc<crate::smooth::LineMap>>,
 }
 
 impl<const D: usize> Piece<D> {
@@ -65,6 +68,7 @@ impl<const D: usize> Piece<D> {
             start,
             end,
             peaks: None,
+            lines: None,
         }
     }
 

@@ -13,14 +13,16 @@
 //! resumes (a dwell holds position for its duration).
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
-use kerf_geom::{Geometry, Path};
+use kerf_geom::{Geometry, Path, Point};
 
 use crate::blend::{Join, join};
 use crate::generator::Generator;
 use crate::limits::Limits;
 use crate::piece::Piece;
 use crate::quintic::Motion;
+use crate::smooth::{self, LineMap, SmoothStats, Smoother, Smoothing};
 use crate::speed::curvature_jump_speed;
 use crate::window::{Limit, Node, Window};
 
@@ -144,7 +146,16 @@ pub struct Planner<const D: usize> {
     moves_committed: u64,
     aborted: bool,
     line: u32,
+    /// Smoothing in effect for the next moves (None: every move as programmed).
+    smoothing: Option<Smoothing>,
+    smoother: Smoother<D>,
+    smoothed: Vec<smooth::Output<D>>,
+    /// Where the last move taken ends (the next must start there).
+    last_end: Option<Point<D>>,
 }
+
+/// Moves the smoother holds at most unless told otherwise.
+pub const SMOOTHING_WINDOW_MOVES: usize = 256;
 
 impl<const D: usize> Planner<D> {
     pub fn new(limits: Limits<D>) -> Self {
@@ -165,7 +176,35 @@ impl<const D: usize> Planner<D> {
             moves_committed: 0,
             aborted: false,
             line: 0,
+            smoothing: None,
+            smoother: Smoother::new(SMOOTHING_WINDOW_MOVES),
+            smoothed: Vec::new(),
+            last_end: None,
         }
+    }
+
+    /// Smoothing for the moves pushed from now on (modal, as G64 P Q sets
+    /// it): runs of short straight feed moves become curves within its
+    /// tolerance (`smooth`). `None` plans every move as programmed. A change
+    /// ends the run being smoothed.
+    pub fn set_smoothing(&mut self, smoothing: Option<Smoothing>) {
+        self.smoothing = smoothing.filter(|s| s.tolerance_mm > 0.0);
+    }
+
+    /// The most moves the smoother holds before it emits a piece of curve
+    /// (keep it well below what a streaming sender may queue).
+    pub fn set_smoothing_window(&mut self, moves: usize) {
+        self.smoother.set_window_moves(moves);
+    }
+
+    /// The smoother's window, moves.
+    pub fn smoothing_window(&self) -> usize {
+        self.smoother.window_moves()
+    }
+
+    /// What the smoother did so far.
+    pub fn smoothing_stats(&self) -> SmoothStats {
+        self.smoother.stats()
     }
 
     pub fn limits(&self) -> &Limits<D> {
@@ -223,7 +262,7 @@ impl<const D: usize> Planner<D> {
 
     /// Whether a motion is waiting for its successor before it is committed.
     pub fn has_pending(&self) -> bool {
-        self.pending.is_some()
+        self.pending.is_some() || !self.smoother.is_empty()
     }
 
     /// Adds a motion.
@@ -237,18 +276,95 @@ impl<const D: usize> Planner<D> {
                 feed_mm_s: mv.feed_mm_s,
             });
         }
+        let length = mv.geometry.length();
+        if length.is_nan() || length <= 0.0 {
+            self.next_seq += 1;
+            return Ok(());
+        }
+        if let Some(end) = self.last_end {
+            let gap = (end - mv.geometry.start()).norm();
+            if gap > 1e-6 {
+                return Err(PlanError::Discontinuous {
+                    line: mv.line,
+                    gap_mm: gap,
+                });
+            }
+        }
         let seq = self.next_seq;
         self.next_seq += 1;
-        let length = mv.geometry.length();
+        self.last_end = Some(mv.geometry.end());
+        let mut out = std::mem::take(&mut self.smoothed);
+        let taken = self.smoother.route(
+            mv.line,
+            seq,
+            &mv.geometry,
+            mv.feed_mm_s,
+            mv.blend_tolerance_mm,
+            self.smoothing.as_ref(),
+            &mut out,
+        );
+        self.take_smoothed(out);
+        if taken {
+            return Ok(());
+        }
+        self.push_piece(
+            mv.geometry,
+            mv.line,
+            mv.feed_mm_s,
+            mv.blend_tolerance_mm,
+            seq,
+            None,
+        )
+    }
+
+    /// Ends the run being smoothed: what the smoother holds is planned.
+    fn finish_smoothing(&mut self) {
+        if self.smoother.is_empty() {
+            return;
+        }
+        let mut out = std::mem::take(&mut self.smoothed);
+        self.smoother.finish(&mut out);
+        self.take_smoothed(out);
+    }
+
+    /// Plans the smoother's output (it joins exactly: no error can come of it).
+    fn take_smoothed(&mut self, mut out: Vec<smooth::Output<D>>) {
+        for o in out.drain(..) {
+            let first = o.lines.marks()[0];
+            let r = self.push_piece(
+                o.geometry,
+                first.line,
+                o.feed_mm_s,
+                o.blend_tolerance_mm,
+                first.seq,
+                Some(o.lines),
+            );
+            debug_assert!(r.is_ok(), "smoothed piece refused: {r:?}");
+        }
+        self.smoothed = out;
+    }
+
+    /// A piece of path (a move, or what the smoother made of several).
+    fn push_piece(
+        &mut self,
+        geometry: Geometry<D>,
+        line: u32,
+        feed_mm_s: f64,
+        blend_tolerance_mm: Option<f64>,
+        seq: u64,
+        lines: Option<Arc<LineMap>>,
+    ) -> Result<(), PlanError> {
+        let length = geometry.length();
         if length.is_nan() || length <= 0.0 {
             return Ok(());
         }
-        let mut piece = Piece::whole(mv.geometry, mv.line, mv.feed_mm_s);
+        let mut piece = Piece::whole(geometry, line, feed_mm_s);
         piece.seq = seq;
+        piece.lines = lines;
         let mut next = Pending {
             original_mm: piece.length_mm,
             piece,
-            tolerance_mm: mv.blend_tolerance_mm,
+            tolerance_mm: blend_tolerance_mm,
             start_cap: f64::INFINITY,
             start_stop: false,
         };
@@ -349,6 +465,9 @@ impl<const D: usize> Planner<D> {
         if let Some(&(_, _, _, seq)) = self.actions.front() {
             done = done.min(seq);
         }
+        if let Some(seq) = self.smoother.first_seq() {
+            done = done.min(seq);
+        }
         if self.dwell_periods > 0 {
             // The dwell's action was emitted, but it is not over.
             done = done.min(self.dwell_seq);
@@ -356,7 +475,7 @@ impl<const D: usize> Planner<D> {
         let s = self.generator.motion().s_mm;
         for p in self.pieces.iter().skip(self.piece_at) {
             if p.s1_mm() > s || !self.generator.is_at_rest() {
-                done = done.min(p.seq);
+                done = done.min(p.mark_at_s(s).map_or(p.seq, |m| m.seq));
                 break;
             }
         }
@@ -372,6 +491,7 @@ impl<const D: usize> Planner<D> {
     /// more motion arrives before it gets there (then it stops there anyway, a
     /// corner decided after the fact cannot be blended).
     pub fn flush(&mut self) {
+        self.finish_smoothing();
         if let Some(p) = self.pending.take() {
             self.commit(p, f64::INFINITY, false);
         }
@@ -476,7 +596,7 @@ impl<const D: usize> Planner<D> {
         }
         let piece = self.first_piece + self.piece_at as u64;
         if let Some(p) = self.pieces.get(self.piece_at) {
-            self.line = p.line;
+            self.line = p.mark_at_s(m.s_mm).map_or(p.line, |m| m.line);
         }
         Output::Sample(PlannedSample {
             motion: m,
@@ -522,6 +642,7 @@ impl<const D: usize> Planner<D> {
         self.aborted = true;
         self.generator.set_hold(true);
         self.pending = None;
+        self.smoother.clear();
         self.actions.clear();
         self.dwell_periods = 0;
     }
@@ -567,6 +688,8 @@ impl<const D: usize> Planner<D> {
         self.pieces.clear();
         self.piece_at = 0;
         self.pending = None;
+        self.smoother.clear();
+        self.last_end = None;
         self.actions.clear();
         self.dwell_periods = 0;
         self.s_end = s;

@@ -45,6 +45,82 @@ pub struct Args {
     pub config: Option<PathBuf>,
 }
 
+/// What the smoother would make of the program's G1 moves (the machine's
+/// `[smoothing]` settings, the program's G64 P Q).
+#[derive(Debug, Default, Serialize)]
+struct SmoothingReport {
+    moves_smoothed: u64,
+    curves: u64,
+    pieces: u64,
+    merged_moves: u64,
+    merged_lines: u64,
+    fallback_lines: u64,
+}
+
+/// Feeds the smoother as the planner would (G1 moves, every other move ends
+/// the run), keeping only its counts: bounded memory, no planning.
+struct SmoothCount {
+    smoother: kerf_plan::Smoother<3>,
+    settings: kerf_config::Smoothing,
+    out: Vec<kerf_plan::smooth::Output<3>>,
+    seq: u64,
+}
+
+impl SmoothCount {
+    fn new(config: &kerf_config::Config) -> Self {
+        Self {
+            smoother: kerf_plan::Smoother::new(kerf_interp::planned::smoothing_window(
+                config.lookahead_moves,
+            )),
+            settings: config.smoothing.clone(),
+            out: Vec::new(),
+            seq: 0,
+        }
+    }
+
+    fn see(&mut self, m: &Move) {
+        self.seq += 1;
+        let smoothing = kerf_interp::planned::smoothing_for(m, &self.settings);
+        match &m.kind {
+            MoveKind::Line {
+                geometry,
+                feed_mm_s,
+                ..
+            } => {
+                let p = |q: &kerf_gcode::Position| kerf_geom::Point::<3>::from(q.xyz());
+                let line = kerf_geom::Geometry::Line(kerf_geom::Line::new(
+                    p(&geometry.from),
+                    p(&geometry.to),
+                ));
+                self.smoother.route(
+                    m.line,
+                    self.seq,
+                    &line,
+                    *feed_mm_s,
+                    None,
+                    smoothing.as_ref(),
+                    &mut self.out,
+                );
+            }
+            _ => self.smoother.finish(&mut self.out),
+        }
+        self.out.clear();
+    }
+
+    fn finish(mut self) -> Option<SmoothingReport> {
+        self.smoother.finish(&mut self.out);
+        let st = self.smoother.stats();
+        (st.moves_smoothed > 0 || st.merged_moves > 0).then_some(SmoothingReport {
+            moves_smoothed: st.moves_smoothed,
+            curves: st.curves,
+            pieces: st.pieces,
+            merged_moves: st.merged_moves,
+            merged_lines: st.merged_lines,
+            fallback_lines: st.fallback_lines,
+        })
+    }
+}
+
 #[derive(Debug, Default, Serialize)]
 struct MoveCounts {
     rapid: u64,
@@ -106,6 +182,8 @@ struct FileReport {
     nurbs_curves: u64,
     nurbs_control_points: u64,
     bounding_box: Option<BoundingBox>,
+    /// What the smoother would make of the G1 moves (none smoothed: absent).
+    smoothing: Option<SmoothingReport>,
     errors: Vec<Diagnostic>,
     warnings: Vec<Diagnostic>,
     /// MSG, DEBUG and PRINT messages of the program, in order.
@@ -275,6 +353,7 @@ fn load_machine(
 struct CheckSink<'a> {
     report: &'a mut FileReport,
     extent: &'a mut Extent,
+    smoothing: &'a mut SmoothCount,
     /// The line being read and its text.
     line: u32,
     text: &'a [u8],
@@ -292,6 +371,7 @@ impl Sink for CheckSink<'_> {
         self.report.blocks += 1;
         for m in moves.iter() {
             count(self.report, self.extent, m);
+            self.smoothing.see(m);
         }
         moves.clear();
     }
@@ -379,6 +459,7 @@ fn check_file(
     );
     let mut text = Vec::with_capacity(256);
     let mut extent = Extent::default();
+    let mut smoothing = SmoothCount::new(config);
     loop {
         let kind = match reader.next(&mut text) {
             Ok(k) => k,
@@ -392,6 +473,7 @@ fn check_file(
         let mut sink = CheckSink {
             report: &mut report,
             extent: &mut extent,
+            smoothing: &mut smoothing,
             line,
             text: &text,
         };
@@ -418,6 +500,7 @@ fn check_file(
         let mut sink = CheckSink {
             report: &mut report,
             extent: &mut extent,
+            smoothing: &mut smoothing,
             line: 0,
             text: &[],
         };
@@ -425,6 +508,7 @@ fn check_file(
     }
     fill_sources(path, &mut report);
     report.bounding_box = extent.finish();
+    report.smoothing = smoothing.finish();
     report.ok =
         report.errors.is_empty() && report.errors_not_shown == 0 && report.io_error.is_none();
     report
@@ -740,6 +824,17 @@ fn summary(r: &FileReport) -> String {
             );
         }
         None => s.push_str(", no motion"),
+    }
+    if let Some(sm) = &r.smoothing {
+        let st = kerf_plan::SmoothStats {
+            moves_smoothed: sm.moves_smoothed,
+            curves: sm.curves,
+            pieces: sm.pieces,
+            fallback_lines: sm.fallback_lines,
+            merged_moves: sm.merged_moves,
+            merged_lines: sm.merged_lines,
+        };
+        let _ = write!(s, ", {}", crate::run::smoothing_text(&st));
     }
     if !r.warnings.is_empty() {
         let _ = write!(

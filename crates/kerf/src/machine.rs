@@ -207,7 +207,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     if let Some(why) = check.refused.take() {
         return Err(Failure::Invalid(vec![format!("{program}: {why}")]));
     }
-    checked?;
+    let smoothed = checked?.smoothing;
     sim::check_travel(&check.bounds, &sim::machine_axes(config))
         .map_err(|e| Failure::Invalid(vec![format!("{program}: {e}")]))?;
     if let Some(p) = check.steps.take() {
@@ -345,10 +345,14 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     }
     let mut out = io::stdout().lock();
     let text = format!(
-        "kerf run: {program} on {}, period {} s\n{}{}\n{}",
+        "kerf run: {program} on {}, period {} s\n{}{}{}\n{}",
         choice.describe(),
         setup.period_s,
         summary(&report),
+        smoothed.map_or(String::new(), |st| format!(
+            "smoothing: {}\n",
+            run::smoothing_text(&st)
+        )),
         report.backend_summary,
         match (&args.output, choice) {
             (Some(p), Choice::StepDir) => format!("trace written to {}\n", p.display()),

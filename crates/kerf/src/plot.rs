@@ -59,6 +59,12 @@ pub const MAX_INTERVALS: usize = 40_000;
 /// Most control points kept for drawing.
 const MAX_CONTROL_POINTS: usize = 100_000;
 
+/// Most vertices of the programmed polyline kept for drawing.
+const MAX_POLYLINE_POINTS: usize = 200_000;
+
+/// Vertex dots are drawn up to this many (beyond, the line alone).
+const MAX_VERTEX_DOTS: usize = 20_000;
+
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
     #[command(flatten)]
@@ -190,6 +196,9 @@ struct SegmentState {
     ahead: VecDeque<Commanded>,
     polygons: Vec<Vec<[f64; 2]>>,
     control_points: usize,
+    /// The programmed polyline: runs of consecutive straight moves.
+    polyline: Vec<Vec<[f64; 2]>>,
+    polyline_points: usize,
 }
 
 /// Collects the chords of the constant profile, merging pairs past the cap.
@@ -505,6 +514,8 @@ struct PlannedPicture {
     start: [f64; 2],
     steps: Vec<Step>,
     polygons: Vec<Vec<[f64; 2]>>,
+    /// The programmed polyline (straight moves), drawn over the path.
+    polyline: Vec<Vec<[f64; 2]>>,
     /// Periods per cause.
     periods: [u64; CAUSES],
     /// Largest v / F (1 unless an override or a bug makes it more).
@@ -574,6 +585,25 @@ fn plot(args: &Args) -> Result<Summary, Failure> {
             st.control_points += poly.len();
             st.polygons.push(poly);
         }
+        match s.line_xy() {
+            Some((a, b)) if planned && st.polyline_points < MAX_POLYLINE_POINTS => {
+                st.polyline_points += 1;
+                let joined = st.polyline.last().and_then(|l| l.last()) == Some(&a);
+                if joined && let Some(l) = st.polyline.last_mut() {
+                    l.push(b);
+                } else {
+                    st.polyline_points += 1;
+                    st.polyline.push(vec![a, b]);
+                }
+            }
+            Some(_) => {}
+            // A curve or a dwell ends the polyline's run.
+            None => {
+                if st.polyline.last().is_some_and(|l| !l.is_empty()) {
+                    st.polyline.push(Vec::new());
+                }
+            }
+        }
     });
     let name = setup.program.file_name().map_or_else(
         || setup.program.display().to_string(),
@@ -583,7 +613,9 @@ fn plot(args: &Args) -> Result<Summary, Failure> {
         let mut collector = PlanCollector::new(Rc::clone(&shared), setup.period_s);
         let summary = sample_program(&setup, &mut collector, Some(hook))?;
         let polygons = std::mem::take(&mut shared.borrow_mut().polygons);
-        let picture = planned_picture(&setup, &summary, &name, collector, polygons);
+        let polyline = std::mem::take(&mut shared.borrow_mut().polyline);
+        let mut picture = planned_picture(&setup, &summary, &name, collector, polygons);
+        picture.polyline = polyline;
         (summary, Picture::Planned(picture))
     } else {
         let mut collector = Collector::new(Rc::clone(&shared), setup.period_s);
@@ -669,18 +701,25 @@ fn planned_picture(
         .map(Step::fraction)
         .filter(|f| f.is_finite())
         .fold(1.0, f64::max);
-    let title = format!(
+    let mut title = format!(
         "{name}: {} interpolator, Ts = {} ms, planned profile, {}; cycle time {} s",
         setup.interp.name(),
         short(setup.period_s * 1e3),
         feed_text(steps.iter().filter(|s| !s.rapid).map(|s| s.feed_mm_s)),
         short_s(summary.duration_s),
     );
+    if let Some(st) = summary.smoothing.filter(|st| st.moves_smoothed > 0) {
+        title += &format!(
+            "; {} G1 moves smoothed into {} curves",
+            st.moves_smoothed, st.curves
+        );
+    }
     PlannedPicture {
         title,
         start,
         steps,
         polygons,
+        polyline: Vec::new(),
         periods,
         max_fraction,
     }
@@ -905,6 +944,31 @@ where
     Ok(())
 }
 
+/// The programmed polyline over the path: a thin black line, its vertices
+/// dotted while there are few enough to see.
+fn draw_polyline<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    polyline: &[Vec<[f64; 2]>],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let vertices: usize = polyline.iter().map(Vec::len).sum();
+    for run in polyline.iter().filter(|l| l.len() > 1) {
+        chart.draw_series(std::iter::once(PathElement::new(
+            run.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+            ShapeStyle::from(&BLACK).stroke_width(1),
+        )))?;
+        if vertices <= MAX_VERTEX_DOTS {
+            chart.draw_series(
+                run.iter()
+                    .map(|p| Circle::new((p[0], p[1]), 2, BLACK.filled())),
+            )?;
+        }
+    }
+    Ok(())
+}
+
 /// The chords from `start`, each in its colour, and the start's cross.
 fn draw_chords<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
@@ -968,8 +1032,14 @@ where
     let points = std::iter::once(pic.start)
         .chain(pic.steps.iter().map(|s| s.end))
         .chain(pic.polygons.iter().flatten().copied());
+    let polyline = pic.polyline.iter().any(|l| l.len() > 1);
     let caption = format!(
-        "tool path (X, Y), coloured by v / F; a dot every {} s",
+        "tool path (X, Y), coloured by v / F{}; a dot every {} s",
+        if polyline {
+            "; programmed polyline thin black"
+        } else {
+            ""
+        },
         short(every_s)
     );
     let mut chart = path_chart(area, points, &caption, font)?;
@@ -980,6 +1050,7 @@ where
         (s.end, colour)
     });
     draw_chords(&mut chart, pic.start, chords)?;
+    draw_polyline(&mut chart, &pic.polyline)?;
     // Where the tool is at every `every_s`: the time axis on the path.
     let mut marks = Vec::new();
     let mut k = 1.0;

@@ -606,6 +606,8 @@ pub struct Summary {
     pub stats: Stats,
     /// The machine state the program left (offsets, tools ...).
     pub machine: kerf_gcode::MachineState,
+    /// What the smoother did (the planned profile).
+    pub smoothing: Option<kerf_plan::SmoothStats>,
 }
 
 /// Receives samples: `t`, the source line, one position per configured axis.
@@ -630,6 +632,9 @@ pub trait SegmentView {
     /// The source line (1-based): the planned profile pushes moves ahead of
     /// the samples, so the plot matches feeds to samples by line.
     fn line(&self) -> u32;
+    /// X Y of the start and end of a straight move (the programmed polyline
+    /// the plot draws under the smoothed path).
+    fn line_xy(&self) -> Option<([f64; 2], [f64; 2])>;
 }
 
 impl<const D: usize> SegmentView for Segment<D> {
@@ -655,6 +660,18 @@ impl<const D: usize> SegmentView for Segment<D> {
     }
     fn line(&self) -> u32 {
         self.line
+    }
+    fn line_xy(&self) -> Option<([f64; 2], [f64; 2])> {
+        match &self.kind {
+            kerf_interp::SegmentKind::Motion(m) => match &m.path {
+                kerf_geom::Geometry::Line(l) => {
+                    let (a, b) = (kerf_geom::Path::start(l), kerf_geom::Path::end(l));
+                    Some(([a[0], a[1]], [b[0], b[1]]))
+                }
+                _ => None,
+            },
+            kerf_interp::SegmentKind::Dwell { .. } => None,
+        }
     }
 }
 
@@ -720,6 +737,7 @@ fn sample_d<const D: usize>(
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats,
         machine: segments.moves.machine.clone(),
+        smoothing: None,
     })
 }
 
@@ -782,6 +800,7 @@ fn sample_planned<const D: usize>(
         duration_s: last.map_or(0.0, |s| s.t_s),
         stats: sampler.interpolator().stats(),
         machine: segments.moves.machine.clone(),
+        smoothing: Some(sampler.planner().smoothing_stats()),
     })
 }
 
@@ -858,6 +877,41 @@ pub fn describe(setup: &Setup, summary: &Summary) -> String {
         text += &format!(
             "; {} unconverged steps, {} Taylor fallbacks",
             s.unconverged, s.fallbacks
+        );
+    }
+    if let Some(st) = &summary.smoothing {
+        text += &format!("; {}", smoothing_text(st));
+    }
+    text
+}
+
+/// "2513 G1 moves smoothed into 1 curve (19 pieces)", and what else the
+/// smoother did, for `kerf run` and `kerf check`.
+pub fn smoothing_text(st: &kerf_plan::SmoothStats) -> String {
+    let plural = |n: u64, one: &str, many: &str| {
+        if n == 1 {
+            format!("{n} {one}")
+        } else {
+            format!("{n} {many}")
+        }
+    };
+    let mut text = format!(
+        "{} smoothed into {} ({})",
+        plural(st.moves_smoothed, "G1 move", "G1 moves"),
+        plural(st.curves, "curve", "curves"),
+        plural(st.pieces, "piece", "pieces")
+    );
+    if st.merged_moves > 0 {
+        text += &format!(
+            ", {} merged into {} (G64 Q)",
+            plural(st.merged_moves, "move", "moves"),
+            plural(st.merged_lines, "line", "lines")
+        );
+    }
+    if st.fallback_lines > 0 {
+        text += &format!(
+            ", {} where no curve fitted the tolerance",
+            plural(st.fallback_lines, "line", "lines")
         );
     }
     text
