@@ -82,16 +82,20 @@ impl<const D: usize> Polyline<'_, D> {
             if b <= a || b <= u0 || a >= u1 {
                 continue;
             }
-            self.piece(spline, s, a.max(u0), b.min(u1), offset, tol, 0)?;
+            let (a, b) = (a.max(u0), b.min(u1));
+            let mut bez = [Point::<D>::zeros(); MAX_DEGREE + 1];
+            spline.bezier(s, a, b, &mut bez);
+            self.piece(&bez[..=p], a, b, offset, tol, 0)?;
         }
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The polynomial piece on `[a, b]` whose Bézier control points are
+    /// `bez` lies within `tol` of the polyline (split by de Casteljau until
+    /// each part lies near one segment).
     fn piece(
         &self,
-        spline: &Spline<D>,
-        span: usize,
+        bez: &[Point<D>],
         a: f64,
         b: f64,
         offset: f64,
@@ -101,9 +105,6 @@ impl<const D: usize> Polyline<'_, D> {
         let margin = 2.0 * tol + 0.25 * (b - a);
         let range = self.segments(a + offset - margin, b + offset + margin);
         if range.len() <= MAX_CANDIDATES && !range.is_empty() {
-            let mut bez = [Point::<D>::zeros(); MAX_DEGREE + 1];
-            spline.bezier(span, a, b, &mut bez);
-            let bez = &bez[..=spline.degree];
             // The segment under the piece's middle first: it is usually the one.
             let mid = 0.5 * (a + b) + offset;
             let mut order: [usize; MAX_CANDIDATES] = [0; MAX_CANDIDATES];
@@ -143,9 +144,32 @@ impl<const D: usize> Polyline<'_, D> {
             }
             k += 1;
         }
-        self.piece(spline, span, a, split, offset, tol, depth + 1)?;
-        self.piece(spline, span, split, b, offset, tol, depth + 1)
+        let (left, right) = de_casteljau(bez, (split - a) / (b - a));
+        let n = bez.len();
+        self.piece(&left[..n], a, split, offset, tol, depth + 1)?;
+        self.piece(&right[..n], split, b, offset, tol, depth + 1)
     }
+}
+
+/// The Bézier control points of the two parts of a Bézier piece cut at `t`
+/// of its parameter range (de Casteljau's algorithm).
+fn de_casteljau<const D: usize>(
+    bez: &[Point<D>],
+    t: f64,
+) -> ([Point<D>; MAX_DEGREE + 1], [Point<D>; MAX_DEGREE + 1]) {
+    let n = bez.len();
+    let mut work = [Point::<D>::zeros(); MAX_DEGREE + 1];
+    work[..n].copy_from_slice(bez);
+    let mut left = [Point::<D>::zeros(); MAX_DEGREE + 1];
+    let mut right = [Point::<D>::zeros(); MAX_DEGREE + 1];
+    for r in 0..n {
+        left[r] = work[0];
+        right[n - 1 - r] = work[n - 1 - r];
+        for i in 0..n - 1 - r {
+            work[i] = work[i] * (1.0 - t) + work[i + 1] * t;
+        }
+    }
+    (left, right)
 }
 
 /// Distance from `p` to the curve near parameter `u` (Newton's method on
