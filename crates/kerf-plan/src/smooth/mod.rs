@@ -73,6 +73,10 @@ const MAX_SPAN_MM: f64 = 5.0;
 /// A new stretch of polyline starts with knots this many (mean) segments apart.
 const SPAN_SEGMENTS: f64 = 24.0;
 
+/// The polyline's direction at a vertex is taken over a chord of at least
+/// this many tolerances (see `Run::fit`).
+const DIRECTION_TOLERANCES: f64 = 10.0;
+
 /// Refinement rounds of one fit.
 const MAX_ROUNDS: usize = 16;
 
@@ -981,22 +985,41 @@ impl<const D: usize> Run<D> {
         // New knots at vertices, a span wherever the polyline has turned by
         // SPAN_TURN or run on for h0 since the last knot.
         let from = interior.last().copied().unwrap_or(0.0);
-        let (mut turned, mut last_knot) = (0.0f64, from);
+        // The direction at a vertex is that of the chord from the vertex at
+        // least DIRECTION_TOLERANCES tolerances behind it: CAM coordinates
+        // rounded to a few microns make one short segment's direction noisy
+        // (a 16 um segment printed to 2.5 um turns by up to 9 degrees at
+        // every vertex), and a knot at each such vertex would make the fit
+        // follow the rounding.
+        let verts = &self.verts;
+        let dir_len = DIRECTION_TOLERANCES * tol;
+        let mut back = 0usize;
+        let mut dir_at = |j: usize| -> Option<Point<D>> {
+            while back + 1 < j && verts[j].t - verts[back + 1].t >= dir_len {
+                back += 1;
+            }
+            let d = verts[j].p - verts[back].p;
+            let n = d.norm();
+            (n > 0.0).then(|| d / n)
+        };
+        let mut last_knot = from;
+        let mut knot_dir: Option<Point<D>> = None;
         for j in first..end {
-            let u = self.verts[j].t - t0;
+            let u = verts[j].t - t0;
+            let Some(d) = dir_at(j) else { continue };
             if u <= from + h_min {
+                knot_dir = Some(d);
                 continue;
             }
             if u >= total - h_min {
                 break;
             }
-            let (a, b, c) = (self.verts[j - 1], self.verts[j], self.verts[j + 1]);
-            let (da, db) = (b.p - a.p, c.p - b.p);
-            turned += (da.dot(&db) / (da.norm() * db.norm())).clamp(-1.0, 1.0).acos();
+            let k = *knot_dir.get_or_insert(d);
+            let turned = k.dot(&d).clamp(-1.0, 1.0).acos();
             if turned >= SPAN_TURN || u - last_knot >= h0 {
                 interior.push(u);
                 last_knot = u;
-                turned = 0.0;
+                knot_dir = Some(d);
             }
         }
         let rest = total - last_knot;
