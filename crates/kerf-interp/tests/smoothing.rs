@@ -273,6 +273,26 @@ fn a_chorded_circle_runs_as_fast_as_the_arc() {
     assert!(t1.deviation_mm <= c.smoothing.tolerance_mm + c.chord_tolerance_mm);
 }
 
+/// CAM output rounded to a few microns on segments not much longer (LinuxCNC's
+/// trajectory-planner test `circle_small_segments_ncd.ngc` is this: a 1-inch
+/// circle of 10 000 G1 moves printed to 4 decimals of an inch, 2.5 um on 16 um
+/// segments): the curve follows the circle, not the rounding. Its knots once
+/// followed every vertex's noisy turn: curvature up to 11/mm, 25.8 s and the
+/// X jerk 1.12x its limit; now about 2.7 s within every limit.
+#[test]
+fn rounded_coordinates_on_tiny_segments_are_not_followed() {
+    let c = machine();
+    let mut text = String::from("G20 G90 G64\nG0 X0 Y0 Z0\nF9999\n");
+    for i in 0..10_000 {
+        let a = std::f64::consts::TAU * i as f64 / 10_000.0;
+        text += &format!("G01 X{:.4} Y{:.4}\n", a.sin(), a.cos());
+    }
+    text += "M2\n";
+    let r = check("1-inch circle, 10 000 G1", &c, &moves(&text), bound(&c));
+    assert_eq!(r.stats.curves, 1, "{:?}", r.stats);
+    assert!(r.time_s < 4.0, "{} s", r.time_s);
+}
+
 #[test]
 fn the_thesis_curve_as_chords_runs_within_a_tenth_of_the_nurbs() {
     let c = machine();
