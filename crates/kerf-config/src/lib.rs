@@ -164,7 +164,6 @@ impl Default for Smoothing {
     }
 }
 
-
 /// The interpolator: how the next curve parameter is found for a step length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -583,7 +582,12 @@ impl Config {
         let sm = &self.smoothing;
         c.range(&["smoothing", "tolerance_mm"], sm.tolerance_mm, 0.0, 1.0)?;
         c.range(&["smoothing", "corner_deg"], sm.corner_deg, 0.1, 179.0)?;
-        c.range(&["smoothing", "max_segment_mm"], sm.max_segment_mm, 1e-3, 1000.0)?;
+        c.range(
+            &["smoothing", "max_segment_mm"],
+            sm.max_segment_mm,
+            1e-3,
+            1000.0,
+        )?;
         Ok(())
     }
 }

@@ -134,7 +134,9 @@ mod tests {
         assert_eq!(circle_chords(20.0, 0.05).len(), 2514);
         let r = sine_raster();
         assert_eq!(r.len(), 16_801);
-        assert!((r[16_800] - Point::<3>::new(40.0, 40.0, 2.0 * 8f64.sin() * 8f64.cos())).norm() < 1e-12);
+        assert!(
+            (r[16_800] - Point::<3>::new(40.0, 40.0, 2.0 * 8f64.sin() * 8f64.cos())).norm() < 1e-12
+        );
         let text = g1_program(&r[..3], 3000.0, 4);
         assert!(text.contains("X0.1000 Y0.0000 Z0.0400"), "{text}");
     }

@@ -183,7 +183,10 @@ fn check(name: &str, config: &Config, program: &[Move], bound_mm: f64) -> Checke
         chord <= config.chord_tolerance_mm * 1.01,
         "{name}: chord error {chord}"
     );
-    assert!(at_rest(0) && at_rest(n - 2), "{name}: not at rest at both ends");
+    assert!(
+        at_rest(0) && at_rest(n - 2),
+        "{name}: not at rest at both ends"
+    );
     assert_eq!(p[n - 1], line.last().unwrap().2, "{name}: ends exactly");
     assert!(
         deviation <= bound_mm,
@@ -232,11 +235,7 @@ fn cam_fixtures_keep_every_limit_and_the_path_tolerance() {
     ] {
         let program = moves(&fixture(file));
         let r = check(file, &c, &program, bound(&c));
-        assert!(
-            r.stats.moves_smoothed >= smoothed,
-            "{file}: {:?}",
-            r.stats
-        );
+        assert!(r.stats.moves_smoothed >= smoothed, "{file}: {:?}", r.stats);
     }
 }
 
@@ -338,7 +337,12 @@ fn g61_p0_and_a_zero_tolerance_plan_every_move_as_programmed() {
     }
     // G64 P sets the path tolerance: a tighter one still smooths, within it.
     let tight = circle.replace("G64", "G64 P0.002");
-    let r = check("G64 P0.002", &c, &moves(&tight), 0.002 + c.chord_tolerance_mm);
+    let r = check(
+        "G64 P0.002",
+        &c,
+        &moves(&tight),
+        0.002 + c.chord_tolerance_mm,
+    );
     assert!(r.stats.moves_smoothed > 600, "{:?}", r.stats);
     assert!(r.time_s < base.points.len() as f64 * c.period_s);
 }
@@ -350,8 +354,8 @@ fn first_motion_does_not_wait_for_the_end_and_memory_stays_bounded() {
     // and what the planner holds stays bounded by the look-ahead.
     let c = machine();
     let circle = reference::circle_chords(20.0, 0.05);
-    let mut s = PlannedSampler::<3, _>::new(&c, P3::zeros(), AnyInterpolator::new(c.interpolator))
-        .unwrap();
+    let mut s =
+        PlannedSampler::<3, _>::new(&c, P3::zeros(), AnyInterpolator::new(c.interpolator)).unwrap();
     let window = kerf_interp::planned::smoothing_window(c.lookahead_moves);
     let program = moves(&reference::g1_program(&circle, 3000.0, 4));
     let rapid = program
@@ -390,7 +394,10 @@ fn first_motion_does_not_wait_for_the_end_and_memory_stays_bounded() {
     s.flush();
     while s.next_item().is_some() {}
     let st = s.planner().smoothing_stats();
-    assert!(st.moves_smoothed as usize >= 40 * feed_moves.len() - 2, "{st:?}");
+    assert!(
+        st.moves_smoothed as usize >= 40 * feed_moves.len() - 2,
+        "{st:?}"
+    );
     assert_eq!(st.curves, 1, "{st:?}");
 }
 

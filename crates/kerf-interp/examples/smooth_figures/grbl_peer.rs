@@ -67,7 +67,9 @@ pub fn time<const D: usize>(
                 }
             }
         };
-        let max_entry2 = junction2.min(nominal * nominal).min(prev_nominal * prev_nominal);
+        let max_entry2 = junction2
+            .min(nominal * nominal)
+            .min(prev_nominal * prev_nominal);
         bs.push(B {
             len,
             nominal,
@@ -100,7 +102,11 @@ pub fn time<const D: usize>(
     for i in 0..n {
         let b = &bs[i];
         let v0 = b.entry2.sqrt();
-        let v1 = if i + 1 < n { bs[i + 1].entry2.sqrt() } else { 0.0 };
+        let v1 = if i + 1 < n {
+            bs[i + 1].entry2.sqrt()
+        } else {
+            0.0
+        };
         let a = b.accel;
         let vc = b.nominal;
         // Peak speed of an accelerate-decelerate profile over the block.

@@ -142,7 +142,10 @@ struct Figures {
 fn measure(config: &Config, program: &[Move], r: &Run) -> Figures {
     let p = &r.points;
     let mut peaks = [0.0f64; 3];
-    for ((peak, _), axis) in metrics::fd_peaks(p, config.period_s).iter().zip(&config.axes) {
+    for ((peak, _), axis) in metrics::fd_peaks(p, config.period_s)
+        .iter()
+        .zip(&config.axes)
+    {
         let lim = [
             axis.max_velocity_mm_s,
             axis.max_accel_mm_s2,
@@ -152,7 +155,10 @@ fn measure(config: &Config, program: &[Move], r: &Run) -> Figures {
             peaks[q] = peaks[q].max(peak[q] / lim[q]);
         }
     }
-    for ((peak, at), axis) in metrics::fd_peaks(p, config.period_s).iter().zip(&config.axes) {
+    for ((peak, at), axis) in metrics::fd_peaks(p, config.period_s)
+        .iter()
+        .zip(&config.axes)
+    {
         if peak[2] > 1.002 * axis.max_jerk_mm_s3 || peak[1] > 1.002 * axis.max_accel_mm_s2 {
             let k = at[2];
             eprintln!(
@@ -207,14 +213,29 @@ fn inspect(config: &Config, program: &[Move]) {
     let mut at = P3::zeros();
     for (i, m) in program.iter().enumerate() {
         match &m.kind {
-            MoveKind::Line { geometry, feed_mm_s, path } => {
+            MoveKind::Line {
+                geometry,
+                feed_mm_s,
+                path,
+            } => {
                 let to = P3::from_column_slice(&geometry.to.0[..3]);
                 let q = match path {
                     kerf_gcode::PathControl::Blend { naive_cam_mm, .. } => *naive_cam_mm,
                     _ => None,
                 };
                 let s = Smoothing::from_config(&config.smoothing, 0.01, q);
-                sm.push(&Input { line: m.line, seq: i as u64, from: at, to, feed_mm_s: *feed_mm_s, blend_tolerance_mm: Some(0.01) }, &s, &mut out);
+                sm.push(
+                    &Input {
+                        line: m.line,
+                        seq: i as u64,
+                        from: at,
+                        to,
+                        feed_mm_s: *feed_mm_s,
+                        blend_tolerance_mm: Some(0.01),
+                    },
+                    &s,
+                    &mut out,
+                );
                 at = to;
             }
             MoveKind::Rapid(l) => {
@@ -241,7 +262,16 @@ fn inspect(config: &Config, program: &[Move]) {
             kmax = kmax.max(gg.curvature.norm());
             smin = smin.min(gg.speed);
         }
-        println!("{k} {:?} len {:.5} turn-in {:.2} deg kmax {:.1} min-speed {:.3e} line {} from {:?}", o.kind, g.length(), turn, kmax, smin, o.lines.marks()[0].line, g.start().as_slice());
+        println!(
+            "{k} {:?} len {:.5} turn-in {:.2} deg kmax {:.1} min-speed {:.3e} line {} from {:?}",
+            o.kind,
+            g.length(),
+            turn,
+            kmax,
+            smin,
+            o.lines.marks()[0].line,
+            g.start().as_slice()
+        );
         prev_t = Some(t1);
     }
     println!("{:?}", sm.stats());
@@ -252,7 +282,12 @@ fn main() {
     if let Ok(f) = std::env::var("SMOOTH_TRACE") {
         let text = std::fs::read_to_string(&f).expect("program");
         let config = Config::builtin();
-        let mut s = PlannedSampler::<3, _>::new(&config, P3::zeros(), AnyInterpolator::new(config.interpolator)).expect("config");
+        let mut s = PlannedSampler::<3, _>::new(
+            &config,
+            P3::zeros(),
+            AnyInterpolator::new(config.interpolator),
+        )
+        .expect("config");
         for m in moves(&text) {
             s.push(m).expect("plans");
         }
@@ -264,11 +299,32 @@ fn main() {
                 if let Some(ps) = s.last_plan() {
                     if ps.piece != last_piece {
                         if let Some(p) = s.planner().piece(ps.piece) {
-                            println!("  piece {} {:?} s0 {:.6} len {:.6} u {:.6}..{:.6} {:?}", ps.piece, p.kind, p.s0_mm, p.length_mm, p.u0, p.u1, match &p.geometry { kerf_geom::Geometry::Line(_) => "line", kerf_geom::Geometry::Nurbs(_) => "nurbs", _ => "arc" });
+                            println!(
+                                "  piece {} {:?} s0 {:.6} len {:.6} u {:.6}..{:.6} {:?}",
+                                ps.piece,
+                                p.kind,
+                                p.s0_mm,
+                                p.length_mm,
+                                p.u0,
+                                p.u1,
+                                match &p.geometry {
+                                    kerf_geom::Geometry::Line(_) => "line",
+                                    kerf_geom::Geometry::Nurbs(_) => "nurbs",
+                                    _ => "arc",
+                                }
+                            );
                         }
                         last_piece = ps.piece;
                     }
-                    println!("{k} s {:.6} v {:.4} a {:.2} {:?} line {} pos {:?}", ps.motion.s_mm, ps.motion.v_mm_s, ps.motion.a_mm_s2, ps.limit, x.line, x.position.as_slice());
+                    println!(
+                        "{k} s {:.6} v {:.4} a {:.2} {:?} line {} pos {:?}",
+                        ps.motion.s_mm,
+                        ps.motion.v_mm_s,
+                        ps.motion.a_mm_s2,
+                        ps.limit,
+                        x.line,
+                        x.position.as_slice()
+                    );
                 }
                 k += 1;
             }
@@ -368,9 +424,18 @@ fn main() {
         if let Ok(d) = std::env::var("SMOOTH_DUMP") {
             let mut csv = String::from("t,x,y,z\n");
             for (i, q) in on.points.iter().enumerate() {
-                csv += &format!("{},{},{},{}\n", i as f64 * config.period_s, q[0], q[1], q[2]);
+                csv += &format!(
+                    "{},{},{},{}\n",
+                    i as f64 * config.period_s,
+                    q[0],
+                    q[1],
+                    q[2]
+                );
             }
-            let file: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+            let file: String = name
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect();
             std::fs::write(format!("{d}/{file}.csv"), csv).expect("dump");
         }
         let f = measure(&config, &program, &on);

@@ -17,6 +17,9 @@
 //!   parameter. Any curve point bounds the distance from above, so the check
 //!   can only be stricter than the true distance.
 
+// `!(x > 0.0)` on purpose: a NaN must fail the test as a non-positive value does.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use kerf_geom::Point;
 
 use super::spline::{MAX_DEGREE, Spline};
@@ -266,7 +269,13 @@ mod tests {
                 point_segment(&q, &pts[0], &pts[1]).min(point_segment(&q, &pts[1], &pts[2]))
             })
             .fold(0.0, f64::max);
-        assert!(poly.covers(&s, 0.0, 0.0, 2.0, worst * 1.01).is_ok(), "{worst}");
-        assert!(poly.covers(&s, 0.0, 0.0, 2.0, worst * 0.95).is_err(), "{worst}");
+        assert!(
+            poly.covers(&s, 0.0, 0.0, 2.0, worst * 1.01).is_ok(),
+            "{worst}"
+        );
+        assert!(
+            poly.covers(&s, 0.0, 0.0, 2.0, worst * 0.95).is_err(),
+            "{worst}"
+        );
     }
 }

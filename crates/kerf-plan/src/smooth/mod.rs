@@ -49,6 +49,11 @@
 //! each programmed move begins, so the machine's position names the source
 //! line of the segment it is on.
 
+// `!(x > 0.0)` on purpose: a NaN must fail the test as a non-positive value does.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Vertices are walked by index together with their neighbours.
+#![allow(clippy::needless_range_loop)]
+
 pub mod hausdorff;
 pub mod spline;
 
@@ -367,7 +372,10 @@ impl<const D: usize> Smoother<D> {
             .chain
             .as_ref()
             .and_then(|c| c.moves.iter().map(|m| m.1).min());
-        let run = self.run.as_ref().and_then(|r| r.marks.front().map(|m| m.seq));
+        let run = self
+            .run
+            .as_ref()
+            .and_then(|r| r.marks.front().map(|m| m.seq));
         match (chain, run) {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
@@ -465,7 +473,11 @@ impl<const D: usize> Smoother<D> {
         if !(turn <= run.key.smoothing.corner_rad) {
             return;
         }
-        let t = if line { d_out } else { (d_in + d_out).normalize() };
+        let t = if line {
+            d_out
+        } else {
+            (d_in + d_out).normalize()
+        };
         if t.iter().all(|x| x.is_finite()) {
             run.exit = Some(t);
             self.entry = Some((at, t));
@@ -559,10 +571,7 @@ impl<const D: usize> Smoother<D> {
             self.entry = Some((b, (b - a) / len));
             let marks = marks
                 .iter()
-                .map(|m| LineMark {
-                    u: m.u / len,
-                    ..*m
-                })
+                .map(|m| LineMark { u: m.u / len, ..*m })
                 .collect();
             emit_line(key, a, b, marks, kind, out);
             return;
@@ -605,10 +614,7 @@ impl<const D: usize> Smoother<D> {
         let Some(run) = self.run.as_mut() else { return };
         let t_a = run.verts[run.verts.len() - 1].t;
         for m in marks {
-            run.marks.push_back(LineMark {
-                u: t_a + m.u,
-                ..*m
-            });
+            run.marks.push_back(LineMark { u: t_a + m.u, ..*m });
         }
         run.verts.push(Vert { p: b, t: t_a + len });
         run.moves_ahead += marks.len();
@@ -649,8 +655,8 @@ impl<const D: usize> Smoother<D> {
                     run.restart_at(end);
                     break;
                 }
-                let short = run.verts[end].t - run.t0
-                    < MIN_RUN_TOLERANCES * run.key.smoothing.tolerance_mm;
+                let short =
+                    run.verts[end].t - run.t0 < MIN_RUN_TOLERANCES * run.key.smoothing.tolerance_mm;
                 if first == end || short {
                     if last {
                         // As programmed, segment by segment.
@@ -1060,10 +1066,12 @@ impl<const D: usize> Run<D> {
             let fixed_end = match (last, close) {
                 (false, _) => Vec::new(),
                 (true, Close::Vertex) => vec![last_v.p],
-                (true, Close::Middle | Close::Tangent) => match end_points(p, &knots, &end_derivs) {
-                    Some(e) => e,
-                    None => return Err(total),
-                },
+                (true, Close::Middle | Close::Tangent) => {
+                    match end_points(p, &knots, &end_derivs) {
+                        Some(e) => e,
+                        None => return Err(total),
+                    }
+                }
             };
             let Some(spline) = (Fit {
                 degree: p,
@@ -1170,8 +1178,12 @@ impl<const D: usize> Run<D> {
         let (_, u_end) = part.domain();
         let t1 = self.t0 + u_end;
         let n = part.points.len();
-        let geometry = match Nurbs::new(DEGREE, part.points.clone(), vec![1.0; n], part.knots.clone())
-        {
+        let geometry = match Nurbs::new(
+            DEGREE,
+            part.points.clone(),
+            vec![1.0; n],
+            part.knots.clone(),
+        ) {
             Ok(c) => Geometry::Nurbs(c),
             Err(_) => {
                 // Not expected (the fit's knots are clamped and finite); a
@@ -1219,7 +1231,14 @@ impl<const D: usize> Run<D> {
                     let len = end.t - t1;
                     if len > 0.0 {
                         let marks = self.marks_between(t1, end.t, 1.0 / len);
-                        emit_line(self.key, part.points[n - 1], end.p, marks, OutputKind::Line, out);
+                        emit_line(
+                            self.key,
+                            part.points[n - 1],
+                            end.p,
+                            marks,
+                            OutputKind::Line,
+                            out,
+                        );
                     }
                 }
                 self.start = Start::Free(end.p);
@@ -1298,10 +1317,17 @@ mod tests {
             let (u0, u1) = o.geometry.domain();
             let n = (o.geometry.length() / 0.002).ceil().max(2.0) as usize;
             for i in 0..=n {
-                samples.push(o.geometry.point(u0 + (u1 - u0) * i as f64 / n as f64, &mut c));
+                samples.push(
+                    o.geometry
+                        .point(u0 + (u1 - u0) * i as f64 / n as f64, &mut c),
+                );
             }
         }
-        assert_eq!(at, *points.last().unwrap(), "ends exactly on the last point");
+        assert_eq!(
+            at,
+            *points.last().unwrap(),
+            "ends exactly on the last point"
+        );
         // Every point of a piece is near the segment its line map names.
         let mut worst_line = 0.0f64;
         for o in outs {
@@ -1313,7 +1339,10 @@ mod tests {
                 worst_line = worst_line.max(point_segment(&q, &points[seq], &points[seq + 1]));
             }
         }
-        assert!(worst_line <= 2.0 * tol, "a point is {worst_line} mm from the segment its line names");
+        assert!(
+            worst_line <= 2.0 * tol,
+            "a point is {worst_line} mm from the segment its line names"
+        );
         let mut expect: Vec<u64> = Vec::new();
         for (i, w) in points.windows(2).enumerate() {
             if (w[1] - w[0]).norm() > 1e-9 {
@@ -1337,7 +1366,10 @@ mod tests {
                 .fold(f64::INFINITY, f64::min)
         };
         let worst = samples.iter().map(dist_poly).fold(0.0, f64::max);
-        assert!(worst <= tol * (1.0 + 1e-9), "curve {worst} mm from the polyline");
+        assert!(
+            worst <= tol * (1.0 + 1e-9),
+            "curve {worst} mm from the polyline"
+        );
         let dist_curve = |q: &P3| {
             samples
                 .windows(2)
@@ -1355,7 +1387,10 @@ mod tests {
         // Half a segment of line at each end, one curve between.
         let n = outs.len();
         assert!(outs[1..n - 1].iter().all(|o| o.kind == OutputKind::Curve));
-        assert_eq!((outs[0].kind, outs[n - 1].kind), (OutputKind::Line, OutputKind::Line));
+        assert_eq!(
+            (outs[0].kind, outs[n - 1].kind),
+            (OutputKind::Line, OutputKind::Line)
+        );
         assert!(outs.len() > 5, "streamed in pieces: {}", outs.len());
         assert_faithful(&pts, &outs, 0.01);
     }
@@ -1379,7 +1414,11 @@ mod tests {
             }
         };
         step(&mut pts, P3::new(0.1, 0.0, 0.0), 50);
-        arc(&mut pts, P3::new(5.0, 1.0, 0.0), -std::f64::consts::FRAC_PI_2);
+        arc(
+            &mut pts,
+            P3::new(5.0, 1.0, 0.0),
+            -std::f64::consts::FRAC_PI_2,
+        );
         step(&mut pts, P3::new(0.0, 0.1, 0.0), 50);
         step(&mut pts, P3::new(-0.1, 0.0, 0.0), 60);
         arc(&mut pts, P3::new(-1.0, 5.0, 0.0), 0.0);
@@ -1454,7 +1493,11 @@ mod tests {
         // Points within 0.001 of a straight line, then a turn.
         let mut pts = vec![P3::zeros()];
         for i in 1..=40 {
-            pts.push(P3::new(i as f64 * 0.2, if i % 2 == 0 { 0.0005 } else { -0.0005 }, 0.0));
+            pts.push(P3::new(
+                i as f64 * 0.2,
+                if i % 2 == 0 { 0.0005 } else { -0.0005 },
+                0.0,
+            ));
         }
         for i in 1..=40 {
             pts.push(P3::new(8.0, i as f64 * 0.2, 0.0));

@@ -197,11 +197,7 @@ impl<const D: usize> Spline<D> {
             for j in (r..=p).rev() {
                 let i = span - p + j;
                 let denom = k[i + p + 1 - r] - k[i];
-                let alpha = if denom > 0.0 {
-                    (t - k[i]) / denom
-                } else {
-                    0.0
-                };
+                let alpha = if denom > 0.0 { (t - k[i]) / denom } else { 0.0 };
                 d[j] = d[j - 1] * (1.0 - alpha) + d[j] * alpha;
             }
         }
@@ -386,7 +382,12 @@ impl<const D: usize> Fit<'_, D> {
         let mut band = vec![[0.0f64; W]; n];
         let mut rhs = vec![Point::<D>::zeros(); n];
         let mut basis = [0.0; W];
-        let add = |band: &mut Vec<[f64; W]>, rhs: &mut Vec<Point<D>>, span: usize, nb: &[f64; W], w: f64, target: Option<&Point<D>>| {
+        let add = |band: &mut Vec<[f64; W]>,
+                   rhs: &mut Vec<Point<D>>,
+                   span: usize,
+                   nb: &[f64; W],
+                   w: f64,
+                   target: Option<&Point<D>>| {
             let first = span - p;
             for a in 0..=p {
                 if nb[a] == 0.0 {
@@ -477,7 +478,11 @@ impl<const D: usize> Fit<'_, D> {
             }
             spline.points[free0 + i] = s / l[i][0];
         }
-        if spline.points.iter().any(|q| q.iter().any(|x| !x.is_finite())) {
+        if spline
+            .points
+            .iter()
+            .any(|q| q.iter().any(|x| !x.is_finite()))
+        {
             return None;
         }
         Some(spline)
@@ -530,7 +535,10 @@ mod tests {
             let a = s.derivs::<4>(u);
             let b = kerf_geom::Path::derivs::<4>(&n, u, &mut c);
             for k in 0..4 {
-                assert!((a[k] - b[k]).norm() < 1e-9 * (1.0 + b[k].norm()), "u {u} k {k}");
+                assert!(
+                    (a[k] - b[k]).norm() < 1e-9 * (1.0 + b[k].norm()),
+                    "u {u} k {k}"
+                );
             }
         }
     }
