@@ -127,10 +127,15 @@ fn machine(b: &mut Bytes) -> Config {
 fn path_control(b: &mut Bytes) -> PathControl {
     match b.pick(8) {
         0 => PathControl::ExactStop,
+        // G64 P (and Q): the smoother's tolerances over many decades.
         1 | 2 => PathControl::Blend {
             tolerance_mm: Some(b.log(1e-4, 1.0)),
+            naive_cam_mm: b.chance(0.3).then(|| b.log(1e-4, 1.0)),
         },
-        _ => PathControl::Blend { tolerance_mm: None },
+        _ => PathControl::Blend {
+            tolerance_mm: None,
+            naive_cam_mm: None,
+        },
     }
 }
 

@@ -47,6 +47,9 @@ pub struct Piece<const D: usize> {
     /// move (the piece is the programmed geometry), the corner tolerance it was
     /// built within for a blend.
     pub tolerance_mm: f64,
+    /// For a piece the smoother made of several moves: where along it (in
+    /// the geometry's parameter) each source line begins.
+    pub lines: Option<std::sync::Arc<crate::smooth::LineMap>>,
 }
 
 impl<const D: usize> Piece<D> {
@@ -70,6 +73,7 @@ impl<const D: usize> Piece<D> {
             end,
             peaks: None,
             tolerance_mm: 0.0,
+            lines: None,
         }
     }
 
