@@ -284,7 +284,7 @@ impl kerf_gcode::Machine for WorldInterpreter {
         kerf_gcode::Machine::enter_call(&mut self.interp)
     }
 
-    fn leave_call(&mut self) -> Result<(), ErrorKind> {
-        kerf_gcode::Machine::leave_call(&mut self.interp)
+    fn leave_call(&mut self, line: u32, out: &mut Vec<Move>) -> Result<(), ErrorKind> {
+        kerf_gcode::Machine::leave_call(&mut self.interp, line, out)
     }
 }

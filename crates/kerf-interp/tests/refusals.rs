@@ -54,7 +54,7 @@ fn coordinates_beyond_a_kilometre_are_refused_with_their_line() {
     for text in [
         "G21 G90\nG1 X100000000000000 F600\n",
         "G21 G90\nG0 Y-2000000\n",
-        "G21 G90\nG2 X100 Y0 I50000000000000 J0 F600\n",
+        "G21 G90\nG2 X100000000000000 Y0 I50000000000000 J0 F600\n",
         "G21 G90\nG06.2 P3 K0 X0 Y0 R1 F600\nK0 X100000000000000 Y0 R1\nK0 X10 Y10 R1\nK1\nK1\nK1\n",
     ] {
         let e = convert_last(text).unwrap_err();

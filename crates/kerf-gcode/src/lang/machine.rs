@@ -36,8 +36,9 @@ pub trait Machine: Clone {
     fn skipped_after_end(&mut self, line: u32, column: u32);
     /// A subroutine call begins.
     fn enter_call(&mut self) {}
-    /// A subroutine call returns (M73 state is restored here).
-    fn leave_call(&mut self) -> Result<(), ErrorKind> {
+    /// A subroutine call returns at `line`: M73 state is restored here, the
+    /// moves that restore it (spindle, coolant) into `out`.
+    fn leave_call(&mut self, _line: u32, _out: &mut Vec<Move>) -> Result<(), ErrorKind> {
         Ok(())
     }
 }
@@ -45,6 +46,15 @@ pub trait Machine: Clone {
 impl Machine for Interpreter {
     fn execute(&mut self, block: &Block, out: &mut Vec<Move>) -> Result<(), Error> {
         self.block(block, out)
+    }
+
+    fn enter_call(&mut self) {
+        self.enter_subroutine();
+    }
+
+    fn leave_call(&mut self, line: u32, out: &mut Vec<Move>) -> Result<(), ErrorKind> {
+        self.leave_subroutine(line, out);
+        Ok(())
     }
 
     fn take_warnings(&mut self, out: &mut Vec<Warning>) {

@@ -1421,7 +1421,7 @@ impl<M: Machine> Program<M> {
         let r = self.run(&body, &body.stmts, env);
         while !self.calls.is_empty() {
             self.calls.pop();
-            let _ = self.machine.leave_call();
+            let _ = self.machine.leave_call(0, &mut Vec::new());
         }
         self.params.unwind();
         self.loops.clear();
@@ -1871,7 +1871,16 @@ impl<M: Machine> Program<M> {
         self.call_sites.pop();
         self.calls.pop();
         self.params.leave();
-        if let Err(kind) = self.machine.leave_call() {
+        // M73's state comes back on return, with its spindle and coolant.
+        let mut restored = std::mem::take(&mut self.moves);
+        restored.clear();
+        let left = self.machine.leave_call(line, &mut restored);
+        if !restored.is_empty() {
+            env.sink.block(&Block::new(line), &mut restored);
+        }
+        restored.clear();
+        self.moves = restored;
+        if let Err(kind) = left {
             return Err(self.at(s, Error::new(line, column, kind)));
         }
         r
