@@ -175,6 +175,7 @@ impl<const D: usize> Piece<D> {
             out.push(self.node(self.s1_mm(), &g, limits));
             return;
         }
+        let first = out.len();
         if self.kind == PieceKind::Blend
             && let Geometry::Nurbs(n) = &self.geometry
             && let Ok(p) = <&[Point<D>; 6]>::try_from(n.points())
@@ -202,6 +203,7 @@ impl<const D: usize> Piece<D> {
             if let Some(last) = out.last_mut() {
                 last.s_mm = self.s1_mm();
             }
+            self.in_path_order(&mut out[first..]);
             return;
         }
         let mut cursor = Cursor::default();
@@ -214,7 +216,6 @@ impl<const D: usize> Piece<D> {
         };
         let mut s = self.s0_mm;
         let mut prev_u = self.u0;
-        let first = out.len();
         // Arc length between neighbouring nodes by one 16-point Gauss-Legendre
         // rule: the nodes are close enough (3 degrees of turn) that it is exact to
         // rounding on a smooth stretch. At every knot (and at the end) the arc
@@ -331,7 +332,24 @@ impl<const D: usize> Piece<D> {
         if let Some(last) = out.last_mut() {
             last.s_mm = self.s1_mm();
         }
+        self.in_path_order(&mut out[first..]);
         self.calm_singular_points(&mut out[first..], &mut cursor, limits);
+    }
+
+    /// The nodes' arc lengths in path order, within [s0, s1]: the scaling of
+    /// a span's nodes onto its exact length (and of a blend's onto its
+    /// length), and the exact placement of the last node, round, and a node
+    /// next to a knot or an end could land an ulp past the next (the window
+    /// requires non-decreasing arc length: a look-ahead of 1 on a NURBS with
+    /// near-repeated points found it). Each node is moved to at least the
+    /// previous one's arc length; the moves are of rounding size.
+    fn in_path_order(&self, nodes: &mut [Node<D>]) {
+        let (s0, s1) = (self.s0_mm, self.s1_mm());
+        let mut prev = s0;
+        for n in nodes {
+            n.s_mm = n.s_mm.max(prev).min(s1);
+            prev = n.s_mm;
+        }
     }
 
     /// Near a point where the parametric speed vanishes (a cusp, or an end at
