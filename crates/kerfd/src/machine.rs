@@ -829,6 +829,11 @@ impl Machine {
     }
 
     fn gcode(&self, g: &mut Inner, conn: ConnId, text: &str) -> Step {
+        // A grbl board's news first: a line is interpreted from where the
+        // board stands now (it may have just come back elsewhere).
+        if let Some(board) = &self.grbl {
+            self.board_events(g, board);
+        }
         let state = self.state(g);
         match state {
             MachineState::Alarm | MachineState::Jog => {
@@ -1397,7 +1402,10 @@ impl Machine {
                         g.settings = Settings::from_board(&info.settings);
                     }
                     if g.job.is_none() {
-                        let pos = self.control.status().pos_mm;
+                        // Where the board says it stands (its status may
+                        // not be published yet).
+                        let mut pos = [0.0; MAX_AXES];
+                        pos[..3].copy_from_slice(&mpos_mm);
                         g.program
                             .machine_mut()
                             .interp
