@@ -2027,11 +2027,13 @@ impl<M: Machine> Program<M> {
             .filter(|(c, _)| c.kind == CommentKind::Paren)
             .last()?;
         let trimmed = text.trim_start();
-        let head: String = trimmed
-            .chars()
-            .take(10)
-            .collect::<String>()
-            .to_ascii_lowercase();
+        // Case-insensitive, without a copy: most comments are not active.
+        let starts = |prefix: &str| {
+            trimmed
+                .as_bytes()
+                .get(..prefix.len())
+                .is_some_and(|b| b.eq_ignore_ascii_case(prefix.as_bytes()))
+        };
         let after = |prefix: &str| &trimmed[prefix.len()..];
         let message = |kind, text: String| Message {
             kind,
@@ -2039,18 +2041,18 @@ impl<M: Machine> Program<M> {
             line: block.line,
             file: self.file_name(file),
         };
-        if head.starts_with("msg,") {
+        if starts("msg,") {
             env.sink
                 .message(message(MessageKind::Msg, after("msg,").to_string()));
-        } else if head.starts_with("debug,") {
+        } else if starts("debug,") {
             if self.params.get(DEBUG_SWITCH) > 0.0 {
                 let t = self.expand(after("debug,"), block.line);
                 env.sink.message(message(MessageKind::Debug, t));
             }
-        } else if head.starts_with("print,") {
+        } else if starts("print,") {
             let t = self.expand(after("print,"), block.line);
             env.sink.message(message(MessageKind::Print, t));
-        } else if head.starts_with("abort,") {
+        } else if starts("abort,") {
             let t = self.expand(after("abort,"), block.line);
             return Some(Error::new(
                 block.line,
@@ -2069,10 +2071,15 @@ impl<M: Machine> Program<M> {
             "pyreload",
         ]
         .iter()
-        .any(|p| head.starts_with(p))
+        .any(|p| starts(p))
             && !self.warned_comment
         {
             self.warned_comment = true;
+            let head: String = trimmed
+                .chars()
+                .take(10)
+                .collect::<String>()
+                .to_ascii_lowercase();
             let what = head
                 .split([',', ' '])
                 .next()
