@@ -363,10 +363,13 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
         choice.describe(),
         setup.period_s,
         summary(&report),
-        smoothed.map_or(String::new(), |st| format!(
-            "smoothing: {}\n",
-            run::smoothing_text(&st)
-        )),
+        // Said only when the smoother did something.
+        smoothed
+            .filter(|st| st.moves_smoothed > 0 || st.merged_moves > 0)
+            .map_or(String::new(), |st| format!(
+                "smoothing: {}\n",
+                run::smoothing_text(&st)
+            )),
         report.backend_summary,
         match (&args.output, choice) {
             (Some(p), Choice::StepDir) => format!("trace written to {}\n", p.display()),
