@@ -411,26 +411,6 @@ impl Sink for CheckSink<'_> {
     }
 }
 
-/// A grbl `$` line of the program (`$H` homes; see `system_line`), outside
-/// the language layer as kerfd reads it.
-fn system_line(
-    program: &mut Program<Interpreter>,
-    text: &[u8],
-    line: u32,
-    home: &[Option<f64>; 6],
-    sink: &mut CheckSink<'_>,
-) {
-    match crate::system_line::system_line(text, line, program.machine_mut(), home) {
-        Ok((mut moves, warning)) => {
-            if let Some(w) = warning {
-                sink.warning(w);
-            }
-            sink.block(&Block::default(), &mut moves);
-        }
-        Err(e) => sink.error(e),
-    }
-}
-
 fn check_file(
     path: &Path,
     machine: &Machine,
@@ -491,7 +471,7 @@ fn check_file(
                 &mut sink,
             ),
             Line::Text if !program.is_reading() && crate::system_line::is_system_line(&text) => {
-                system_line(&mut program, &text, line, &home, &mut sink)
+                crate::system_line::run_into(&text, line, program.machine_mut(), &home, &mut sink)
             }
             Line::Text => program.line(line, &text, &mut subs, &mut sink),
         }

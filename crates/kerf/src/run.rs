@@ -332,27 +332,6 @@ impl kerf_gcode::Sink for ChannelSink {
     }
 }
 
-/// A grbl `$` line of the program (`$H` homes; see `system_line`), outside
-/// the language layer as kerfd reads it.
-fn system_line(
-    program: &mut Program<WorldInterpreter>,
-    text: &[u8],
-    line: u32,
-    home: &[Option<f64>; 6],
-    sink: &mut ChannelSink,
-) {
-    use kerf_gcode::Sink as _;
-    match crate::system_line::system_line(text, line, &mut program.machine_mut().interp, home) {
-        Ok((mut moves, warning)) => {
-            if let Some(w) = warning {
-                sink.warning(w);
-            }
-            sink.block(&Block::default(), &mut moves);
-        }
-        Err(e) => sink.error(e),
-    }
-}
-
 /// `file:line:col: error E....: message (in o<sub> called at ...)`.
 fn error_text(path: &str, e: &kerf_gcode::Error) -> String {
     let mut s = format!(
@@ -426,7 +405,13 @@ impl Moves {
                             if !program.is_reading()
                                 && crate::system_line::is_system_line(&text) =>
                         {
-                            system_line(&mut program, &text, line, &home, &mut sink)
+                            crate::system_line::run_into(
+                                &text,
+                                line,
+                                &mut program.machine_mut().interp,
+                                &home,
+                                &mut sink,
+                            )
                         }
                         Line::Text => program.line(line, &text, &mut subs, &mut sink),
                     }

@@ -114,3 +114,23 @@ pub fn system_line(
         | SystemCommand::StartupLines => refuse("a grbl build-info or startup line"),
     }
 }
+
+/// Runs a `$` line of a program into `sink` as the language layer's lines
+/// go: its moves as a block, its warning, or its error.
+pub fn run_into(
+    text: &[u8],
+    line: u32,
+    interp: &mut Interpreter,
+    home: &[Option<f64>; 6],
+    sink: &mut dyn kerf_gcode::Sink,
+) {
+    match system_line(text, line, interp, home) {
+        Ok((mut moves, warning)) => {
+            if let Some(w) = warning {
+                sink.warning(w);
+            }
+            sink.block(&kerf_gcode::Block::default(), &mut moves);
+        }
+        Err(e) => sink.error(e),
+    }
+}
