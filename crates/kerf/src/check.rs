@@ -329,7 +329,7 @@ fn load_machine(
     config: Option<&Path>,
     machine: Option<&kerf_config::Config>,
 ) -> Result<Machine, String> {
-    let files = crate::state::MachineFiles::load(config)?;
+    let files = crate::state::MachineFiles::load(config).map_err(|e| e.to_string())?;
     let mut start = kerf_gcode::Position::default();
     let mut home = [Some(0.0); 6];
     if let Some(m) = machine {
@@ -430,7 +430,7 @@ fn check_file(
     };
     let mut reader = LineReader::with_capacity(64 * 1024, file);
     let home = machine.home;
-    let mut subs = crate::gcode::Dirs::new(config, config_file, path);
+    let mut subs = crate::gcode::dirs(config, config_file, path);
     // Checked, not run: #<_task> is 0 as in LinuxCNC's preview.
     let mut program = Program::new(
         Interpreter::new(machine.config.clone()),

@@ -111,7 +111,7 @@ pub fn run(args: &Args) -> ExitCode {
     // the travel too.
     let files = match crate::state::MachineFiles::load(args.config.as_deref()) {
         Ok(f) => f,
-        Err(e) => return usage(&e),
+        Err(e) => return usage(&e.to_string()),
     };
     let interp = crate::state::interp_config(
         args.config.is_some().then_some(&config),

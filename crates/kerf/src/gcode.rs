@@ -1,59 +1,21 @@
 //! The G-code language for the command line: subroutine files from the
 //! configured directories, the executor's options from `[gcode]`, messages.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use kerf_gcode::{Message, Options, SubroutineFile, Subroutines};
+use kerf_files::SubroutineDirs;
+use kerf_gcode::{Message, Options};
 
-/// `[gcode] subroutine_path` (relative to the configuration file's
-/// directory), then the program's own directory.
-pub struct Dirs {
-    dirs: Vec<PathBuf>,
-}
-
-impl Dirs {
-    pub fn new(config: &kerf_config::Config, config_file: Option<&Path>, program: &Path) -> Self {
-        let base = config_file
-            .and_then(Path::parent)
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
-        let mut dirs: Vec<PathBuf> = config
-            .gcode
-            .subroutine_path
-            .iter()
-            .map(|d| base.join(d))
-            .collect();
-        dirs.push(program.parent().map(Path::to_path_buf).unwrap_or_default());
-        Self { dirs }
-    }
-}
-
-impl Subroutines for Dirs {
-    fn find(&mut self, name: &str) -> Option<Result<SubroutineFile, String>> {
-        // LinuxCNC's rule for subroutine file names (lower case letters,
-        // digits, '-', '_'): no path can be smuggled in.
-        if name.is_empty()
-            || !name
-                .bytes()
-                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_')
-        {
-            return None;
-        }
-        let file = format!("{name}.ngc");
-        let path = self
-            .dirs
-            .iter()
-            .map(|d| d.join(&file))
-            .find(|p| p.is_file())?;
-        Some(
-            std::fs::read(&path)
-                .map(|text| SubroutineFile {
-                    path: path.display().to_string(),
-                    text,
-                })
-                .map_err(|e| format!("{}: {e}", path.display())),
-        )
-    }
+/// The subroutine files of a program run from the command line: `[gcode]
+/// subroutine_path` (relative to the configuration file's directory), then
+/// the program's own directory.
+pub fn dirs(
+    config: &kerf_config::Config,
+    config_file: Option<&Path>,
+    program: &Path,
+) -> SubroutineDirs {
+    SubroutineDirs::new(config, config_file)
+        .then(program.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
 /// The executor's options for a program from the command line.

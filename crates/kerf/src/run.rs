@@ -218,8 +218,8 @@ impl Setup {
             )));
         }
         let axes = config.axes.iter().map(|a| a.name.clone()).collect();
-        let files =
-            crate::state::MachineFiles::load(args.config.as_deref()).map_err(Failure::Usage)?;
+        let files = crate::state::MachineFiles::load(args.config.as_deref())
+            .map_err(|e| Failure::Usage(e.to_string()))?;
         Ok(Self {
             files,
             program: args.program.clone(),
@@ -242,7 +242,11 @@ impl Setup {
     /// Writes the machine state the program left back to its files (when it
     /// changed it), saying so on standard error.
     pub fn save_state(&mut self, machine: &kerf_gcode::MachineState) -> Result<(), Failure> {
-        for path in self.files.save(machine).map_err(Failure::Usage)? {
+        for path in self
+            .files
+            .save(machine)
+            .map_err(|e| Failure::Usage(e.to_string()))?
+        {
             eprintln!("kerf: wrote {}", path.display());
         }
         Ok(())
@@ -364,7 +368,7 @@ impl Moves {
         }
         let name = path.display().to_string();
         let options = crate::gcode::options(&setup.config, true);
-        let mut subs = crate::gcode::Dirs::new(&setup.config, setup.config_file.as_deref(), &path);
+        let mut subs = crate::gcode::dirs(&setup.config, setup.config_file.as_deref(), &path);
         let (tx, rx) = std::sync::mpsc::sync_channel(MOVE_CHANNEL);
         let mut sink = ChannelSink {
             tx,

@@ -19,8 +19,9 @@
 //! - [`motion`]: the seam to the motion pipeline (feeder and source of a job:
 //!   `kerf_rt::planned`).
 //! - [`codes`]: kerf's G-code errors as grbl's `error:N`.
-//! - [`state`]: the machine's state file and tool table (read at start,
-//!   written atomically when a line changes them).
+//! - the machine's state file, tool table and subroutine files are
+//!   `kerf_files`' (shared with the command line): read at start, written
+//!   atomically when a line changes them.
 //! - [`pty`]: the pseudo-terminal (openpty, raw mode, the link).
 //! - [`error`]: the crate's error type.
 //!
@@ -34,8 +35,6 @@ pub mod machine;
 pub mod motion;
 pub mod pty;
 pub mod server;
-pub mod state;
-pub mod subroutines;
 
 pub use error::Error;
 pub use machine::{Machine, Options, RX_BUFFER_BYTES};

@@ -207,7 +207,7 @@ struct Inner {
     /// structures being streamed (their body runs when its end arrives).
     program: Program<WorldInterpreter>,
     /// `[gcode] subroutine_path`.
-    subs: crate::subroutines::Dirs,
+    subs: kerf_files::SubroutineDirs,
     /// Lines of G-code since the program began (the language layer's line
     /// numbers; `Ln:` is still the N number).
     program_line: u32,
@@ -240,7 +240,7 @@ struct Inner {
     door: bool,
     clients: BTreeMap<ConnId, Outbox>,
     /// The state file and tool table, written when a line changes them.
-    files: crate::state::MachineFiles,
+    files: kerf_files::MachineFiles,
     build_user: String,
     startup_lines: [String; 2],
     /// kerfd is shutting down: no line is taken in any more.
@@ -426,13 +426,13 @@ impl Machine {
             _ => None,
         };
         let start = control.status().pos_mm;
-        let files = crate::state::MachineFiles::load(options.config_path.as_deref())
-            .map_err(crate::Error::Config)?;
+        let files = kerf_files::MachineFiles::load(options.config_path.as_deref())
+            .map_err(|e| crate::Error::Config(e.to_string()))?;
         let inner = Inner {
             settings: Settings::from_config(&config),
             program: new_program(&config, &start, files.machine()),
             files,
-            subs: crate::subroutines::Dirs::new(&config, options.config_path.as_deref()),
+            subs: kerf_files::SubroutineDirs::new(&config, options.config_path.as_deref()),
             program_line: 0,
             capacity: motion::capacity(&config),
             base: config.clone(),
@@ -889,7 +889,15 @@ impl Machine {
             return Step::Done;
         }
         let machine = g.program.machine().interp.machine().clone();
-        g.files.save(&machine);
+        // A write that fails is logged and tried again at the next change.
+        match g.files.save(&machine) {
+            Ok(written) => {
+                for path in written {
+                    info!("machine state written to {}", path.display());
+                }
+            }
+            Err(e) => warn!("machine state not saved: {e}"),
+        }
         for w in &sink.warnings {
             g.message(conn, w);
         }
