@@ -274,8 +274,8 @@ pub struct Daemon {
     pub max_connections: usize,
     /// Also serve the protocol on a pseudo-terminal, linked at this path.
     pub pty_link: Option<String>,
-    /// Backend the daemon drives: "sim" (default), "board" or "grbl".
-    pub backend: String,
+    /// Backend the daemon drives: `"sim"` (default), `"board"` or `"grbl"`.
+    pub backend: DaemonBackend,
     /// Seconds without a byte from the streaming client before kerfd holds the
     /// machine (TCP keepalive catches a dead peer too).
     pub client_timeout_s: f64,
@@ -288,10 +288,44 @@ impl Default for Daemon {
             allow_remote: false,
             max_connections: 32,
             pty_link: None,
-            backend: "sim".into(),
+            backend: DaemonBackend::Sim,
             client_timeout_s: 30.0,
         }
     }
+}
+
+/// The machine kerfd drives (`daemon.backend`); a name outside these is
+/// refused when the configuration is read, with its line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DaemonBackend {
+    /// The simulated machine in the daemon's process.
+    Sim,
+    /// A kerf-link motion board on `[board] port`.
+    Board,
+    /// A grbl 1.1 board on `[grbl] port`, drip-fed G-code.
+    Grbl,
+}
+
+impl DaemonBackend {
+    /// The name as the configuration writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sim => "sim",
+            Self::Board => "board",
+            Self::Grbl => "grbl",
+        }
+    }
+}
+
+/// How a kerf-link board's positions travel (`board.positions`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Positions {
+    /// Integers of 2^-quantum_bits mm.
+    Quantised,
+    /// Every bit of the f64.
+    Exact,
 }
 
 /// A kerf-link motion board.
@@ -302,9 +336,10 @@ pub struct Board {
     pub baud: u32,
     /// Seconds of motion the host keeps buffered on the board.
     pub lead_s: f64,
-    /// How positions travel: "quantised" (integers of 2^-quantum_bits mm, fits
-    /// a 115200-baud UART at 1 ms) or "exact" (every f64 bit: USB boards, ptys).
-    pub positions: String,
+    /// How positions travel: `"quantised"` (integers of 2^-quantum_bits mm,
+    /// fits a 115200-baud UART at 1 ms) or `"exact"` (every f64 bit: USB
+    /// boards, ptys).
+    pub positions: Positions,
     /// Quantised positions are multiples of 2^-quantum_bits mm (0..=30).
     pub quantum_bits: u8,
     /// The board holds on the path after this long without a frame from the host.
@@ -319,7 +354,7 @@ impl Default for Board {
             port: None,
             baud: 115_200,
             lead_s: 0.2,
-            positions: "quantised".into(),
+            positions: Positions::Quantised,
             quantum_bits: 16,
             watchdog_s: 0.25,
             timeout_s: 1.0,
@@ -522,11 +557,6 @@ impl Config {
         c.range(&["stepdir", "dir_setup_s"], s.dir_setup_s, 0.0, 1e-3)?;
         let d = &self.daemon;
         c.range(&["daemon", "max_connections"], d.max_connections, 1, 4096)?;
-        c.one_of(
-            &["daemon", "backend"],
-            &d.backend,
-            &["sim", "board", "grbl"],
-        )?;
         c.range(
             &["daemon", "client_timeout_s"],
             d.client_timeout_s,
@@ -536,11 +566,6 @@ impl Config {
         let b = &self.board;
         c.range(&["board", "baud"], b.baud, 300, 12_000_000)?;
         c.range(&["board", "lead_s"], b.lead_s, 0.01, 5.0)?;
-        c.one_of(
-            &["board", "positions"],
-            &b.positions,
-            &["quantised", "exact"],
-        )?;
         c.range(&["board", "quantum_bits"], b.quantum_bits, 0, 30)?;
         c.range(&["board", "watchdog_s"], b.watchdog_s, 0.01, 10.0)?;
         c.range(&["board", "timeout_s"], b.timeout_s, 0.05, 60.0)?;
@@ -639,16 +664,6 @@ impl<'a> Checker<'a> {
             return Ok(());
         }
         Err(self.invalid_at(key, format!("{value} is outside {min} ..= {max}")))
-    }
-
-    fn one_of(&self, key: &[&str], value: &str, allowed: &[&str]) -> Result<(), ConfigError> {
-        if allowed.contains(&value) {
-            return Ok(());
-        }
-        Err(self.invalid(
-            key,
-            format!("{value:?} is not one of {}", allowed.join(", ")),
-        ))
     }
 
     fn invalid(&self, key: &[&str], message: impl Into<String>) -> ConfigError {
@@ -831,21 +846,11 @@ mod tests {
                 "quantum_bits = 31",
                 "board.quantum_bits",
             ),
-            (
-                "positions = \"quantised\"",
-                "positions = \"exactly\"",
-                "board.positions",
-            ),
             ("timeout_s = 1.0", "timeout_s = 0.2", "board.timeout_s"),
             (
                 "rx_buffer_bytes = 128",
                 "rx_buffer_bytes = 0",
                 "grbl.rx_buffer_bytes",
-            ),
-            (
-                "backend = \"sim\"",
-                "backend = \"simulator\"",
-                "daemon.backend",
             ),
         ];
         for (from, to, key) in cases {
@@ -868,6 +873,33 @@ mod tests {
                 "{text}"
             );
         }
+    }
+
+    #[test]
+    fn a_name_outside_its_enum_is_refused_at_its_line_with_the_names_allowed() {
+        let shipped = include_str!("../../../config/kerf.toml");
+        for (from, to, allowed) in [
+            (
+                "backend = \"sim\"",
+                "backend = \"simulator\"",
+                "`sim`, `board`",
+            ),
+            (
+                "positions = \"quantised\"",
+                "positions = \"exactly\"",
+                "`quantised`",
+            ),
+        ] {
+            let text = shipped.replacen(from, to, 1);
+            assert_ne!(text, shipped, "{from} is in the shipped config");
+            let line = text.lines().position(|l| l.contains(to)).unwrap() + 1;
+            let err = Config::parse(&text).expect_err(to).to_string();
+            assert!(err.contains(&format!("line {line}")), "{to}: {err}");
+            assert!(err.contains(allowed), "{to}: {err}");
+        }
+        let c = Config::builtin();
+        assert_eq!(c.daemon.backend, DaemonBackend::Sim);
+        assert_eq!(c.board.positions, Positions::Quantised);
     }
 
     #[test]

@@ -21,6 +21,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use kerf_config::Positions;
 use kerf_rt::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
 use serialport::SerialPort;
 
@@ -44,16 +45,11 @@ impl Clock {
 /// The link settings of a machine configuration's `[board]` table.
 pub fn link_options(config: &kerf_config::Config) -> Result<LinkOptions, LinkError> {
     let b = &config.board;
-    let units = match b.positions.as_str() {
-        "exact" => Units::Exact,
-        "quantised" => Units::Quantised {
+    let units = match b.positions {
+        Positions::Exact => Units::Exact,
+        Positions::Quantised => Units::Quantised {
             bits: b.quantum_bits,
         },
-        other => {
-            return Err(LinkError::Unsupported(format!(
-                "board.positions = '{other}': expected \"quantised\" or \"exact\""
-            )));
-        }
     };
     if !units.valid() {
         return Err(LinkError::Unsupported(format!(

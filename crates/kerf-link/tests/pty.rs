@@ -42,9 +42,9 @@ fn board_on_pty(opts: ServeOptions) -> (String, Arc<AtomicBool>, BoardThread) {
     (path, stop, h)
 }
 
-fn config_with(positions: &str) -> kerf_config::Config {
+fn config_with(positions: kerf_config::Positions) -> kerf_config::Config {
     let mut c = kerf_config::Config::builtin();
-    c.board.positions = positions.into();
+    c.board.positions = positions;
     c
 }
 
@@ -99,7 +99,7 @@ fn noisy_pty_both_ways_executes_the_quantised_circle_bit_for_bit() {
         ..ServeOptions::default()
     };
     let (path, stop, board) = board_on_pty(opts);
-    let config = config_with("quantised");
+    let config = config_with(kerf_config::Positions::Quantised);
     let samples = circle(20.0, 200.0, 2000.0, 3.0, PERIOD_S);
     let mut backend = BoardBackend::open(&path, &config).unwrap();
     let summary = stream(&mut backend, &samples).unwrap();
@@ -135,7 +135,7 @@ fn noisy_pty_both_ways_executes_the_exact_thesis_curve_through_the_realtime_loop
         ..ServeOptions::default()
     };
     let (path, stop, board) = board_on_pty(opts);
-    let config = config_with("exact");
+    let config = config_with(kerf_config::Positions::Exact);
     let samples = thesis_curve(100.0, PERIOD_S);
     let mut items = vec![Item::Event(kerf_rt::Event::Spindle { rpm: 12000.0 })];
     items.extend(samples.iter().map(|s| Item::Sample(*s)));
@@ -347,7 +347,7 @@ fn rows(samples: &[Sample], units: Units) -> Vec<[u64; 4]> {
 fn a_board_that_vanishes_leaves_the_job_on_hold_and_the_link_reopens() {
     let dir = scratch("vanish");
     let link = dir.join("board");
-    let config = config_with("exact");
+    let config = config_with(kerf_config::Positions::Exact);
     let samples = circle(20.0, 200.0, 2000.0, 4.0, PERIOD_S);
     let board = BoardProcess::spawn(&link, &dir.join("first.csv"), &["--speed", "5"]);
     let link_s = link.to_str().unwrap();

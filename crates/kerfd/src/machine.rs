@@ -26,7 +26,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use kerf_config::Config;
+use kerf_config::{Config, DaemonBackend};
 use kerf_gcode::{
     Block, Interpreter, Linear, Move, MoveKind, PathControl, Position, Program, Spindle,
 };
@@ -302,7 +302,7 @@ fn new_program(
 /// The interpreter with what answers its probe moves and input waits: the
 /// simulated machine's `[probe]` surface; a board reports no inputs yet.
 fn world(config: &Config, interp: Interpreter) -> WorldInterpreter {
-    let inputs = if config.daemon.backend == "sim" {
+    let inputs = if config.daemon.backend == DaemonBackend::Sim {
         Inputs::Sim(config.probe)
     } else {
         Inputs::Unavailable
@@ -387,30 +387,24 @@ impl Machine {
                 options.time_scale
             )));
         }
-        match config.daemon.backend.as_str() {
-            "sim" => {}
-            "board" if config.board.port.is_some() => {}
-            "board" => {
+        match config.daemon.backend {
+            DaemonBackend::Sim => {}
+            DaemonBackend::Board if config.board.port.is_some() => {}
+            DaemonBackend::Board => {
                 return Err(crate::Error::Config(
                     "daemon.backend = \"board\" needs [board] port = \"DEVICE\"".into(),
                 ));
             }
-            "grbl" if config.grbl.port.is_some() => {}
-            "grbl" => {
+            DaemonBackend::Grbl if config.grbl.port.is_some() => {}
+            DaemonBackend::Grbl => {
                 return Err(crate::Error::Config(
                     "daemon.backend = \"grbl\" needs [grbl] port = \"DEVICE\"".into(),
                 ));
             }
-            other => {
-                return Err(crate::Error::Config(format!(
-                    "daemon.backend = {other:?}: kerfd drives the simulated machine (\"sim\"), \
-                     a kerf-link board (\"board\") or a grbl board (\"grbl\")"
-                )));
-            }
         }
         let control = Control::new();
-        let grbl = match config.daemon.backend.as_str() {
-            "grbl" => {
+        let grbl = match config.daemon.backend {
+            DaemonBackend::Grbl => {
                 let board =
                     grbl::Board::start(&config, control.clone()).map_err(crate::Error::Config)?;
                 // Start from where the board stands (a board that resets when
@@ -1111,8 +1105,8 @@ impl Machine {
             .name("kerfd-job".into())
             .spawn(move || {
                 let mut backend: Box<dyn Backend> =
-                    match (&*config.daemon.backend, &config.board.port) {
-                        ("board", Some(port)) => {
+                    match (config.daemon.backend, &config.board.port) {
+                        (DaemonBackend::Board, Some(port)) => {
                             // Opened for each job: a board that went away is
                             // found again once it is back.
                             let mut cfg = config.clone();

@@ -16,7 +16,7 @@ use kerfd::server::Background;
 
 fn board_options(port: &str) -> kerfd::Options {
     let mut o = options(30.0, |c| {
-        c.daemon.backend = "board".into();
+        c.daemon.backend = kerf_config::DaemonBackend::Board;
         c.board.port = Some(port.into());
     });
     // The board keeps its own clock: real time on both sides.
@@ -160,7 +160,7 @@ fn lines_waiting_when_the_board_vanishes_are_refused_not_run() {
 #[test]
 fn board_without_a_port_is_refused_at_start() {
     let o = options(30.0, |c| {
-        c.daemon.backend = "board".into();
+        c.daemon.backend = kerf_config::DaemonBackend::Board;
         c.board.port = None;
     });
     let e = Background::start(o).err().expect("refused");

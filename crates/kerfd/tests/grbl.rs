@@ -49,7 +49,7 @@ const STEP_MM: f64 = 0.001;
 /// kerfd driving the grbl board on `port`.
 fn kerfd(port: &str, timeout_s: f64) -> Background {
     let mut o = options(timeout_s, |c| {
-        c.daemon.backend = "grbl".into();
+        c.daemon.backend = kerf_config::DaemonBackend::Grbl;
         c.grbl.port = Some(port.into());
     });
     o.time_scale = 1.0;
