@@ -4,7 +4,6 @@
 
 use std::future::Future;
 use std::net::SocketAddr;
-use std::os::fd::AsRawFd;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -298,28 +297,15 @@ fn prepare(socket: &TcpStream, timeout: Duration) {
     if let Err(e) = socket.set_nodelay(true) {
         warn!("TCP_NODELAY: {e}");
     }
-    let fd = socket.as_raw_fd();
-    let idle = (timeout.as_secs() / 2).clamp(1, 7200) as libc::c_int;
-    let interval = (timeout.as_secs() / 6).clamp(1, 600) as libc::c_int;
-    let set = |level: libc::c_int, name: libc::c_int, value: libc::c_int| {
-        // SAFETY: setsockopt on a valid socket with a c_int option value.
-        let r = unsafe {
-            libc::setsockopt(
-                fd,
-                level,
-                name,
-                (&value as *const libc::c_int).cast(),
-                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
-            )
-        };
-        if r != 0 {
-            warn!("setsockopt {name}: {}", std::io::Error::last_os_error());
-        }
-    };
-    set(libc::SOL_SOCKET, libc::SO_KEEPALIVE, 1);
-    set(libc::IPPROTO_TCP, libc::TCP_KEEPIDLE, idle);
-    set(libc::IPPROTO_TCP, libc::TCP_KEEPINTVL, interval);
-    set(libc::IPPROTO_TCP, libc::TCP_KEEPCNT, 3);
+    let idle = Duration::from_secs((timeout.as_secs() / 2).clamp(1, 7200));
+    let interval = Duration::from_secs((timeout.as_secs() / 6).clamp(1, 600));
+    let keepalive = socket2::TcpKeepalive::new()
+        .with_time(idle)
+        .with_interval(interval)
+        .with_retries(3);
+    if let Err(e) = socket2::SockRef::from(socket).set_tcp_keepalive(&keepalive) {
+        warn!("TCP keepalive: {e}");
+    }
 }
 
 /// The pty connection, opened again (and re-linked) if it ever ends.
