@@ -5,9 +5,9 @@
 //! the slave open itself, so senders may open and close the link as they
 //! like; the connection lives as long as kerfd.
 
-use std::ffi::CStr;
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
+use std::os::fd::OwnedFd;
+use std::os::unix::fs::OpenOptionsExt as _;
 use std::path::{Path, PathBuf};
 use std::pin::Pin;
 use std::task::{Context, Poll, ready};
@@ -24,61 +24,33 @@ pub struct PtyMaster {
     pub slave_path: PathBuf,
 }
 
-fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
-    if r < 0 {
-        Err(io::Error::last_os_error())
-    } else {
-        Ok(r)
-    }
-}
-
 impl PtyMaster {
     /// Opens a pair in raw mode.
     pub fn open() -> io::Result<Self> {
-        let mut master: RawFd = -1;
-        let mut slave: RawFd = -1;
-        // SAFETY: openpty writes two descriptors; name, termios and winsize may be null.
-        cvt(unsafe {
-            libc::openpty(
-                &mut master,
-                &mut slave,
-                std::ptr::null_mut(),
-                std::ptr::null(),
-                std::ptr::null(),
-            )
-        })?;
-        // SAFETY: both descriptors were just opened and are owned by nobody else.
-        let (master, slave) =
-            unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) };
-        // SAFETY: termios is plain data; tcgetattr fills it for a valid descriptor.
-        unsafe {
-            let mut t: libc::termios = std::mem::zeroed();
-            cvt(libc::tcgetattr(slave.as_raw_fd(), &mut t))?;
-            libc::cfmakeraw(&mut t);
-            cvt(libc::tcsetattr(slave.as_raw_fd(), libc::TCSANOW, &t))?;
-        }
-        let mut name = [0 as libc::c_char; 128];
-        // SAFETY: the buffer is 128 bytes long and ptsname_r NUL-terminates within it.
-        let r = unsafe { libc::ptsname_r(master.as_raw_fd(), name.as_mut_ptr(), name.len()) };
-        if r != 0 {
-            return Err(io::Error::from_raw_os_error(r));
-        }
-        // SAFETY: ptsname_r succeeded, so the buffer holds a NUL-terminated string.
+        use rustix::fs::OFlags;
+        use rustix::pty::OpenptFlags;
+        use rustix::termios::OptionalActions;
+        let master = rustix::pty::openpt(OpenptFlags::RDWR | OpenptFlags::NOCTTY)?;
+        rustix::pty::grantpt(&master)?;
+        rustix::pty::unlockpt(&master)?;
         let slave_path = PathBuf::from(
-            unsafe { CStr::from_ptr(name.as_ptr()) }
+            rustix::pty::ptsname(&master, Vec::new())?
                 .to_string_lossy()
                 .into_owned(),
         );
-        // SAFETY: fcntl on a valid descriptor.
-        unsafe {
-            let flags = cvt(libc::fcntl(master.as_raw_fd(), libc::F_GETFL))?;
-            cvt(libc::fcntl(
-                master.as_raw_fd(),
-                libc::F_SETFL,
-                flags | libc::O_NONBLOCK,
-            ))?;
-        }
-        // SAFETY: the AsyncFd owns the OwnedFd, which stays open until it is dropped.
+        let slave: OwnedFd = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(OFlags::NOCTTY.bits() as i32)
+            .open(&slave_path)?
+            .into();
+        let mut t = rustix::termios::tcgetattr(&slave)?;
+        t.make_raw();
+        rustix::termios::tcsetattr(&slave, OptionalActions::Now, &t)?;
+        let flags = rustix::fs::fcntl_getfl(&master)?;
+        rustix::fs::fcntl_setfl(&master, flags | OFlags::NONBLOCK)?;
+        // SAFETY: the AsyncFd owns the OwnedFd, which stays open until it is
+        // dropped (tokio's register is unsafe for descriptors it does not own).
         let fd = unsafe { AsyncFd::register(master) }.map_err(io::Error::from)?;
         Ok(Self {
             fd,
@@ -111,17 +83,8 @@ impl AsyncRead for PtyMaster {
         loop {
             let mut guard = ready!(self.fd.poll_read_ready(cx))?;
             let unfilled = buf.initialize_unfilled();
-            let r = guard.try_io(|fd| {
-                // SAFETY: reading into a valid, initialised buffer of the given length.
-                let n = unsafe {
-                    libc::read(fd.as_raw_fd(), unfilled.as_mut_ptr().cast(), unfilled.len())
-                };
-                if n < 0 {
-                    Err(io::Error::last_os_error())
-                } else {
-                    Ok(n as usize)
-                }
-            });
+            let r =
+                guard.try_io(|fd| rustix::io::read(fd, &mut *unfilled).map_err(io::Error::from));
             match r {
                 Ok(Ok(n)) => {
                     buf.advance(n);
@@ -142,15 +105,7 @@ impl AsyncWrite for PtyMaster {
     ) -> Poll<io::Result<usize>> {
         loop {
             let mut guard = ready!(self.fd.poll_write_ready(cx))?;
-            let r = guard.try_io(|fd| {
-                // SAFETY: writing from a valid buffer of the given length.
-                let n = unsafe { libc::write(fd.as_raw_fd(), data.as_ptr().cast(), data.len()) };
-                if n < 0 {
-                    Err(io::Error::last_os_error())
-                } else {
-                    Ok(n as usize)
-                }
-            });
+            let r = guard.try_io(|fd| rustix::io::write(fd, data).map_err(io::Error::from));
             match r {
                 Ok(result) => return Poll::Ready(result),
                 Err(_would_block) => continue,

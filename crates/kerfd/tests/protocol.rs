@@ -402,3 +402,53 @@ fn the_machine_state_outlives_the_connection() {
         "[GC:G0 G54 G17 G21 G91 G94 M5 M9 T0 F0 S0]"
     );
 }
+
+/// `daemon.pty_link`: a sender that only opens serial ports gets the same
+/// protocol on the linked pseudo-terminal, in raw mode (no echo, no CR/LF
+/// translation), as one more connection.
+#[test]
+fn the_pty_link_serves_the_protocol_in_raw_mode() {
+    use std::io::{Read, Write};
+    let link = std::env::temp_dir().join(format!("kerfd-pty-{}", std::process::id()));
+    let _ = std::fs::remove_file(&link);
+    let path = link.display().to_string();
+    let d =
+        Background::start(options(30.0, |c| c.daemon.pty_link = Some(path))).expect("kerfd starts");
+    // The server links it once it runs.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while std::fs::symlink_metadata(&link).is_err() {
+        assert!(Instant::now() < deadline, "no link at {}", link.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    let mut port = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&link)
+        .expect("the pty opens");
+    port.write_all(b"G0 X1\n?").unwrap();
+    // Raw mode: no echo of what was written, `ok` and the report as sent.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut got = Vec::new();
+    let mut buf = [0u8; 256];
+    let head = |got: &[u8]| String::from_utf8_lossy(&got[..got.len().min(300)]).into_owned();
+    while !(got.windows(4).any(|w| w == b"ok\r\n") && got.contains(&b'>')) {
+        assert!(
+            Instant::now() < deadline && got.len() < 65_536,
+            "{:?}",
+            head(&got)
+        );
+        let n = port.read(&mut buf).unwrap();
+        got.extend_from_slice(&buf[..n]);
+    }
+    let text = String::from_utf8_lossy(&got);
+    assert!(!text.contains("G0 X1"), "echoed: {:?}", head(&got));
+    assert!(text.contains('<'), "{text:?}");
+    drop(d);
+    let _ = std::fs::remove_file(&link);
+}
