@@ -5,7 +5,7 @@
 //!
 //! The realtime contract (no allocation, no lock, no logging, bounded time
 //! in the per-sample calls) is written on the [`Backend`] trait, and checked
-//! by [`crate::testing::realtime_conformance`].
+//! by `kerf_rt::testing::realtime_conformance` (feature `testing`).
 
 /// Most axes a sample carries (X Y Z A B C); [`Setup::axes`] says how many are used.
 pub const MAX_AXES: usize = 6;
@@ -154,7 +154,7 @@ pub enum BackendError {
 /// either. [`Pacing::AsFastAsPossible`] backends keep the no-allocation rule
 /// per sample too, so that a dry run measures what a real one costs.
 ///
-/// [`crate::testing::realtime_conformance`] checks this for a backend with a
+/// `kerf_rt::testing::realtime_conformance` (feature `testing`) checks this for a backend with a
 /// counting allocator through hold, resume and underrun; every backend in
 /// the workspace runs it.
 pub trait Backend: Send {

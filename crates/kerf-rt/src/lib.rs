@@ -16,7 +16,8 @@
 //!   thread through the planner and the interpolator, obeying the operator.
 //! - [`retime`]: hold, resume, override and abort on a finished sample stream
 //!   by time scaling (for sources without a planner: tests, benchmarks).
-//! - [`testing`]: sources and a recording backend for tests and benchmarks.
+//! - `testing` (feature `testing`, for tests only): sources, a recording
+//!   backend, the backend conformance suite, the counting allocator.
 
 pub mod backend;
 pub mod control;
@@ -29,6 +30,7 @@ pub mod sim;
 pub mod source;
 pub mod stats;
 pub mod stepdir;
+#[cfg(any(test, feature = "testing"))]
 pub mod testing;
 
 pub use backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
