@@ -23,7 +23,7 @@ use crate::limits::Limits;
 use crate::piece::Piece;
 use crate::quintic::Motion;
 use crate::smooth::{self, LineMap, SmoothStats, Smoother, Smoothing};
-use crate::speed::curvature_jump_speed;
+use crate::speed::{curvature_jump_speed, peak_speed_limit};
 use crate::window::{Limit, Node, Window};
 
 /// A motion for the planner.
@@ -441,6 +441,12 @@ impl<const D: usize> Planner<D> {
                         next.start_stop = true;
                         self.commit(prev, 0.0, true);
                     }
+                    Join::Blend { trim_mm, blend }
+                        if stop_beats_blend(&blend, trim_mm, &self.limits) =>
+                    {
+                        next.start_stop = true;
+                        self.commit(prev, 0.0, true);
+                    }
                     Join::Blend { trim_mm, blend } => {
                         prev.piece = prev.piece.trimmed(0.0, trim_mm);
                         let ka = prev
@@ -758,4 +764,31 @@ impl<const D: usize> Planner<D> {
         self.s_end = s;
         self.aborted = false;
     }
+}
+
+/// Whether stopping exactly at a corner is quicker than crossing its blend.
+/// A sharp corner within a tight tolerance gets a short blend whose change of
+/// curvature caps its speed at a crawl (a 90° corner within 0.01 mm: 0.74
+/// mm/s over 0.046 mm, 62 ms); a stop on the corner instead lets the machine
+/// run the two straight legs the blend would have replaced at speed and only
+/// come to rest on the corner itself. From rest with no acceleration the
+/// quickest way to cover a leg of `trim` mm is the jerk-limited start,
+/// s = j t³ / 6, so the stop costs at least 2 (6 trim / j)^(1/3) over the two
+/// legs, where the blend costs at least its length over its speed cap. The
+/// jerk taken is the share the braking look-ahead plans stops with (the
+/// estimate favours the blend).
+fn stop_beats_blend<const D: usize>(blend: &Piece<D>, trim_mm: f64, limits: &Limits<D>) -> bool {
+    let Some((kappa, rate)) = blend.peaks else {
+        return false;
+    };
+    let (v_cap, _) = peak_speed_limit(kappa, rate, limits);
+    let v_cap = v_cap.min(blend.feed_mm_s);
+    if v_cap.is_nan() || v_cap <= 0.0 || v_cap.is_infinite() {
+        return false;
+    }
+    let s = limits.shares;
+    let j = (1.0 - s.jerk_curvature - s.jerk_coupling).max(0.1) * limits.min_jerk();
+    let crawl_s = blend.length_mm / v_cap;
+    let stop_s = 2.0 * (6.0 * trim_mm / j).cbrt();
+    crawl_s > stop_s
 }
