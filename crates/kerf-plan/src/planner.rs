@@ -442,7 +442,13 @@ impl<const D: usize> Planner<D> {
                         self.commit(prev, 0.0, true);
                     }
                     Join::Blend { trim_mm, blend }
-                        if stop_beats_blend(&blend, trim_mm, &self.limits) =>
+                        if stop_beats_blend(
+                            &blend,
+                            prev.piece.feed_mm_s.min(next.piece.feed_mm_s),
+                            trim_mm,
+                            max_a.min(max_b),
+                            &self.limits,
+                        ) =>
                     {
                         next.start_stop = true;
                         self.commit(prev, 0.0, true);
@@ -769,26 +775,63 @@ impl<const D: usize> Planner<D> {
 /// Whether stopping exactly at a corner is quicker than crossing its blend.
 /// A sharp corner within a tight tolerance gets a short blend whose change of
 /// curvature caps its speed at a crawl (a 90° corner within 0.01 mm: 0.74
-/// mm/s over 0.046 mm, 62 ms); a stop on the corner instead lets the machine
-/// run the two straight legs the blend would have replaced at speed and only
-/// come to rest on the corner itself. From rest with no acceleration the
-/// quickest way to cover a leg of `trim` mm is the jerk-limited start,
-/// s = j t³ / 6, so the stop costs at least 2 (6 trim / j)^(1/3) over the two
-/// legs, where the blend costs at least its length over its speed cap. The
-/// jerk taken is the share the braking look-ahead plans stops with (the
-/// estimate favours the blend).
-fn stop_beats_blend<const D: usize>(blend: &Piece<D>, trim_mm: f64, limits: &Limits<D>) -> bool {
+/// mm/s over 0.046 mm, 62 ms); slowing down to that speed costs nearly what a
+/// stop costs, and the crawl comes on top. Both are estimated as the time
+/// lost against running at the feed F: a jerk-limited change of speed by dv
+/// (jerk j, acceleration A) lasts T = 2 sqrt(dv / j), or dv / A + A / j where
+/// the acceleration saturates, and loses T dv / (2 F). The blend loses two
+/// changes by F - v_b and its length at v_b instead of F; the stop loses two
+/// changes by F and runs the legs the blend cuts (2 trim - L) at F. F is at
+/// most the speed reachable on the legs (half of each move). The jerk
+/// and acceleration are the shares the planner brakes and starts with (the
+/// estimate only compares the two; `corner_stop.rs` checks the choice on a
+/// sweep of deflections and tolerances).
+fn stop_beats_blend<const D: usize>(
+    blend: &Piece<D>,
+    feed_mm_s: f64,
+    trim_mm: f64,
+    leg_mm: f64,
+    limits: &Limits<D>,
+) -> bool {
     let Some((kappa, rate)) = blend.peaks else {
         return false;
     };
-    let (v_cap, _) = peak_speed_limit(kappa, rate, limits);
-    let v_cap = v_cap.min(blend.feed_mm_s);
-    if v_cap.is_nan() || v_cap <= 0.0 || v_cap.is_infinite() {
-        return false;
-    }
     let s = limits.shares;
     let j = (1.0 - s.jerk_curvature - s.jerk_coupling).max(0.1) * limits.min_jerk();
-    let crawl_s = blend.length_mm / v_cap;
-    let stop_s = 2.0 * (6.0 * trim_mm / j).cbrt();
-    crawl_s > stop_s
+    // The speed the machine can have on the legs: at most what it reaches
+    // from rest over `leg_mm` (jerk-limited, s = v^(3/2) / sqrt(j)). On a
+    // chain of tiny segments it never gets near the feed, and a stop at
+    // every one of their corners would cost far more than crawling them.
+    let reach = (leg_mm * leg_mm * j).cbrt();
+    let f = feed_mm_s
+        .min(
+            limits
+                .vel_mm_s
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
+        )
+        .min(reach);
+    let (v_cap, _) = peak_speed_limit(kappa, rate, limits);
+    let v_b = v_cap.min(f);
+    if v_b.is_nan() || v_b <= 0.0 || !f.is_finite() || v_b >= f {
+        return false;
+    }
+    let a = s.accel_envelope * limits.min_accel();
+    let loss_at = |dv: f64, j: f64| {
+        let t = if dv <= a * a / j {
+            2.0 * (dv / j).sqrt()
+        } else {
+            dv / a + a / j
+        };
+        t * dv / (2.0 * f)
+    };
+    let l = blend.length_mm;
+    let blend_s = 2.0 * loss_at(f - v_b, j) + l / v_b - l / f;
+    // The stop itself is landed by a quintic with most of the jerk where
+    // the way in is straight (`Generator::approach_limits`): about 0.6 J
+    // for a bang-bang stop's time.
+    let j_stop = (0.6 * limits.min_jerk()).max(j);
+    let stop_s = loss_at(f, j_stop) + loss_at(f, j) + (2.0 * trim_mm - l).max(0.0) / f;
+    stop_s < blend_s
 }
