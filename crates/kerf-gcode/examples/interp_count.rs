@@ -1,5 +1,38 @@
-//! Parse + interpret a generated CAM-style program once (for instruction counts).
-use kerf_gcode::{Block, Interpreter, lines, parse_line_into};
+//! Parse, parse + interpret, or run through the language layer a generated
+//! CAM-style program once, for instruction counts (the machine is shared, so
+//! `perf stat -e instructions:u` is steadier than time):
+//!
+//! ```sh
+//! cargo build --release -p kerf-gcode --example interp_count
+//! for m in none parse interpret program; do
+//!   perf stat -e instructions:u target/release/examples/interp_count $m
+//! done
+//! ```
+//!
+//! `none` only generates the program (subtract it from the others).
+use kerf_gcode::{
+    Block, Error, Interpreter, Message, Move, NoSubroutines, Options, Parameters, Program, Sink,
+    Warning, lines, parse_line_into,
+};
+
+/// Counts what the language layer produces, as `kerf check` does.
+#[derive(Default)]
+struct CountSink {
+    moves: usize,
+    errors: usize,
+}
+
+impl Sink for CountSink {
+    fn block(&mut self, _: &Block, moves: &mut Vec<Move>) {
+        self.moves += moves.len();
+        moves.clear();
+    }
+    fn message(&mut self, _: Message) {}
+    fn warning(&mut self, _: Warning) {}
+    fn error(&mut self, _: Error) {
+        self.errors += 1;
+    }
+}
 
 fn cam_program(bytes: usize) -> String {
     let mut s = String::with_capacity(bytes + 100);
@@ -33,7 +66,29 @@ fn cam_program(bytes: usize) -> String {
 
 fn main() {
     let text = cam_program(2 << 20);
-    let interpret = std::env::args().nth(1).as_deref() != Some("parse");
+    let mode = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "interpret".into());
+    if mode == "none" {
+        println!("{}", text.len());
+        return;
+    }
+    if mode == "program" {
+        let mut program = Program::new(
+            Interpreter::default(),
+            Parameters::new(),
+            Options::default(),
+        );
+        let mut sink = CountSink::default();
+        for (n, line) in lines(text.as_bytes()) {
+            program.line(n, line, &mut NoSubroutines, &mut sink);
+        }
+        program.finish(&mut NoSubroutines, &mut sink);
+        assert_eq!(sink.errors, 0);
+        println!("{}", sink.moves);
+        return;
+    }
+    let interpret = mode != "parse";
     let mut block = Block::default();
     let mut interp = Interpreter::default();
     let mut moves = Vec::with_capacity(8);

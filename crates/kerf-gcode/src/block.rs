@@ -127,6 +127,22 @@ impl Block {
         })
     }
 
+    /// The last parenthesis comment and its text (the one LinuxCNC reads for
+    /// MSG, DEBUG, PRINT and ABORT).
+    #[inline]
+    pub fn last_paren_comment(&self) -> Option<(Comment, &str)> {
+        let c = self
+            .comments
+            .iter()
+            .rev()
+            .find(|c| c.kind == CommentKind::Paren)?;
+        let text = self
+            .comment_text
+            .get(c.start as usize..c.end as usize)
+            .unwrap_or("");
+        Some((*c, text))
+    }
+
     /// No words, no N, no O: only comments, `%` or nothing.
     pub fn is_empty(&self) -> bool {
         self.words.is_empty() && self.line_number.is_none() && self.program_number.is_none()

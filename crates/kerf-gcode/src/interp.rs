@@ -370,11 +370,13 @@ impl Interpreter {
         }
     }
 
+    #[inline]
     pub fn config(&self) -> &Config {
         &self.config
     }
 
     /// The modal state after the last accepted block.
+    #[inline]
     pub fn state(&self) -> &ModalState {
         &self.state
     }
@@ -498,6 +500,13 @@ impl Interpreter {
     /// Warnings of the blocks accepted since the last call.
     pub fn take_warnings(&mut self) -> std::vec::Drain<'_, Warning> {
         self.warnings.drain(..)
+    }
+
+    /// True when [`take_warnings`](Self::take_warnings) has something (a
+    /// check cheaper than draining nothing, once per block).
+    #[inline]
+    pub fn has_warnings(&self) -> bool {
+        !self.warnings.is_empty()
     }
 
     /// Interprets one block, pushing its moves onto `out` in execution order.

@@ -43,7 +43,11 @@ pub trait Machine: Clone {
     }
 }
 
+// The per-block methods are `#[inline]`: `Program` is generic over the
+// machine and calls them on every line, and a straight program's lines cost
+// little more than these calls (docs/performance.md).
 impl Machine for Interpreter {
+    #[inline]
     fn execute(&mut self, block: &Block, out: &mut Vec<Move>) -> Result<(), Error> {
         self.block(block, out)
     }
@@ -57,8 +61,11 @@ impl Machine for Interpreter {
         Ok(())
     }
 
+    #[inline]
     fn take_warnings(&mut self, out: &mut Vec<Warning>) {
-        out.extend(Interpreter::take_warnings(self));
+        if self.has_warnings() {
+            out.extend(Interpreter::take_warnings(self));
+        }
     }
 
     fn parameter(&self, number: usize) -> Option<f64> {
@@ -193,10 +200,12 @@ impl Machine for Interpreter {
         })
     }
 
+    #[inline]
     fn ended(&self) -> bool {
         self.state().ended.is_some()
     }
 
+    #[inline]
     fn skip_deleted(&self) -> bool {
         self.config().skip_deleted_blocks
     }

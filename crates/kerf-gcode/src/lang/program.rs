@@ -29,7 +29,7 @@
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::sync::Arc;
 
-use crate::block::{Block, CommentKind};
+use crate::block::Block;
 use crate::canonical::Move;
 use crate::error::{CallSite, Context, Error, ErrorKind, Warning, WarningKind};
 use crate::lang::expr::{EvalError, Expr, Lookup, close_to_integer, parameter_number};
@@ -808,34 +808,65 @@ impl<M: Machine> Program<M> {
         subs: &mut dyn Subroutines,
         sink: &mut dyn Sink,
     ) {
-        let mut env = Env { subs, sink };
         if self.machine.skip_deleted() && starts_with_slash(text) {
             return;
         }
         if self.state.recording.is_none() && self.state.waiting.is_none() {
-            // The fast path: a plain line straight to the machine.
+            // The fast path: the plain parser reads the line into the kept
+            // block; one that parses is plain G-code (no `#`, `[`, O-word:
+            // the plain parser refuses those) and goes straight to the
+            // machine, with nothing copied and no parameter work. What the
+            // language reads of the machine (#5420-#5428, the modal
+            // parameters) is asked of it when an expression reads it.
             match parse::parse_line_into(line, text, &mut self.block) {
                 Ok(()) if !is_m98_m99(&self.block) => {
-                    let block = std::mem::take(&mut self.block);
-                    if let Err(e) = self.exec_block_top(&block, 0, &mut env) {
-                        env.sink.error(e);
+                    if self.machine.ended() || !may_be_active(&self.block) {
+                        self.exec_plain(sink);
+                    } else {
+                        self.exec_kept_block(subs, sink);
                     }
-                    self.block = block;
                     return;
                 }
-                Err(e) if !parse::needs_language(&e, text) => {
-                    env.sink.error(e);
-                    return;
+                Ok(()) => {}
+                Err(e) => {
+                    if plain_error(e, text, sink) {
+                        return;
+                    }
                 }
-                _ => {}
             }
         }
+        self.language_line(line, text, subs, sink);
+    }
+
+    /// A line the plain parser could not read, or M98/M99, or any line
+    /// while a structure is read: the language reads it.
+    #[inline(never)]
+    fn language_line(
+        &mut self,
+        line: u32,
+        text: &[u8],
+        subs: &mut dyn Subroutines,
+        sink: &mut dyn Sink,
+    ) {
+        let mut env = Env { subs, sink };
         let stored = self.read(0, line, text, &mut env);
         if self.state.waiting.is_some() {
             self.read_ahead(stored, &mut env);
         } else {
             self.process(stored, &mut env);
         }
+    }
+
+    /// The fast path's block with a comment that may be MSG, DEBUG, PRINT
+    /// or ABORT.
+    #[inline(never)]
+    fn exec_kept_block(&mut self, subs: &mut dyn Subroutines, sink: &mut dyn Sink) {
+        let block = std::mem::take(&mut self.block);
+        let mut env = Env { subs, sink };
+        if let Err(e) = self.exec_block_top(&block, 0, &mut env) {
+            env.sink.error(e);
+        }
+        self.block = block;
     }
 
     /// A line the caller could not read (too long, not text): the error is
@@ -1435,8 +1466,10 @@ impl<M: Machine> Program<M> {
 
     fn flush_warnings(&mut self, env: &mut Env<'_>) {
         self.machine.take_warnings(&mut self.warnings);
-        for w in self.warnings.drain(..) {
-            env.sink.warning(w);
+        if !self.warnings.is_empty() {
+            for w in self.warnings.drain(..) {
+                env.sink.warning(w);
+            }
         }
     }
 
@@ -1886,9 +1919,32 @@ impl<M: Machine> Program<M> {
         r
     }
 
+    /// The block just read into `self.block` by the fast path, with no
+    /// active comment: what [`exec_block_top`](Self::exec_block_top) does
+    /// for it, without moving the block out.
+    #[inline]
+    fn exec_plain(&mut self, sink: &mut dyn Sink) {
+        match self.machine.execute(&self.block, &mut self.moves) {
+            Ok(()) => {
+                if !self.block.words.is_empty() {
+                    sink.block(&self.block, &mut self.moves);
+                }
+                self.moves.clear();
+                self.machine.take_warnings(&mut self.warnings);
+                if !self.warnings.is_empty() {
+                    for w in self.warnings.drain(..) {
+                        sink.warning(w);
+                    }
+                }
+            }
+            Err(e) => report(e, sink),
+        }
+    }
+
     /// A top-level plain block (no expression, no parameter setting).
     fn exec_block_top(&mut self, block: &Block, file: u32, env: &mut Env<'_>) -> Result<(), Error> {
         if !self.machine.ended()
+            && may_be_active(block)
             && let Some(e) = self.active_comment(block, file, env)
         {
             return Err(e);
@@ -2022,10 +2078,7 @@ impl<M: Machine> Program<M> {
     /// MSG, DEBUG, PRINT, ABORT: the last parenthesis comment of the block,
     /// as LinuxCNC reads it (`convert_comment`).
     fn active_comment(&mut self, block: &Block, file: u32, env: &mut Env<'_>) -> Option<Error> {
-        let (c, text) = block
-            .comments()
-            .filter(|(c, _)| c.kind == CommentKind::Paren)
-            .last()?;
+        let (c, text) = block.last_paren_comment()?;
         let trimmed = text.trim_start();
         // Case-insensitive, without a copy: most comments are not active.
         let starts = |prefix: &str| {
@@ -2265,15 +2318,135 @@ impl<M: Machine> Lookup for Scope<'_, M> {
     }
 }
 
+#[inline]
 fn starts_with_slash(text: &[u8]) -> bool {
     text.iter()
         .find(|b| !matches!(b, b' ' | b'\t'))
         .is_some_and(|&b| b == b'/')
 }
 
+/// The plain parser's error on a line of the fast path: reported (true)
+/// unless the language reads the line (`#`, `[`, an O-word...).
+#[cold]
+#[inline(never)]
+fn plain_error(e: Error, text: &[u8], sink: &mut dyn Sink) -> bool {
+    let plain = !parse::needs_language(&e, text);
+    if plain {
+        sink.error(e);
+    }
+    plain
+}
+
+#[cold]
+#[inline(never)]
+fn report(e: Error, sink: &mut dyn Sink) {
+    sink.error(e);
+}
+
+/// The block's last parenthesis comment may be an active one (MSG, DEBUG,
+/// PRINT, ABORT, or one kerf warns about): it starts, after blanks, with the
+/// first two letters of one (see [`Program::active_comment`]). Two bytes
+/// looked at; most comments are not active.
+#[inline]
+fn may_be_active(block: &Block) -> bool {
+    let Some((_, text)) = block.last_paren_comment() else {
+        return false;
+    };
+    // `str::trim_start` on ASCII; a byte beyond ASCII may start a Unicode
+    // blank, so that comment is left to `active_comment`.
+    let b = text.as_bytes();
+    let start = b
+        .iter()
+        .position(|c| !matches!(c, b' ' | b'\t' | b'\n' | b'\r' | b'\x0b' | b'\x0c'))
+        .unwrap_or(b.len());
+    match &b[start..] {
+        [a, ..] if !a.is_ascii() => true,
+        [a, b, ..] => matches!(
+            [a.to_ascii_lowercase(), b.to_ascii_lowercase()],
+            [b'm', b's'] | [b'd', b'e'] | [b'p', b'r' | b'y'] | [b'a', b'b'] | [b'l', b'o']
+        ),
+        _ => false,
+    }
+}
+
 /// A block whose first word is M98 or M99 (the language layer reads it).
+#[inline]
 fn is_m98_m99(b: &Block) -> bool {
     b.words
         .first()
         .is_some_and(|w| w.letter == 'M' && (w.value == 98.0 || w.value == 99.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::may_be_active;
+    use crate::block::{Block, CommentKind};
+
+    fn with_comments(comments: &[(CommentKind, &str)]) -> Block {
+        let mut b = Block::new(1);
+        b.push_word('G', 1.0, 1);
+        for (kind, text) in comments {
+            b.push_comment(*kind, text, 4);
+        }
+        b
+    }
+
+    /// The fast path's filter lets through every comment that
+    /// `active_comment` acts on, whatever its case and leading blanks.
+    #[test]
+    fn every_active_comment_passes_the_filter() {
+        let prefixes = [
+            "msg,",
+            "debug,",
+            "print,",
+            "abort,",
+            "log,",
+            "logopen,",
+            "logappend,",
+            "logclose",
+            "probeopen",
+            "probeclose",
+            "py,",
+            "pyrun,",
+            "pyreload",
+        ];
+        for p in prefixes {
+            for lead in ["", " ", "\t  ", "\u{a0}", "\u{2003} "] {
+                for text in [p.to_string(), p.to_ascii_uppercase(), {
+                    let mut c = p.chars();
+                    c.next().map_or(String::new(), |f| {
+                        f.to_ascii_uppercase().to_string() + c.as_str()
+                    })
+                }] {
+                    let t = format!("{lead}{text} words");
+                    let b = with_comments(&[(CommentKind::Paren, &t)]);
+                    assert!(may_be_active(&b), "({t}) must reach active_comment");
+                    // The last parenthesis comment counts, not a semicolon one.
+                    let b = with_comments(&[
+                        (CommentKind::Paren, "pass 1"),
+                        (CommentKind::Paren, &t),
+                        (CommentKind::Semicolon, "pass 2"),
+                    ]);
+                    assert!(may_be_active(&b), "({t}) last must reach active_comment");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn plain_comments_stay_on_the_fast_path() {
+        for t in ["pass 12", "", " ", "m", "tool change", "  (nested", "x"] {
+            let b = with_comments(&[(CommentKind::Paren, t)]);
+            assert!(!may_be_active(&b), "({t})");
+        }
+        // Only the last parenthesis comment is read (LinuxCNC's rule).
+        let b = with_comments(&[
+            (CommentKind::Paren, "MSG, first"),
+            (CommentKind::Paren, "last"),
+        ]);
+        assert!(!may_be_active(&b));
+        let b = with_comments(&[(CommentKind::Semicolon, "MSG, not a paren comment")]);
+        assert!(!may_be_active(&b));
+        assert!(!may_be_active(&with_comments(&[])));
+    }
 }
