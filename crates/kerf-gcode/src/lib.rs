@@ -22,6 +22,7 @@
 
 pub mod block;
 pub mod canonical;
+pub mod diagnostic;
 pub mod error;
 pub mod interp;
 pub mod lang;
