@@ -302,10 +302,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
                     feeder.finish();
                 })
                 .map_err(|e| Failure::Usage(format!("cannot start the reader: {e}")))?;
-            Box::new(Counted {
-                inner: planned,
-                pulled: pulled.clone(),
-            })
+            Box::new(Counted::new(planned, pulled.clone()))
         } else {
             let (tx, rx) = std::sync::mpsc::sync_channel(4096);
             let stream_setup = setup.clone();
@@ -398,18 +395,52 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     })
 }
 
-/// Counts the samples a source yields (the progress bar).
+/// Counts the samples of the program a source yields (the progress bar):
+/// once the source says it is held at rest ([`Item::Held`]: a feed hold, an
+/// M0 pause, a tool change), the samples that only repeat that position are
+/// not progress, and the count stays until the machine moves again.
 struct Counted<S> {
     inner: S,
     pulled: Arc<AtomicU64>,
+    /// Held at rest (since `Item::Held`), at this position once the first
+    /// sample after it came.
+    held_at: Option<Option<[f64; MAX_AXES]>>,
+}
+
+impl<S> Counted<S> {
+    fn new(inner: S, pulled: Arc<AtomicU64>) -> Self {
+        Self {
+            inner,
+            pulled,
+            held_at: None,
+        }
+    }
 }
 
 impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for Counted<S> {
     type Error = String;
     fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<Item>, String> {
         let item = self.inner.next(cmd).map_err(|e| e.to_string())?;
-        if let Some(Item::Sample(_)) = item {
-            self.pulled.fetch_add(1, Ordering::Relaxed);
+        match &item {
+            // The next sample is the position it rests at.
+            Some(Item::Held) => self.held_at = Some(None),
+            Some(Item::Sample(s)) => {
+                let resting = match self.held_at {
+                    Some(Some(at)) => at == s.pos_mm,
+                    Some(None) => {
+                        self.held_at = Some(Some(s.pos_mm));
+                        true
+                    }
+                    None => false,
+                };
+                if resting {
+                    // No progress while the machine stands held.
+                } else {
+                    self.held_at = None;
+                    self.pulled.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            _ => {}
         }
         Ok(item)
     }
@@ -862,6 +893,59 @@ mod tests {
         assert_eq!(c.commands().feed_override_pct, 110);
         apply(&c, Key::OverrideReset);
         assert_eq!(c.commands().feed_override_pct, 100);
+    }
+
+    /// Issue 15: the progress bar's count does not rise while the machine
+    /// stands in a feed hold, and rises again once it moves.
+    #[test]
+    fn progress_stands_still_during_a_hold() {
+        use kerf_rt::MotionSource as _;
+        let config = kerf_config::Config::builtin();
+        let moves = kerf_grbl::convert::interpret(
+            "G21 G90 G1 X50 F3000\nG1 X100\n",
+            "hold.nc",
+            kerf_gcode::Config::default(),
+        )
+        .unwrap();
+        let (feeder, planned) = kerf_rt::planned::channel(&config, [0.0; MAX_AXES]).unwrap();
+        for m in moves {
+            feeder.try_push(m).unwrap();
+        }
+        feeder.finish();
+        let pulled = Arc::new(AtomicU64::new(0));
+        let mut source = Counted::new(planned, pulled.clone());
+        let mut cmd = kerf_rt::Commands::default();
+        for _ in 0..200 {
+            source.next(&cmd).unwrap();
+        }
+        let before_hold = pulled.load(Ordering::Relaxed);
+        assert!(before_hold > 100, "{before_hold}");
+        cmd.hold = true;
+        let mut held = false;
+        for _ in 0..20_000 {
+            if let Some(Item::Held) = source.next(&cmd).unwrap() {
+                held = true;
+                break;
+            }
+        }
+        assert!(held, "the hold came to rest");
+        let at_rest = pulled.load(Ordering::Relaxed);
+        for _ in 0..2000 {
+            assert!(matches!(source.next(&cmd).unwrap(), Some(Item::Sample(_))));
+        }
+        assert_eq!(
+            pulled.load(Ordering::Relaxed),
+            at_rest,
+            "2000 periods held at rest are no progress"
+        );
+        cmd.hold = false;
+        for _ in 0..200 {
+            source.next(&cmd).unwrap();
+        }
+        assert!(
+            pulled.load(Ordering::Relaxed) > at_rest + 100,
+            "moving again"
+        );
     }
 
     #[test]
