@@ -95,6 +95,10 @@ pub trait Recorder {
     fn event(&mut self, _index: u32, _e: &BoardEvent) {}
     /// One tick: board time, commanded position, playback rate.
     fn tick(&mut self, _t_s: f64, _commanded: &[f64], _rate: f64) {}
+    /// The ticks of one pass of the serve loop are recorded: what was
+    /// written goes out now (a file being read while the board runs is
+    /// complete up to the last executed sample).
+    fn flush(&mut self) {}
 }
 
 /// Keeps executed samples in memory (tests, the bench).
@@ -163,15 +167,6 @@ impl CsvRecorder {
             *w = None;
         }
     }
-
-    pub fn flush(&mut self) {
-        for w in [&mut self.csv, &mut self.trace, &mut self.events]
-            .into_iter()
-            .flatten()
-        {
-            let _ = w.flush();
-        }
-    }
 }
 
 fn push_num(line: &mut String, v: f64) {
@@ -210,6 +205,16 @@ impl Recorder for CsvRecorder {
     fn event(&mut self, index: u32, e: &BoardEvent) {
         let line = format!("before sample {index}: {e:?}\n");
         Self::write(&mut self.events, &line, &mut self.error);
+    }
+    fn flush(&mut self) {
+        for w in [&mut self.csv, &mut self.trace, &mut self.events]
+            .into_iter()
+            .flatten()
+        {
+            if let Err(e) = w.flush() {
+                self.error.get_or_insert(e);
+            }
+        }
     }
     fn tick(&mut self, t_s: f64, commanded: &[f64], rate: f64) {
         if self.trace.is_none() {
@@ -352,6 +357,9 @@ pub fn serve(
                 fire_scheduled(board, &mut scheduled);
             }
             board.poll(now);
+        }
+        if ticks_now > 0 {
+            rec.flush();
         }
         if board.streaming() && !was_streaming {
             let names: Vec<&str> = board

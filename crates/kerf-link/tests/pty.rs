@@ -432,3 +432,40 @@ fn a_board_that_vanishes_leaves_the_job_on_hold_and_the_link_reopens() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 15: `kerf-board --csv FILE` is complete while the board still runs,
+/// not only once it exits: the recorder flushes what each pass of the serve
+/// loop executed.
+#[test]
+fn the_csv_is_complete_while_the_board_runs() {
+    let dir = scratch("csv-live");
+    let link = dir.join("board");
+    let csv_path = dir.join("live.csv");
+    let config = config_with("exact");
+    let samples = circle(10.0, 100.0, 2000.0, 4.0, PERIOD_S);
+    let mut board = BoardProcess::spawn(&link, &csv_path, &["--speed", "20"]);
+    let mut backend = BoardBackend::open(link.to_str().unwrap(), &config).unwrap();
+    stream(&mut backend, &samples).unwrap();
+    let want = rows(&samples, Units::Exact);
+    let t = Instant::now();
+    // Complete lines: the header and one row per sample.
+    let complete = || {
+        let text = std::fs::read_to_string(&csv_path).unwrap_or_default();
+        text.rfind('\n').map_or(0, |k| text[..k].lines().count())
+    };
+    while complete() < want.len() + 1 && t.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(
+        board.child.try_wait().unwrap().is_none(),
+        "the board is still running"
+    );
+    assert_eq!(
+        complete(),
+        want.len() + 1,
+        "rows in the CSV while the board runs"
+    );
+    assert_eq!(read_csv(&csv_path), want);
+    drop(backend);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Parser, Subcommand};
 use kerf_link::board::{Board, BoardSpec, MAX_REORDER};
 use kerf_link::inject::Faults;
-use kerf_link::serve::{CsvRecorder, Pty, ScheduledFault, ServeOptions, serve};
+use kerf_link::serve::{CsvRecorder, Pty, Recorder as _, ScheduledFault, ServeOptions, serve};
 
 #[derive(Parser, Debug)]
 #[command(
