@@ -875,6 +875,17 @@ impl Machine {
             g.message(conn, m);
         }
         if let Some(e) = sink.errors.first() {
+            // The log says it as `kerf check` does (line of the stream,
+            // caret); the sender gets grbl's error:N.
+            let mut d = kerf_gcode::diagnostic::Diagnostic::error(e, &format!("connection {conn}"));
+            if d.source.is_none() && d.file.is_none() && e.line == line {
+                d.source = Some(text.to_string());
+            }
+            info!(
+                conn,
+                "line refused: {}",
+                d.render(&format!("connection {conn}")).trim_end()
+            );
             // The language's own errors have no grbl wording: say it.
             if e.code().starts_with("E05") {
                 g.message(conn, &e.kind.to_string());

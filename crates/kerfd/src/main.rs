@@ -1,8 +1,10 @@
 //! `kerfd --config FILE`: grbl 1.1 over TCP for the machine of FILE (the
 //! built-in simulated machine without one). Logs go to stderr, filtered by
-//! `RUST_LOG` (default `info`). SIGINT or SIGTERM: the machine is brought to
+//! `RUST_LOG` (default `info`), coloured only when stderr is a terminal (a
+//! log file gets plain text). SIGINT or SIGTERM: the machine is brought to
 //! rest within its limits, then kerfd exits.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,7 +26,12 @@ struct Args {
     #[arg(long, value_name = "HOST:PORT")]
     listen: Option<String>,
     /// Run the simulated machine this many times faster than real time.
-    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "FACTOR",
+        allow_negative_numbers = true
+    )]
     time_scale: f64,
 }
 
@@ -35,6 +42,8 @@ async fn main() -> ExitCode {
             EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
+        // Colour escapes only for a terminal: `kerfd 2>kerfd.log` is text.
+        .with_ansi(std::io::stderr().is_terminal())
         .init();
     let args = Args::parse();
     match run(args).await {

@@ -313,3 +313,53 @@ fn sigterm_mid_stream_brakes_to_rest_and_exits_cleanly() {
         .count();
     assert!(braking >= 2, "no braking seen: feeds {feeds:?}");
 }
+
+/// Issue 15: `kerfd 2>kerfd.log` writes plain text: no colour escapes when
+/// standard error is not a terminal; a refused line is logged as `kerf
+/// check` prints an error (place, code, the line, a caret).
+#[test]
+fn a_log_file_gets_plain_text_and_refused_lines_with_a_caret() {
+    let dir = std::env::temp_dir().join(format!("kerfd-log-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("kerfd.log");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kerfd"))
+        .args(["--listen", "127.0.0.1:0"])
+        .env("RUST_LOG", "info")
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .expect("kerfd starts");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let addr: std::net::SocketAddr = loop {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        if let Some(k) = text.find("listening on ") {
+            let rest = &text[k + 13..];
+            break rest[..rest.find('\n').unwrap_or(rest.len())]
+                .trim()
+                .parse()
+                .unwrap();
+        }
+        assert!(
+            Instant::now() < deadline,
+            "kerfd did not say where it listens"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut c = Client::connect(addr);
+    let (_, answer) = c.command("G0 Q1");
+    assert!(answer.starts_with("error:"), "{answer}");
+    drop(c);
+    // SAFETY: signalling the child we spawned.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    assert!(child.wait().unwrap().success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("INFO"), "{text:?}");
+    assert!(
+        !text.contains('\u{1b}'),
+        "colour escapes in the log: {text:?}"
+    );
+    assert!(
+        text.contains(":1:4: error[E0206]: word 'Q' is not used")
+            && text.contains("\n1 | G0 Q1\n  |    ^"),
+        "{text}"
+    );
+}
