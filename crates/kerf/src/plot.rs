@@ -73,9 +73,19 @@ pub struct Args {
     #[arg(long, short, value_name = "FILE")]
     pub output: PathBuf,
     /// Picture width and height in pixels.
-    #[arg(long, value_name = "PIXELS", default_value_t = 1800)]
+    #[arg(
+        long,
+        value_name = "PIXELS",
+        default_value_t = 1800,
+        allow_negative_numbers = true
+    )]
     pub width: u32,
-    #[arg(long, value_name = "PIXELS", default_value_t = 1000)]
+    #[arg(
+        long,
+        value_name = "PIXELS",
+        default_value_t = 1000,
+        allow_negative_numbers = true
+    )]
     pub height: u32,
 }
 
@@ -562,6 +572,7 @@ fn plot(args: &Args) -> Result<Summary, Failure> {
             "--width and --height must be 200 to 10000 pixels".into(),
         ));
     }
+    writable(&args.output)?;
     let setup = Setup::new(&args.sample)?;
     let planned = setup.profile == Profile::Planned;
     let shared = Rc::new(RefCell::new(SegmentState::default()));
@@ -640,6 +651,31 @@ fn plot(args: &Args) -> Result<Summary, Failure> {
     };
     drawn.map_err(|e| Failure::Usage(format!("{}: {e}", args.output.display())))?;
     Ok(summary)
+}
+
+/// Refuses an output file that cannot be written (no such directory, no
+/// permission) before the program is sampled, naming the path and the
+/// system's reason: plotters only finds out at the end and says it as a
+/// Debug dump. A file made only to find out is removed again.
+fn writable(path: &std::path::Path) -> Result<(), Failure> {
+    let existed = path.exists();
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+    {
+        Ok(_) => {
+            if !existed {
+                let _ = std::fs::remove_file(path);
+            }
+            Ok(())
+        }
+        Err(e) => Err(Failure::Usage(format!(
+            "--output {}: cannot write the picture there: {e}",
+            path.display()
+        ))),
+    }
 }
 
 /// "F = 200 mm/s" or "F = 100 .. 200 mm/s" over the feeds of the moves drawn.
