@@ -536,10 +536,8 @@ fn diagnostic(
 }
 
 fn set_source(d: &mut Diagnostic, source: Option<String>) {
-    if let Some(s) = &source {
-        let upto = (d.byte_column as usize).saturating_sub(1).min(s.len());
-        let prefix = String::from_utf8_lossy(&s.as_bytes()[..upto]);
-        d.column = prefix.chars().count() as u32 + 1;
+    if source.is_some() {
+        d.column = kerf_gcode::diagnostic::char_column(source.as_deref(), d.byte_column);
     }
     d.source = source;
 }
@@ -744,27 +742,24 @@ fn print_report(r: &FileReport) -> io::Result<()> {
     out.flush()
 }
 
-/// `file:line:col: error[E....]: message`, the line, a caret under the column.
+/// `file:line:col: error[E....]: message`, the line, a caret under the
+/// column: kerf_gcode's one renderer.
 fn render(path: &str, d: &Diagnostic) -> String {
-    let path = d.file.as_deref().unwrap_or(path);
-    let mut s = format!(
-        "{path}:{}:{}: {}[{}]: {}\n",
-        d.line, d.column, d.severity, d.code, d.message
-    );
-    if let Some(src) = &d.source {
-        let num = d.line.to_string();
-        let pad = " ".repeat(num.len());
-        let upto = (d.byte_column as usize).saturating_sub(1).min(src.len());
-        let under: String = String::from_utf8_lossy(&src.as_bytes()[..upto])
-            .chars()
-            .map(|c| if c == '\t' { '\t' } else { ' ' })
-            .collect();
-        let _ = write!(s, "{pad} |\n{num} | {src}\n{pad} | {under}^\n");
+    kerf_gcode::diagnostic::Diagnostic {
+        severity: if d.severity == "error" {
+            kerf_gcode::diagnostic::Severity::Error
+        } else {
+            kerf_gcode::diagnostic::Severity::Warning
+        },
+        code: d.code,
+        file: d.file.clone(),
+        line: d.line,
+        byte_column: d.byte_column,
+        message: d.message.clone(),
+        source: d.source.clone(),
+        calls: d.calls.clone(),
     }
-    for c in &d.calls {
-        let _ = writeln!(s, "  = {c}");
-    }
-    s
+    .render(path)
 }
 
 fn fmt_mm(v: f64) -> String {

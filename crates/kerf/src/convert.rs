@@ -32,17 +32,22 @@ pub struct Args {
     pub output: Option<PathBuf>,
     /// Largest deviation of the path the board executes from the program's,
     /// mm (default: the config's grbl.convert_tolerance_mm).
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     pub tolerance: Option<f64>,
     /// The board's arc tolerance, its `$12` (grbl cuts every G2/G3 into
     /// chords this far from the circle, up to about four times as far when
     /// it rounds their count down; kerf budgets for them).
-    #[arg(long, value_name = "MM", default_value_t = 0.002)]
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 0.002,
+        allow_negative_numbers = true
+    )]
     pub arc_tolerance: f64,
     /// Where the board will stand when the program starts (its work
     /// position). Without it nothing is assumed: the first motion names
     /// every axis, and the program is read as starting at X0 Y0 Z0.
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_xyz)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_xyz, allow_hyphen_values = true)]
     pub start: Option<[f64; 3]>,
     /// Machine configuration (TOML); default: the built-in machine.
     #[arg(long, value_name = "FILE")]
@@ -122,6 +127,18 @@ pub fn run(args: &Args) -> ExitCode {
     if let Some(s) = args.start {
         interp.initial_position.0[..3].copy_from_slice(&s);
     }
+    // Every error with its caret, as `kerf check` prints it; then what the
+    // board cannot take of grbl's `$` lines.
+    let checked = crate::diag::validate_text(&text, &name, interp.clone(), &[Some(0.0); 6])
+        .and_then(|()| crate::diag::for_grbl_board(&text, &name));
+    let text = match checked {
+        Ok(t) => t,
+        Err(e) => {
+            crate::report!("{e}");
+            crate::report!("kerf convert: the program has errors; nothing was written");
+            return ExitCode::from(1);
+        }
+    };
     let converted = match convert_program(&text, &name, interp, &options) {
         Ok(c) => c,
         Err(e) => {

@@ -19,6 +19,7 @@ macro_rules! report {
 
 mod check;
 mod convert;
+mod diag;
 mod gcode;
 mod lines;
 mod machine;
@@ -28,6 +29,7 @@ mod run;
 mod send;
 mod state;
 mod system_line;
+mod unlock;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -66,6 +68,9 @@ enum Command {
     /// Soft reset kerfd's machine (an alarm if it was moving), then print the
     /// status report.
     Reset(remote::Args),
+    /// The way out of Alarm: grbl's `$X` to a grbl board (`--port DEVICE`)
+    /// or kerfd (`--to HOST:PORT`), then print the status report.
+    Unlock(unlock::Args),
 }
 
 fn main() -> ExitCode {
@@ -80,5 +85,6 @@ fn main() -> ExitCode {
         Command::Hold(args) => remote::run(&args, remote::Action::Hold),
         Command::Resume(args) => remote::run(&args, remote::Action::Resume),
         Command::Reset(args) => remote::run(&args, remote::Action::Reset),
+        Command::Unlock(args) => unlock::run(&args),
     }
 }

@@ -23,7 +23,12 @@ pub struct Args {
     #[arg(long, value_name = "HOST:PORT")]
     pub to: String,
     /// Seconds to wait for each answer.
-    #[arg(long, default_value_t = 3.0, value_name = "S")]
+    #[arg(
+        long,
+        default_value_t = 3.0,
+        value_name = "S",
+        allow_negative_numbers = true
+    )]
     pub timeout: f64,
 }
 
@@ -106,6 +111,20 @@ impl Peer {
             .map_err(|e| e.to_string())
     }
 
+    /// Sends one line and waits for its `ok` or `error:N`.
+    fn line(&mut self, line: &str) -> Result<Result<(), u8>, String> {
+        self.stream
+            .write_all(format!("{line}\n").as_bytes())
+            .map_err(|e| e.to_string())?;
+        loop {
+            match self.next()? {
+                BoardMessage::Ok => return Ok(Ok(())),
+                BoardMessage::Error(n) => return Ok(Err(n)),
+                _ => {}
+            }
+        }
+    }
+
     fn status(&mut self) -> Result<StatusReport, String> {
         self.send(Realtime::StatusReport)?;
         loop {
@@ -116,14 +135,11 @@ impl Peer {
     }
 }
 
-fn talk(args: &Args, action: Action) -> Result<StatusReport, String> {
-    if !(args.timeout.is_finite() && args.timeout > 0.0) {
-        return Err(format!(
-            "--timeout {} must be a positive number",
-            args.timeout
-        ));
+fn connect(to: &str, timeout_s: f64) -> Result<Peer, String> {
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(format!("--timeout {timeout_s} must be a positive number"));
     }
-    let stream = TcpStream::connect(&args.to).map_err(|e| e.to_string())?;
+    let stream = TcpStream::connect(to).map_err(|e| e.to_string())?;
     stream
         .set_read_timeout(Some(Duration::from_millis(20)))
         .map_err(|e| e.to_string())?;
@@ -132,9 +148,21 @@ fn talk(args: &Args, action: Action) -> Result<StatusReport, String> {
         stream,
         reader: LineReader::default(),
         lines: Vec::new(),
-        timeout: Duration::from_secs_f64(args.timeout),
+        timeout: Duration::from_secs_f64(timeout_s),
     };
     peer.banner()?;
+    Ok(peer)
+}
+
+/// `$X` to kerfd, then its status report; `Err(n)`: kerfd answered error:N.
+pub fn unlock(to: &str, timeout_s: f64) -> Result<(Result<(), u8>, StatusReport), String> {
+    let mut peer = connect(to, timeout_s)?;
+    let answer = peer.line("$X")?;
+    Ok((answer, peer.status()?))
+}
+
+fn talk(args: &Args, action: Action) -> Result<StatusReport, String> {
+    let mut peer = connect(&args.to, args.timeout)?;
     match action {
         Action::Status => {}
         Action::Hold => peer.send(Realtime::FeedHold)?,

@@ -48,7 +48,7 @@ pub struct SampleArgs {
     pub program: PathBuf,
     /// Sample period in seconds (default: the config's period_s, 0.001 if
     /// none).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub period: Option<f64>,
     /// Interpolator: first-order, second-order, speed-controlled or exact
     /// (default: the config's interpolator).
@@ -299,6 +299,18 @@ struct ChannelSink {
     tx: std::sync::mpsc::SyncSender<Out>,
     path: String,
     closed: bool,
+    /// The line being read and its text (the caret of an error on it).
+    line: u32,
+    text: Vec<u8>,
+}
+
+impl ChannelSink {
+    fn current(&self) -> crate::diag::Current<'_> {
+        crate::diag::Current {
+            line: self.line,
+            text: &self.text,
+        }
+    }
 }
 
 impl ChannelSink {
@@ -320,36 +332,13 @@ impl kerf_gcode::Sink for ChannelSink {
         self.send(Out::Message(text));
     }
     fn warning(&mut self, w: kerf_gcode::Warning) {
-        let text = format!(
-            "{}:{}:{}: warning {}: {}",
-            self.path,
-            w.line,
-            w.column,
-            w.kind.code(),
-            w.kind
-        );
-        self.send(Out::Warning(text));
+        let text = crate::diag::warning(&w, &self.path, Some(&self.current()));
+        self.send(Out::Warning(text.trim_end().to_string()));
     }
     fn error(&mut self, e: kerf_gcode::Error) {
-        let text = error_text(&self.path, &e);
-        self.send(Out::Error(text));
+        let text = crate::diag::error(&e, &self.path, Some(&self.current()));
+        self.send(Out::Error(text.trim_end().to_string()));
     }
-}
-
-/// `file:line:col: error E....: message (in o<sub> called at ...)`.
-fn error_text(path: &str, e: &kerf_gcode::Error) -> String {
-    let mut s = format!(
-        "{}:{}:{}: error {}: {}",
-        e.file().unwrap_or(path),
-        e.line,
-        e.column,
-        e.code(),
-        e.kind
-    );
-    if let Some(chain) = e.call_chain(path) {
-        s.push_str(&format!(" ({chain})"));
-    }
-    s
 }
 
 impl Moves {
@@ -374,6 +363,8 @@ impl Moves {
             tx,
             path: name.clone(),
             closed: false,
+            line: 0,
+            text: Vec::with_capacity(256),
         };
         std::thread::Builder::new()
             .name("kerf-program".into())
@@ -392,6 +383,9 @@ impl Moves {
                         }
                     };
                     let line = reader.line;
+                    sink.line = line;
+                    sink.text.clear();
+                    sink.text.extend_from_slice(&text);
                     match kind {
                         Line::Eof => break,
                         Line::TooLong => program.line_error(
@@ -421,6 +415,7 @@ impl Moves {
                     }
                 }
                 if !sink.closed {
+                    sink.line = 0;
                     program.finish(&mut subs, &mut sink);
                     let machine = program.machine().interp.machine().clone();
                     sink.send(Out::Machine(Box::new(machine)));

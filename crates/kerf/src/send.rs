@@ -28,7 +28,7 @@ use std::time::Duration;
 use indicatif::{ProgressBar, ProgressStyle};
 use kerf_config::Config;
 use kerf_gcode::Position;
-use kerf_grbl::convert::{ConvertOptions, convert_program, interpret};
+use kerf_grbl::convert::{ConvertOptions, convert_program};
 use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
 use kerf_grbl::{Error, MachineState, Realtime};
 
@@ -49,18 +49,18 @@ pub struct Args {
     #[arg(long, value_name = "DEVICE")]
     pub port: Option<String>,
     /// Serial baud rate (default: the config's grbl.baud).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub baud: Option<u32>,
     /// The receiver's receive buffer, bytes (default: the config's
     /// grbl.rx_buffer_bytes, 128).
-    #[arg(long, value_name = "BYTES")]
+    #[arg(long, value_name = "BYTES", allow_negative_numbers = true)]
     pub rx_buffer: Option<usize>,
     /// Run the whole program through check mode ($C) first; stream it for
     /// real only if every line is accepted.
     #[arg(long)]
     pub check: bool,
     /// Conversion tolerance for a grbl board, mm (default: the config's).
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     pub tolerance: Option<f64>,
     /// Machine configuration (TOML); default: the built-in machine.
     #[arg(long, value_name = "FILE")]
@@ -72,6 +72,22 @@ enum Failure {
     Usage(String),
     Invalid(String),
     Job(Error),
+    /// The board is not idle (an alarm, a hold) before anything was sent:
+    /// exit 1, with the way out.
+    NotIdle(String),
+}
+
+/// How to get a grbl board in `state` back to Idle with kerf's commands.
+fn way_out(state: &str, place: &str) -> String {
+    if state.starts_with("Alarm") {
+        format!(
+            "clear the alarm with `kerf unlock {place}` (grbl's $X; or home with $H where the board has switches), then send again"
+        )
+    } else if state.starts_with("Hold") || state.starts_with("Door") {
+        "resume it (`~`) or soft-reset it (0x18), then send again".into()
+    } else {
+        "wait until it is Idle, then send again".into()
+    }
 }
 
 pub fn run(args: &Args) -> ExitCode {
@@ -88,7 +104,23 @@ pub fn run(args: &Args) -> ExitCode {
         }
         Err(Failure::Job(e)) => {
             crate::report!("kerf send: {e}");
+            if let Error::BoardError { code: 9, .. } = e {
+                // error:9, G-code locked out: the machine is in Alarm.
+                let place = match (&args.to, &args.port) {
+                    (Some(to), _) => format!("--to {to}"),
+                    (None, Some(port)) => format!("--port {port}"),
+                    (None, None) => String::new(),
+                };
+                crate::report!(
+                    "kerf send: the machine is in Alarm: {}",
+                    way_out("Alarm", &place)
+                );
+            }
             job_status(&e)
+        }
+        Err(Failure::NotIdle(m)) => {
+            crate::report!("kerf send: {m}");
+            ExitCode::from(1)
         }
     }
 }
@@ -107,8 +139,10 @@ fn send(args: &Args) -> Result<(), Failure> {
     let text = read_program(&args.program)?;
     let rx = args.rx_buffer.unwrap_or(config.grbl.rx_buffer_bytes);
     if let Some(addr) = &args.to {
-        interpret(&text, &name, kerf_gcode::Config::default())
-            .map_err(|e| Failure::Invalid(e.to_string()))?;
+        // kerfd reads the program as `kerf check` does, grbl's `$` lines
+        // included (`$X`, `$H`...).
+        crate::diag::validate_text(&text, &name, kerf_gcode::Config::default(), &[Some(0.0); 6])
+            .map_err(Failure::Invalid)?;
         let lines = raw_lines(&text, &name)?;
         let stream =
             TcpStream::connect(addr).map_err(|e| Failure::Usage(format!("{addr}: {e}")))?;
@@ -160,16 +194,19 @@ fn run_on_grbl(
 ) -> Result<(), Failure> {
     let tolerance_mm = tolerance.unwrap_or(config.grbl.convert_tolerance_mm);
     // Validated before the board is opened: a bad program never reaches it.
-    interpret(text, name, kerf_gcode::Config::default())
-        .map_err(|e| Failure::Invalid(e.to_string()))?;
+    crate::diag::validate_text(text, name, kerf_gcode::Config::default(), &[Some(0.0); 6])
+        .map_err(Failure::Invalid)?;
+    let text = &crate::diag::for_grbl_board(text, name).map_err(Failure::Invalid)?;
     let device = open_serial(port, baud.unwrap_or(config.grbl.baud)).map_err(Failure::Job)?;
     let mut link = Link::new(device, LinkOptions::default());
     link.connect().map_err(Failure::Job)?;
     let info = link.board_info().map_err(Failure::Job)?;
     if !matches!(info.state, MachineState::Idle | MachineState::Check) {
-        return Err(Failure::Job(Error::NotIdle {
-            state: info.state.name(),
-        }));
+        let state = info.state.name();
+        return Err(Failure::NotIdle(format!(
+            "the board on {port} is in state {state}; nothing was sent: {}",
+            way_out(&state, &format!("--port {port}"))
+        )));
     }
     let start = info.wpos_mm();
     let arcs = info.settings.arcs();
@@ -224,13 +261,15 @@ pub fn run_backend(program: &Path, config: &Config, port: &str) -> ExitCode {
             crate::report!("kerf run: the program has errors; nothing was run");
             ExitCode::from(1)
         }
+        Err(Failure::NotIdle(m)) => {
+            crate::report!("kerf run: {m}");
+            ExitCode::from(1)
+        }
         Err(Failure::Job(e)) => {
             crate::report!("kerf run: {e}");
-            match job_status(&e) {
-                // A board that cannot be reached is the job's failure here.
-                s if s == ExitCode::from(2) => ExitCode::from(1),
-                s => s,
-            }
+            // A board that cannot be opened or reached is 2, as on every
+            // backend (README, "Exit status").
+            job_status(&e)
         }
     }
 }

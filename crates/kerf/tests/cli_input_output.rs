@@ -173,3 +173,101 @@ fn a_config_value_out_of_range_is_refused_with_its_key_and_line() {
         );
     }
 }
+
+/// Issue 15: one error, one rendering: check, run, send, convert and plot
+/// print a program's error alike, rustc's way, with the line and a caret.
+#[test]
+fn every_command_prints_a_program_error_the_same_way() {
+    let bad = temp("one-way.nc", b"G21 G90\nG0 \xc3\xa9Q1\n");
+    let bad = bad.to_str().unwrap();
+    let (_, _, check) = kerf(&["check", bad]);
+    let block = check
+        .split_once(": FAILED")
+        .map_or(check.as_str(), |(b, _)| b)
+        .to_string();
+    let expected_head = format!("{bad}:2:4: error[E0101]: ");
+    assert!(check.starts_with(&expected_head), "{check}");
+    assert!(check.contains("\n  |\n2 | G0 éQ1\n  |    ^\n"), "{check}");
+    let png = std::env::temp_dir().join(format!("kerf-one-way-{}.png", std::process::id()));
+    for args in [
+        vec!["run", bad, "--backend", "dry-run"],
+        vec!["run", bad],
+        vec!["plot", bad, "--output", png.to_str().unwrap()],
+        vec!["convert", "--to", "grbl", bad],
+        vec!["send", bad, "--to", "127.0.0.1:1"],
+        vec!["send", bad, "--port", "/dev/kerf-no-such-port"],
+    ] {
+        let (code, _, err) = kerf(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        let caret = "\n  |\n2 | G0 éQ1\n  |    ^\n";
+        assert!(
+            err.starts_with(&expected_head) && err.contains(caret),
+            "{args:?} prints it otherwise:\n{err}\ncheck:\n{block}"
+        );
+    }
+}
+
+/// Issue 15: a negative number after an option is its value, so the
+/// option's own check speaks (not clap's `-- -1` tip).
+#[test]
+fn negative_values_reach_the_options_own_check() {
+    let program = repo("programs/fanuc_g062_quarter_r10.nc");
+    let program = program.to_str().unwrap();
+    let (code, _, err) = kerf(&["run", program, "--backend", "dry-run", "--period", "-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--period -1: expected a period from 1e-5 to 0.1 seconds"),
+        "{err}"
+    );
+    assert!(!err.contains("tip"), "{err}");
+    let (code, _, err) = kerf(&["convert", "--to", "grbl", program, "--tolerance", "-0.1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--tolerance -0.1: expected a positive number"),
+        "{err}"
+    );
+    let (code, out, err) = kerf(&["convert", "--to", "grbl", program, "--start", "-5,5,2"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("G1") || out.contains("G2") || out.contains("G3"),
+        "{out}"
+    );
+}
+
+/// Issue 15: a picture that cannot be written names its path and the
+/// system's reason, before anything is sampled; no Debug dump.
+#[test]
+fn plot_into_a_missing_directory_says_why() {
+    let program = repo("programs/fanuc_g062_quarter_r10.nc");
+    let (code, _, err) = kerf(&[
+        "plot",
+        program.to_str().unwrap(),
+        "--output",
+        "/nonexistent/x.png",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("/nonexistent/x.png") && err.contains("No such file or directory"),
+        "{err}"
+    );
+    assert!(!err.contains("Os {") && !err.contains("IoError"), "{err}");
+}
+
+/// Issue 15: grbl's `$X` in a program is no error for the converter (it
+/// does nothing to the motion); `$H` is refused with its place.
+#[test]
+fn convert_takes_dollar_x_and_refuses_dollar_h_with_a_caret() {
+    let unlock = temp("unlock.nc", b"G21 G90\n$X\nG1 X1 F100\n");
+    let (code, out, err) = kerf(&["convert", "--to", "grbl", unlock.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("G1 X1") && !out.contains('$'), "{out}");
+    let home = temp("home.nc", b"G21 G90\n$H\nG1 X1 F100\n");
+    let home = home.to_str().unwrap();
+    let (code, _, err) = kerf(&["convert", "--to", "grbl", home]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.starts_with(&format!("{home}:2:1: error[E0205]: \"$H\""))
+            && err.contains("2 | $H\n  | ^\n"),
+        "{err}"
+    );
+}

@@ -298,3 +298,79 @@ fn ctrl_c_holds_the_board_then_resets_it_and_says_where_it_stopped() {
         "stopped on the first line: {p:?}"
     );
 }
+
+/// Issue 15: the way out of Alarm with kerf's own commands. A board in
+/// Alarm refuses a program with the command that clears it; `kerf unlock
+/// --port` clears it and prints the state after; the program then runs.
+#[test]
+fn a_board_in_alarm_is_unlocked_with_kerf_unlock() {
+    let dir = std::env::temp_dir().join(format!("kerf-grbl-unlock-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let outside = dir.join("outside.nc");
+    std::fs::write(&outside, "G21 G90\nG0 X50\nM2\n").unwrap();
+    let inside = dir.join("inside.nc");
+    std::fs::write(&inside, "G21 G90\nG0 X1\n$X\nG1 X2 F3000\nM2\n").unwrap();
+    let board = PtyBoard::start(
+        FakeOptions {
+            soft_limits_mm: Some([[-10.0, 10.0]; 3]),
+            ..FakeOptions::default()
+        },
+        20.0,
+    )
+    .unwrap();
+    let out = run_kerf(&outside, &board.path);
+    assert!(!out.status.success(), "a soft limit stops the job");
+    let out = run_kerf(&inside, &board.path);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("in state Alarm")
+            && stderr.contains(&format!("kerf unlock --port {}", board.path)),
+        "{stderr}"
+    );
+    let unlock = Command::new(env!("CARGO_BIN_EXE_kerf"))
+        .args(["unlock", "--port", &board.path])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&unlock.stdout).into_owned();
+    assert!(
+        unlock.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&unlock.stderr)
+    );
+    assert!(stdout.starts_with("<Idle|"), "the state after: {stdout}");
+    // A program with `$X` in it runs (the line does nothing to its motion).
+    let out = run_kerf(&inside, &board.path);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fake = board.finish().unwrap();
+    assert_eq!(fake.state(), MachineState::Idle);
+    assert_eq!(fake.log().path.last(), Some(&[2.0, 0.0, 0.0]));
+}
+
+/// Issue 15: "cannot open the machine" is exit status 2 on every backend
+/// and in `kerf send` / `kerf unlock`.
+#[test]
+fn a_missing_port_exits_2_on_every_backend() {
+    let program =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs/fanuc_g062_quarter_r10.nc");
+    let program = program.to_str().unwrap();
+    let port = "/dev/kerf-no-such-port";
+    for args in [
+        vec!["run", program, "--backend", "grbl", "--port", port],
+        vec!["run", program, "--backend", "board", "--port", port],
+        vec!["send", program, "--port", port],
+        vec!["unlock", "--port", port],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_kerf"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(port), "{args:?}: {stderr}");
+    }
+}
