@@ -81,7 +81,8 @@ fn a_program_outside_the_travel_is_refused_with_its_line_and_nothing_moves() {
     let (code, out, err) = check(&["run", p.to_str().unwrap(), "--backend", "sim"]);
     assert_eq!(code, 1, "{out}\n{err}");
     assert!(
-        err.contains("outside.nc:3:1: error E0233: this move takes Y to -250.000 mm, outside the machine's travel"),
+        err.contains("outside.nc:3:1: error[E0233]: this move takes Y to -250.000 mm, outside the machine's travel")
+            && err.contains("3 | G1 Y-250\n  | ^\n"),
         "{err}"
     );
     assert!(err.contains("nothing was run"), "{err}");
