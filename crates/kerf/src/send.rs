@@ -103,18 +103,25 @@ pub fn run(args: &Args) -> ExitCode {
             ExitCode::from(1)
         }
         Err(Failure::Job(e)) => {
-            crate::report!("kerf send: {e}");
-            if let Error::BoardError { code: 9, .. } = e {
+            let place = match (&args.to, &args.port) {
+                (Some(to), _) => format!("--to {to}"),
+                (None, Some(port)) => format!("--port {port}"),
+                (None, None) => String::new(),
+            };
+            match &e {
+                Error::NotIdle { state } => crate::report!(
+                    "kerf send: the machine is in state {state}; nothing was sent: {}",
+                    way_out(state, &place)
+                ),
                 // error:9, G-code locked out: the machine is in Alarm.
-                let place = match (&args.to, &args.port) {
-                    (Some(to), _) => format!("--to {to}"),
-                    (None, Some(port)) => format!("--port {port}"),
-                    (None, None) => String::new(),
-                };
-                crate::report!(
-                    "kerf send: the machine is in Alarm: {}",
-                    way_out("Alarm", &place)
-                );
+                Error::BoardError { code: 9, .. } => {
+                    crate::report!("kerf send: {e}");
+                    crate::report!(
+                        "kerf send: the machine is in Alarm: {}",
+                        way_out("Alarm", &place)
+                    );
+                }
+                _ => crate::report!("kerf send: {e}"),
             }
             job_status(&e)
         }
