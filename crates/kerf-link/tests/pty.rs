@@ -441,7 +441,7 @@ fn the_csv_is_complete_while_the_board_runs() {
     let dir = scratch("csv-live");
     let link = dir.join("board");
     let csv_path = dir.join("live.csv");
-    let config = config_with("exact");
+    let config = config_with(kerf_config::Positions::Exact);
     let samples = circle(10.0, 100.0, 2000.0, 4.0, PERIOD_S);
     let mut board = BoardProcess::spawn(&link, &csv_path, &["--speed", "20"]);
     let mut backend = BoardBackend::open(link.to_str().unwrap(), &config).unwrap();
