@@ -311,7 +311,6 @@ fn exact_stops_and_g64_p() {
 }
 
 #[test]
-#[ignore = "known breach, issue 10/11 notes: with issue 11's planner, smoothed G1 runs reach 1.003-1.010x the jerk limit (run with --ignored)"]
 fn cam_polyline_of_the_thesis_curve_is_slower_than_the_nurbs() {
     // G1 segments with at most 1 um chord error along the thesis curve.
     let c = config(200.0, 2000.0, 50_000.0, 0.001);

@@ -222,7 +222,6 @@ fn bound(c: &Config) -> f64 {
 }
 
 #[test]
-#[ignore = "known breach, issue 10/11 notes: with issue 11's planner, smoothed G1 runs reach 1.003-1.010x the jerk limit (run with --ignored)"]
 fn cam_fixtures_keep_every_limit_and_the_path_tolerance() {
     let c = machine();
     // (fixture, moves that must be smoothed at least)
@@ -294,7 +293,6 @@ fn rounded_coordinates_on_tiny_segments_are_not_followed() {
 }
 
 #[test]
-#[ignore = "known breach, issue 10/11 notes: with issue 11's planner, smoothed G1 runs reach 1.003-1.010x the jerk limit (run with --ignored)"]
 fn the_thesis_curve_as_chords_runs_within_a_tenth_of_the_nurbs() {
     let c = machine();
     let nurbs = moves(include_str!("../../../programs/thesis-nurbs.nc"));

@@ -614,6 +614,22 @@ impl<const D: usize> Piece<D> {
             let dk = (right.curvature - left.curvature).amax();
             let threshold = 1e-9 * left.curvature.amax().max(right.curvature.amax()).max(1e-6);
             if dk.is_nan() || dk <= threshold {
+                // The curvature is continuous here, but its rate d³C/ds³ may
+                // step (a cubic is only C2 at a simple knot): a node on each
+                // side too, or the interval before the knot is bounded by
+                // the right-hand rate only and the jerk v³ K'_i of the
+                // left-hand one goes unchecked. No speed cap of its own: each
+                // side's node carries its own curvature-rate limit.
+                let dr = (right.curvature_rate - left.curvature_rate).amax();
+                let r_threshold = 1e-9
+                    * left
+                        .curvature_rate
+                        .amax()
+                        .max(right.curvature_rate.amax())
+                        .max(1e-6);
+                if dr.is_finite() && dr > r_threshold {
+                    out.push((k, left, right, f64::INFINITY));
+                }
                 continue;
             }
             out.push((
