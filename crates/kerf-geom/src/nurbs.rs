@@ -674,9 +674,77 @@ impl<const D: usize> Nurbs<D> {
         self.derivs_in_span::<N>(span, u)
     }
 
-    /// Arc length from `knots[span]` to `u`, within the span.
+    /// Arc length from `a` to `b`, within the span. A cusp inside (C' = 0:
+    /// the curve reverses) is a kink of the speed |C'|, which the adaptive
+    /// Gauss rule can misjudge: a kink closer to an interval's end than its
+    /// outermost node is invisible to both halves and to the whole, which
+    /// then agree on the wrong value (a degree-2 curve reversing in a span
+    /// measured 8 nm too long across the next knot, and the sampler's
+    /// position jumped by as much: 1.06x the jerk limit). So the integral
+    /// is split at the cusp.
     fn length_in_span(&self, span: usize, a: f64, b: f64) -> f64 {
-        quad::integrate(|u| self.derivs_in_span::<2>(span, u)[1].norm(), a, b)
+        let speed = |u: f64| self.derivs_in_span::<2>(span, u)[1].norm();
+        match self.speed_dip(span, a, b) {
+            Some(m) => quad::integrate(speed, a, m) + quad::integrate(speed, m, b),
+            None => quad::integrate(speed, a, b),
+        }
+    }
+
+    /// Where the speed dips towards zero inside (a, b) within a span (a
+    /// cusp), if it does. The speed is sampled at 9 evenly spaced points: at a
+    /// V-shaped zero (C' linear through 0) the sample nearest it is within
+    /// 1/16 of the interval and an end is at least 1/2 away, so the lowest
+    /// interior sample is at most 1/8 of the highest, below the threshold of
+    /// 1/2; the minimum is then found by golden-section search between its
+    /// neighbours.
+    fn speed_dip(&self, span: usize, a: f64, b: f64) -> Option<f64> {
+        const N: usize = 8;
+        if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        let speed = |u: f64| self.derivs_in_span::<2>(span, u)[1].norm();
+        let at = |i: usize| {
+            if i == N {
+                b
+            } else {
+                a + (b - a) * (i as f64 / N as f64)
+            }
+        };
+        let mut v = [0.0f64; N + 1];
+        for (i, x) in v.iter_mut().enumerate() {
+            *x = speed(at(i));
+        }
+        let vmax = v.iter().copied().fold(0.0, f64::max);
+        let k = (1..N).min_by(|&i, &j| v[i].total_cmp(&v[j]))?;
+        if !(v[k] < 0.5 * vmax && v[k] <= v[k - 1] && v[k] <= v[k + 1]) {
+            return None;
+        }
+        // Golden-section search for the minimum on [at(k-1), at(k+1)].
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut lo, mut hi) = (at(k - 1), at(k + 1));
+        let mut x1 = hi - g * (hi - lo);
+        let mut x2 = lo + g * (hi - lo);
+        let (mut f1, mut f2) = (speed(x1), speed(x2));
+        for _ in 0..80 {
+            if hi - lo <= 4.0 * f64::EPSILON * hi.abs().max(lo.abs()) {
+                break;
+            }
+            if f1 <= f2 {
+                hi = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = hi - g * (hi - lo);
+                f1 = speed(x1);
+            } else {
+                lo = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = lo + g * (hi - lo);
+                f2 = speed(x2);
+            }
+        }
+        let m = 0.5 * (lo + hi);
+        (m > a && m < b).then_some(m)
     }
 
     /// Arc length at the start of every span, cumulative (see `span_length`).

@@ -151,8 +151,12 @@ fn point_segment(p: &P3, a: &P3, b: &P3) -> f64 {
 }
 
 /// Distance of every sample to the polyline, searching forward from where the
-/// previous sample was found (the tool goes along the path in order).
-fn deviation(line: &[P3], samples: &[P3]) -> f64 {
+/// previous sample was found (the tool goes along the path in order). Where
+/// that finds nothing within `near_mm` (a path that runs back over itself can
+/// send the forward search to the wrong pass), the whole polyline is searched:
+/// the result is the distance to the path either way.
+fn deviation(line: &[P3], samples: &[P3], near_mm: f64) -> f64 {
+    let seg = |p: &P3, k: usize| point_segment(p, &line[k], &line[(k + 1).min(line.len() - 1)]);
     let mut at = 0usize;
     let mut worst = 0.0f64;
     for p in samples {
@@ -160,10 +164,19 @@ fn deviation(line: &[P3], samples: &[P3]) -> f64 {
         let hi = (at + 20_000).min(line.len() - 1);
         let (mut best, mut best_k) = (f64::INFINITY, at);
         for k in lo..hi.max(lo + 1) {
-            let d = point_segment(p, &line[k], &line[(k + 1).min(line.len() - 1)]);
+            let d = seg(p, k);
             if d < best {
                 best = d;
                 best_k = k;
+            }
+        }
+        if best > near_mm {
+            for k in 0..line.len() {
+                let d = seg(p, k);
+                if d < best {
+                    best = d;
+                    best_k = k;
+                }
             }
         }
         at = best_k;
@@ -187,7 +200,7 @@ fn check_within(name: &str, config: &Config, program: Vec<Move>, corner_toleranc
     let ts = config.period_s;
     let peaks = &run.peaks;
     let worst = peaks.worst();
-    let deviation = deviation(&polyline(&path), p);
+    let deviation = deviation(&polyline(&path), p, corner_tolerance_mm);
     let n = p.len();
     let time = (n - 1) as f64 * ts;
     println!(
@@ -555,32 +568,16 @@ fn recorded_curves() -> Vec<Vec<Move>> {
     out
 }
 
-/// The recorded curves that still break a limit (see the ignored test).
-const RECORDED_KNOWN_FAILURES: &[usize] = &[1, 7];
-
 /// Issue 11, 2: a random NURBS of the proptest below (degree 2, uneven knots)
 /// broke the jerk limit 6.6x on Y and 2.6x on Z. Every curve the proptest has
-/// recorded keeps every limit and ends on its end point, but those listed in
-/// [`RECORDED_KNOWN_FAILURES`].
+/// recorded keeps every limit and ends on its end point. (Cases 1 and 7 were
+/// over the jerk limit (case 7 by 6%) until the planner put a node pair at
+/// every knot where d³C/ds³ steps, and a NURBS span's arc length was split
+/// at a cusp inside it.)
 #[test]
 fn the_curves_proptest_once_found_keep_every_limit() {
     let c = config(200.0, 2000.0, 50_000.0, 0.001);
     for (k, program) in recorded_curves().into_iter().enumerate() {
-        if !RECORDED_KNOWN_FAILURES.contains(&k) {
-            check(&format!("recorded case {k}"), &c, program);
-        }
-    }
-}
-
-/// The recorded curves that still fail (issue 11, not fixed): a third
-/// difference about 1% over the jerk limit.
-#[test]
-#[ignore = "known failures (issue 11): recorded proptest curves about 1% over the jerk limit"]
-fn the_recorded_curves_that_still_fail() {
-    let c = config(200.0, 2000.0, 50_000.0, 0.001);
-    for (k, program) in recorded_curves().into_iter().enumerate() {
-        if RECORDED_KNOWN_FAILURES.contains(&k) {
-            check(&format!("recorded case {k}"), &c, program);
-        }
+        check(&format!("recorded case {k}"), &c, program);
     }
 }

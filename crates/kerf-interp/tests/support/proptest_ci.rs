@@ -56,17 +56,22 @@ impl FailurePersistence for ReadOnly {
 /// The seed of every CI run.
 const SEED: u64 = 0x6b65_7266_2d70_7274;
 
-/// `cases` cases from the fixed seed, or `KERF_SOAK` cases from a random one.
+/// `cases` cases from the fixed seed, or `KERF_SOAK` cases from a random one;
+/// `PROPTEST_RNG_SEED=N` (by hand, to replay a seed a soak reported) runs
+/// from seed N instead.
 pub fn config(cases: u32) -> Config {
     let soak = std::env::var("KERF_SOAK")
         .ok()
         .and_then(|v| v.parse::<u32>().ok());
+    let seed = std::env::var("PROPTEST_RNG_SEED")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok());
     Config {
         cases: soak.unwrap_or(cases),
-        rng_seed: if soak.is_some() {
-            RngSeed::Random
-        } else {
-            RngSeed::Fixed(SEED)
+        rng_seed: match (seed, soak) {
+            (Some(n), _) => RngSeed::Fixed(n),
+            (None, Some(_)) => RngSeed::Random,
+            (None, None) => RngSeed::Fixed(SEED),
         },
         failure_persistence: Some(Box::new(ReadOnly(FileFailurePersistence::SourceParallel(
             "proptest-regressions",
