@@ -830,6 +830,10 @@ fn linear_braking_limit<const D: usize>(
             } else if rhs < 0.0 {
                 return 0.0;
             }
+            // And at the next node's speed, which the interval ends at:
+            // l - (K_i / T_i) x_next <= (x_next - x) / (2 ds).
+            let l_next = l - n.curvature[i] / t * x_next;
+            x_max = x_max.min(x_next - 2.0 * ds * l_next);
         }
     }
     x_max.max(0.0)
@@ -920,6 +924,16 @@ fn max_feasible_x<const D: usize>(
         let (lo_a, hi_a) = accel_bounds(node, v_margin, limits, share);
         let (lo_b, hi_b) = accel_bounds(next, v_margin, limits, share);
         let (lo, hi) = (lo_a.max(lo_b), hi_a.min(hi_b));
+        // The braking holds over the whole interval, where the speed falls
+        // to the next node's: each axis' bound |T_i a + K_i v²| <= A_i is
+        // linear in v², so it holds between the two speeds if it holds at
+        // both. A centripetal part that points against the braking gives
+        // room at speed that is gone near rest (a slow axis braking into the
+        // end of an arc: 1.37x its acceleration limit).
+        let v_next = x_next.max(0.0).sqrt();
+        let (lo_na, _) = accel_bounds(node, v_next, limits, share);
+        let (lo_nb, _) = accel_bounds(next, v_next, limits, share);
+        let lo = lo.max(lo_na).max(lo_nb);
         let braking = if lo.is_finite() && lo <= hi {
             (-lo).max(0.0)
         } else {
