@@ -912,6 +912,13 @@ fn max_feasible_x<const D: usize>(
     // what the jerk takes away over the interval, j ds / v.
     let j_ramp = (1.0 - limits.shares.jerk_curvature - limits.shares.jerk_coupling).max(0.1)
         * limits.min_jerk();
+    // The lower bounds of both nodes at the next node's speed (see `check`).
+    let lo_at_next = {
+        let v_next = x_next.max(0.0).sqrt();
+        let (lo_na, _) = accel_bounds(node, v_next, limits, share);
+        let (lo_nb, _) = accel_bounds(next, v_next, limits, share);
+        lo_na.max(lo_nb)
+    };
     // Feasibility at x, and the braking available there (the per-axis lower
     // bound of both ends, the stricter).
     let check = |x: f64| -> (bool, f64) {
@@ -930,10 +937,7 @@ fn max_feasible_x<const D: usize>(
         // both. A centripetal part that points against the braking gives
         // room at speed that is gone near rest (a slow axis braking into the
         // end of an arc: 1.37x its acceleration limit).
-        let v_next = x_next.max(0.0).sqrt();
-        let (lo_na, _) = accel_bounds(node, v_next, limits, share);
-        let (lo_nb, _) = accel_bounds(next, v_next, limits, share);
-        let lo = lo.max(lo_na).max(lo_nb);
+        let lo = lo.max(lo_at_next);
         let braking = if lo.is_finite() && lo <= hi {
             (-lo).max(0.0)
         } else {
