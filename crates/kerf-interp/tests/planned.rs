@@ -568,35 +568,18 @@ fn recorded_curves() -> Vec<Vec<Move>> {
     out
 }
 
-/// The recorded curves that still break a limit (see the ignored test).
-const RECORDED_KNOWN_FAILURES: &[usize] = &[7];
-
 /// Issue 11, 2: a random NURBS of the proptest below (degree 2, uneven knots)
 /// broke the jerk limit 6.6x on Y and 2.6x on Z. Every curve the proptest has
-/// recorded keeps every limit and ends on its end point, but those listed in
-/// [`RECORDED_KNOWN_FAILURES`]. (Case 1 was about 1% over the jerk limit
-/// until the planner put a node pair at every knot where d³C/ds³ steps.)
+/// recorded keeps every limit and ends on its end point. (Case 1 was about 1%
+/// over the jerk limit until the planner put a node pair at every knot where
+/// d³C/ds³ steps; case 7, a degree-2 curve that reverses inside its spans,
+/// 1.06x until the arc length was split at its cusp, and 1.16x with a stop
+/// approach that took the jerk a heuristic said the path left it.)
 #[test]
 fn the_curves_proptest_once_found_keep_every_limit() {
     let c = config(200.0, 2000.0, 50_000.0, 0.001);
     for (k, program) in recorded_curves().into_iter().enumerate() {
-        if !RECORDED_KNOWN_FAILURES.contains(&k) {
-            check(&format!("recorded case {k}"), &c, program);
-        }
+        check(&format!("recorded case {k}"), &c, program);
     }
 }
 
-/// The recorded curves that still fail (issue 11, not fixed): case 7 (a
-/// degree-2 curve that reverses inside its spans) passed with the arc length
-/// split at a cusp on the generator before the corner-speed merge, and
-/// breaks Z's jerk limit 1.16x (sample 158) since it.
-#[test]
-#[ignore = "known failure (issue 11): recorded proptest case 7, 1.16x Z jerk since the corner-speed generator merge"]
-fn the_recorded_curves_that_still_fail() {
-    let c = config(200.0, 2000.0, 50_000.0, 0.001);
-    for (k, program) in recorded_curves().into_iter().enumerate() {
-        if RECORDED_KNOWN_FAILURES.contains(&k) {
-            check(&format!("recorded case {k}"), &c, program);
-        }
-    }
-}

@@ -383,6 +383,7 @@ impl<const D: usize> Generator<D> {
         let sh = limits.shares;
         let v2 = self.m.v_mm_s * self.m.v_mm_s;
         let mut a_t = f64::INFINITY;
+        let mut j_t = f64::INFINITY;
         let mut k = w.interval(self.m.s_mm, hint);
         while k < w.len() {
             let n = w.node(k);
@@ -391,57 +392,14 @@ impl<const D: usize> Generator<D> {
                 let centripetal = n.curvature[i].abs() * v2;
                 let a_axis = 0.9 * sh.accel_envelope * limits.accel_mm_s2[i];
                 a_t = a_t.min((a_axis - centripetal).max(0.25 * a_axis) / t);
+                j_t = j_t
+                    .min((1.0 - sh.jerk_curvature - sh.jerk_coupling) * limits.jerk_mm_s3[i] / t);
             }
             if n.s_mm > stop_s {
                 break;
             }
             k += 1;
         }
-        // The shares above leave the curvature terms of each axis' jerk,
-        // 3 K_i v a + K'_i v³, their worst case. Where the path into the stop
-        // is straight or nearly so (a raster's row into its corner), most of
-        // an axis' jerk is free for the stop itself: per axis, take the larger
-        // of its share and what the nodes on the way leave it, at the highest
-        // speed the approach can have there (it stays under the envelope) and
-        // its acceleration bound, the curvature terms counted 1.5 times (the
-        // curvature between nodes may exceed theirs), less the steps of
-        // curvature on the way as the finite differences show them
-        // (`jump_reserve`).
-        let v_top = self.m.v_mm_s.max(w.envelope_at(self.m.s_mm, hint));
-        let ts = limits.period_s;
-        let mut reserve = [0.0f64; D];
-        let mut k = w.interval(self.m.s_mm, hint);
-        while k + 1 < w.len() && w.node(k).s_mm <= stop_s {
-            let (a, b) = (w.node(k), w.node(k + 1));
-            if b.s_mm == a.s_mm {
-                let e = a.envelope_mm_s.max(b.envelope_mm_s);
-                let v = v_top.min(e * (1.0 + SPEED_MARGIN) + a_t * step_s(ts));
-                for (i, r) in reserve.iter_mut().enumerate() {
-                    let dk = (b.curvature[i] - a.curvature[i]).abs();
-                    *r = f64::max(*r, 0.75 * v * v * dk / ts);
-                }
-            }
-            k += 1;
-        }
-        let mut j_axis = [f64::INFINITY; D];
-        let mut k = w.interval(self.m.s_mm, hint);
-        while k < w.len() {
-            let n = w.node(k);
-            let v = v_top.min(n.envelope_mm_s * (1.0 + SPEED_MARGIN) + a_t * step_s(ts));
-            for (i, j) in j_axis.iter_mut().enumerate() {
-                let terms =
-                    3.0 * n.curvature[i].abs() * v * a_t + n.curvature_rate[i].abs() * v.powi(3);
-                let free = 0.95 * limits.jerk_mm_s3[i] - 1.5 * terms - reserve[i];
-                let shared = (1.0 - sh.jerk_curvature - sh.jerk_coupling) * limits.jerk_mm_s3[i];
-                let t = n.tangent[i].abs().max(1e-12);
-                *j = j.min(free.max(shared) / t);
-            }
-            if n.s_mm > stop_s {
-                break;
-            }
-            k += 1;
-        }
-        let j_t = j_axis.iter().fold(f64::INFINITY, |m, &j| m.min(j));
         (a_t, j_t)
     }
 
