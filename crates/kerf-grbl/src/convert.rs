@@ -395,6 +395,9 @@ impl Writer {
                     (false, false) => "G38.5",
                 };
                 e.motion(line, code, geometry.to.xyz(), Some(feed_mm_s * 60.0), &[]);
+                // The board stops where the probe trips, not at the end:
+                // every axis is written again after it.
+                e.at = [None; 3];
             }
             MoveKind::Tap {
                 geometry,

@@ -13,7 +13,8 @@
 //! status reports, `ALARM:N`, `$` commands. Its G-code is grbl's subset
 //! (G0-G3, G4, G10 L2/L20, G17-G19, G20/G21, G28/G30, G53, G54-G59, G80,
 //! G90/G91, G91.1, G92, G93/G94, G40, G43.1/G49, G61; M0-M2, M30, M3-M5,
-//! M8/M9; F S T N) with grbl's error numbers for what grbl refuses (`G5.2`,
+//! M8/M9; F S T N; G38.2-G38.5 probing against [`FakeOptions::probe`]) with
+//! grbl's error numbers for what grbl refuses (`G5.2`,
 //! `G6.2`, `G64`, `M7` without ENABLE_M7 ... are `error:20`). Arcs are split
 //! into segments by `$12` as grbl's `mc_arc` splits them; acceleration is not
 //! simulated except for the deceleration of a feed hold.
@@ -56,6 +57,14 @@ pub struct FakeOptions {
     /// deceleration). An invalid one is left at its default:
     /// [`FakeOptions::check_settings`] says which.
     pub settings: Vec<(u16, f64)>,
+    /// What the probe touches, in machine coordinates (a plane or a box, as
+    /// the simulated machine's `[probe]`); None: the probe never trips.
+    /// G38.x runs as grbl's `mc_probe_cycle`: the move stops at contact
+    /// (decelerating at `$120` past it, as grbl's motion cancel does),
+    /// `[PRB:x,y,z:1]` reports the position latched at the trip, and a
+    /// G38.2/G38.4 without contact raises ALARM:5 (ALARM:4 if the probe
+    /// already is where the move is going).
+    pub probe: Option<kerf_config::ProbeSurface>,
 }
 
 impl Default for FakeOptions {
@@ -68,6 +77,7 @@ impl Default for FakeOptions {
             start_mm: [0.0; 3],
             work_offset_mm: [0.0; 3],
             settings: Vec::new(),
+            probe: None,
         }
     }
 }
@@ -143,6 +153,24 @@ struct Request {
     line_number: u32,
 }
 
+/// A G38.x block.
+#[derive(Debug, Clone, PartialEq)]
+struct ProbeRequest {
+    request: Request,
+    /// G38.2/G38.3: towards contact; G38.4/G38.5: away from it.
+    toward: bool,
+    /// G38.3/G38.5: no alarm without contact.
+    no_error: bool,
+}
+
+/// The probe move in motion (grbl's `sys_probe_state == PROBE_ACTIVE`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Probing {
+    /// Distance along the probe's planner block where the input changes.
+    trip_mm: Option<f64>,
+    tripped: bool,
+}
+
 /// A line that has been read and waits for something before it is answered.
 #[derive(Debug, Clone, PartialEq)]
 enum Pending {
@@ -161,6 +189,13 @@ enum Pending {
     Homing { done_at: f64, line: String },
     /// M0: answered, but reading stops until cycle start.
     ProgramPause,
+    /// G38.x: waits for the planner to empty, then moves until contact;
+    /// answered (after `[PRB:]`) once at rest.
+    Probe {
+        probe: ProbeRequest,
+        started: bool,
+        line: String,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -239,6 +274,14 @@ pub struct FakeGrbl {
     hold: Option<HoldDecel>,
     /// The hold in progress cancels a jog (ends in Idle, planner flushed).
     jog_hold: bool,
+    /// The hold in progress is a probe's motion cancel (ends in Idle,
+    /// planner flushed).
+    cancel_hold: bool,
+    probing: Option<Probing>,
+    /// grbl's `sys_probe_position` (machine, on steps) and
+    /// `sys.probe_succeeded`, as `[PRB:]` and `$#` report them.
+    probe_position: [f64; 3],
+    probe_succeeded: bool,
     overrides: Overrides,
     reporter: StatusReporter,
     status_requested: bool,
@@ -279,6 +322,10 @@ impl FakeGrbl {
             pending: None,
             hold: None,
             jog_hold: false,
+            cancel_hold: false,
+            probing: None,
+            probe_position: [0.0; 3],
+            probe_succeeded: false,
             overrides: Overrides::default(),
             reporter: StatusReporter::new(),
             status_requested: false,
@@ -512,6 +559,13 @@ impl FakeGrbl {
                 self.respond(line, OK.into());
                 self.pending = Some(Pending::ProgramPause);
             }
+            Ok(Action::Probe(probe)) => {
+                self.pending = self.resume(Pending::Probe {
+                    probe,
+                    started: false,
+                    line,
+                });
+            }
             Ok(Action::SoftLimit) => {
                 self.sync_position();
                 self.state = MachineState::Alarm;
@@ -596,6 +650,120 @@ impl FakeGrbl {
                 }
             }
             Pending::ProgramPause => Some(Pending::ProgramPause),
+            Pending::Probe {
+                probe,
+                started,
+                line,
+            } => self.probe_cycle(probe, started, line),
+        }
+    }
+
+    /// grbl's `mc_probe_cycle`, one poll at a time.
+    fn probe_cycle(&mut self, probe: ProbeRequest, started: bool, line: String) -> Option<Pending> {
+        let busy = !self.planner.is_empty()
+            || self.hold.is_some()
+            || !matches!(self.state, MachineState::Idle | MachineState::Check);
+        if self.state == MachineState::Check {
+            // GC_PROBE_CHECK_MODE: the parser goes on from the target.
+            self.respond(line, OK.into());
+            return None;
+        }
+        if busy {
+            return Some(Pending::Probe {
+                probe,
+                started,
+                line,
+            });
+        }
+        if !started {
+            // protocol_buffer_synchronize() is done: the probe's start.
+            self.probe_succeeded = false;
+            let from = self.position;
+            let touching = self.options.probe.is_some_and(|s| s.inside(from));
+            if touching == probe.toward {
+                self.out
+                    .extend_from_slice(response::alarm(AlarmCode::ProbeFailInitial).as_bytes());
+                self.state = MachineState::Alarm;
+                self.sync_position();
+                self.respond(line, OK.into());
+                return None;
+            }
+            let Some(seg) = self.plan_block(&probe.request) else {
+                self.respond(line, OK.into());
+                return None;
+            };
+            let trip_mm = self
+                .options
+                .probe
+                .and_then(|s| s.contact(seg.start, seg.end, probe.toward))
+                .map(|t| t * seg.length_mm);
+            self.probing = Some(Probing {
+                trip_mm,
+                tripped: false,
+            });
+            self.planner.push_back(seg);
+            self.state = MachineState::Run;
+            return Some(Pending::Probe {
+                probe,
+                started: true,
+                line,
+            });
+        }
+        // At rest: the cycle is over.
+        let tripped = self.probing.take().is_some_and(|p| p.tripped);
+        if tripped {
+            self.probe_succeeded = true;
+        } else if probe.no_error {
+            self.probe_position = self.on_steps(self.position);
+        } else {
+            self.out
+                .extend_from_slice(response::alarm(AlarmCode::ProbeFailContact).as_bytes());
+            self.state = MachineState::Alarm;
+        }
+        self.sync_position();
+        let prb = format!(
+            "[PRB:{}:{}]\r\n",
+            self.probe_position
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+                .join(","),
+            u8::from(self.probe_succeeded)
+        );
+        self.out.extend_from_slice(prb.as_bytes());
+        self.respond(line, OK.into());
+        None
+    }
+
+    /// How far the front block still goes before the probe trips, while a
+    /// probe move runs and has not tripped.
+    fn trip_left(&self) -> Option<f64> {
+        let p = self.probing.filter(|p| !p.tripped)?;
+        let seg = self.planner.front()?;
+        Some((p.trip_mm? - seg.done_mm).max(0.0))
+    }
+
+    /// The probe input changed here: latch the position and cancel the
+    /// motion (a deceleration at `$120` to rest, ending Idle).
+    fn trip(&mut self) {
+        self.probe_position = self.on_steps(self.position());
+        if let Some(p) = self.probing.as_mut() {
+            p.tripped = true;
+        }
+        self.cancel_hold = true;
+        if self.hold.is_none() {
+            let v = self
+                .planner
+                .front()
+                .map(|s| self.speed_mm_s(s))
+                .unwrap_or(0.0);
+            let accel = self.settings.get(120).unwrap_or(10.0).max(1e-3);
+            let total_s = (v / accel).max(1e-3);
+            self.hold = Some(HoldDecel {
+                total_s,
+                left_s: total_s,
+            });
+            self.state = MachineState::Hold { complete: false };
         }
     }
 
@@ -607,7 +775,11 @@ impl FakeGrbl {
             let Some(seg) = self.planner.front() else {
                 if self.hold.take().is_some() {
                     // The motion ended while decelerating: the hold is complete.
-                    let jog = self.state == MachineState::Jog || self.jog_hold;
+                    let jog = self.state == MachineState::Jog || self.jog_hold || self.cancel_hold;
+                    if self.cancel_hold {
+                        self.sync_position();
+                    }
+                    self.cancel_hold = false;
                     self.state = if jog {
                         MachineState::Idle
                     } else {
@@ -621,8 +793,15 @@ impl FakeGrbl {
             let remaining = (seg.length_mm - seg.done_mm).max(0.0);
             if let Some(mut h) = self.hold {
                 let step = dt.min(0.001).min(h.left_s);
-                let dist = v * (h.left_s / h.total_s) * step;
-                self.move_front(dist.min(remaining));
+                let dist = (v * (h.left_s / h.total_s) * step).min(remaining);
+                match self.trip_left() {
+                    Some(left) if left <= dist => {
+                        self.move_front(left);
+                        self.trip();
+                        self.move_front(dist - left);
+                    }
+                    _ => self.move_front(dist),
+                }
                 h.left_s -= step;
                 dt -= step;
                 self.hold = Some(h);
@@ -630,12 +809,22 @@ impl FakeGrbl {
                     self.hold = None;
                     self.state = MachineState::Hold { complete: true };
                     self.jog_hold = false;
-                    if self.planner.front().is_some_and(|s| s.jog) {
+                    if self.cancel_hold || self.planner.front().is_some_and(|s| s.jog) {
+                        self.cancel_hold = false;
                         self.sync_position();
                         self.state = MachineState::Idle;
                     }
                     return;
                 }
+                continue;
+            }
+            if let Some(left) = self.trip_left()
+                && left <= remaining
+                && left / v <= dt
+            {
+                self.move_front(left);
+                dt -= left / v;
+                self.trip();
                 continue;
             }
             let need = remaining / v;
@@ -724,6 +913,8 @@ impl FakeGrbl {
         self.pending = None;
         self.hold = None;
         self.jog_hold = false;
+        self.cancel_hold = false;
+        self.probing = None;
         self.rx.clear();
         self.line.clear();
         self.in_paren = false;
@@ -772,6 +963,8 @@ impl FakeGrbl {
                 coord_systems: self.coord_systems,
                 g92: self.modal.g92,
                 tlo: self.modal.tlo,
+                probe: self.probe_position,
+                probe_succeeded: self.probe_succeeded,
                 ..Parameters::default()
             }
             .format(inches),
@@ -861,6 +1054,10 @@ impl FakeGrbl {
                 2 => "2",
                 3 => "3",
                 80 => "80",
+                102 => "38.2",
+                103 => "38.3",
+                104 => "38.4",
+                105 => "38.5",
                 _ => "0",
             },
             coord_system: 54 + self.modal.coord as u8,
@@ -1159,6 +1356,28 @@ impl FakeGrbl {
                         .map(|p| request(p, rate, false, false, line_number))
                         .collect()
                 }
+                102..=105 => {
+                    // gc_execute_line: a probe needs a feed, in G94, and a
+                    // target other than where it is.
+                    if m.inverse_time {
+                        return Err(ErrorCode::UnsupportedCommand);
+                    }
+                    if (0..3).all(|i| (target[i] - start[i]).abs() < 1e-9) {
+                        return Err(ErrorCode::InvalidTarget);
+                    }
+                    let r = request(target, feed_rate(0.0)?, false, false, line_number);
+                    if self.outside_limits(&target) {
+                        return Ok(Action::SoftLimit);
+                    }
+                    // Where the probe stops is known once it has.
+                    self.parser_position = target;
+                    self.modal = m;
+                    return Ok(Action::Probe(ProbeRequest {
+                        request: r,
+                        toward: m_probe_toward(self.modal.motion),
+                        no_error: matches!(self.modal.motion, 103 | 105),
+                    }));
+                }
                 _ => return Err(ErrorCode::UnsupportedCommand),
             };
             if self.outside_limits(&target) {
@@ -1170,6 +1389,8 @@ impl FakeGrbl {
             }
         } else if (m.motion == 2 || m.motion == 3) && b.motion.is_some() {
             return Err(ErrorCode::NoAxisWordsInPlane);
+        } else if (102..=105).contains(&m.motion) && b.motion.is_some() {
+            return Err(ErrorCode::NoAxisWords);
         }
         for w in b.seen.iter() {
             if !used.contains(w) {
@@ -1461,6 +1682,12 @@ enum Action {
     Dwell(f64),
     Pause,
     SoftLimit,
+    Probe(ProbeRequest),
+}
+
+/// G38.2/G38.3 (motion 102/103) move towards contact.
+fn m_probe_toward(motion: u8) -> bool {
+    matches!(motion, 102 | 103)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1524,6 +1751,16 @@ impl BlockWords {
                     0..=3 | 80 => {
                         self.group(1)?;
                         self.motion = Some(plain(int as u8)?);
+                    }
+                    38 => {
+                        self.group(1)?;
+                        self.motion = Some(match mantissa {
+                            20 => 102,
+                            30 => 103,
+                            40 => 104,
+                            50 => 105,
+                            _ => return Err(ErrorCode::UnsupportedCommand),
+                        });
                     }
                     4 | 53 => {
                         self.group(0)?;
@@ -2045,6 +2282,82 @@ mod tests {
             out,
             "\r\nGrbl 1.1h ['$' for help]\r\n[MSG:'$H'|'$X' to unlock]\r\n"
         );
+    }
+
+    fn probing_board(z: f64, start_z: f64) -> FakeGrbl {
+        let mut b = FakeGrbl::new(FakeOptions {
+            probe: Some(kerf_config::ProbeSurface {
+                plane_z_mm: Some(z),
+                box_mm: None,
+            }),
+            start_mm: [0.0, 0.0, start_z],
+            ..FakeOptions::default()
+        });
+        b.take_output();
+        b
+    }
+
+    #[test]
+    fn a_probe_stops_at_contact_and_reports_where_it_tripped() {
+        let mut b = probing_board(-3.0, 0.0);
+        // 2 mm/s: contact after 1.5 s.
+        let out = exchange(&mut b, b"G38.2 Z-10 F120\n", 1.0);
+        assert_eq!(out, "", "answered once the probe is over");
+        assert_eq!(b.state(), MachineState::Run);
+        let out = exchange(&mut b, b"", 1.0);
+        assert_eq!(out, "[PRB:0.000,0.000,-3.000:1]\r\nok\r\n");
+        assert_eq!(b.state(), MachineState::Idle);
+        // It came to rest past the contact (decelerating at $120 = 10
+        // mm/s^2 from 2 mm/s: 0.2 mm), far from the programmed end.
+        let z = b.position()[2];
+        assert!((-3.25..-3.1).contains(&z), "{z}");
+        let out = exchange(&mut b, b"$#\n", 0.01);
+        assert!(out.contains("[PRB:0.000,0.000,-3.000:1]"), "{out}");
+        // The parser goes on from where the machine stopped.
+        let out = exchange(&mut b, b"G91 G0 Z1\n", 1.0);
+        assert_eq!(out, "ok\r\n");
+        assert!((b.position()[2] - (z + 1.0)).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_probe_without_contact_alarms_only_for_g38_2_and_g38_4() {
+        let mut b = probing_board(-3.0, 0.0);
+        let out = exchange(&mut b, b"G38.2 Z-2 F600\n", 1.0);
+        assert_eq!(
+            out, "ALARM:5\r\n[PRB:0.000,0.000,0.000:0]\r\nok\r\n",
+            "grbl reports the last probe's position, unchanged"
+        );
+        assert_eq!(b.state(), MachineState::Alarm);
+        assert_eq!(exchange(&mut b, b"G0 Z0\n", 0.1), "error:9\r\n");
+        exchange(&mut b, b"$X\n", 0.01);
+        let out = exchange(&mut b, b"G38.3 Z-2.5 F600\n", 1.0);
+        assert_eq!(out, "[PRB:0.000,0.000,-2.500:0]\r\nok\r\n");
+        assert_eq!(b.state(), MachineState::Idle);
+    }
+
+    #[test]
+    fn probing_away_and_the_initial_state() {
+        // In the material: G38.2 cannot start, G38.4 leaves it.
+        let mut b = probing_board(-3.0, -5.0);
+        let out = exchange(&mut b, b"G38.2 Z-6 F600\n", 0.5);
+        assert_eq!(out, "ALARM:4\r\nok\r\n");
+        assert_eq!(b.position()[2], -5.0, "nothing moved");
+        exchange(&mut b, b"$X\n", 0.01);
+        let out = exchange(&mut b, b"G38.4 Z0 F120\n", 2.0);
+        assert_eq!(out, "[PRB:0.000,0.000,-3.000:1]\r\nok\r\n");
+        let out = exchange(&mut b, b"G38.5 Z1 F600\n", 1.0);
+        assert_eq!(out, "ALARM:4\r\nok\r\n", "already out of contact");
+    }
+
+    #[test]
+    fn probe_words_are_checked_as_grbl_checks_them() {
+        let mut b = probing_board(-3.0, 0.0);
+        assert_eq!(exchange(&mut b, b"G38.2 F100\n", 0.01), "error:26\r\n");
+        assert_eq!(exchange(&mut b, b"G38.2 Z-1\n", 0.01), "error:22\r\n");
+        assert_eq!(exchange(&mut b, b"G38.2 Z0 F100\n", 0.01), "error:33\r\n");
+        assert_eq!(exchange(&mut b, b"G38.6 Z-1 F100\n", 0.01), "error:20\r\n");
+        let out = exchange(&mut b, b"G38.2 Z-4 F6000\n$G\n", 0.5);
+        assert!(out.contains("[GC:G38.2 "), "{out}");
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //!
 //! `fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM]
 //! [--report-mask N] [--start X,Y,Z] [--g54 X,Y,Z] [--setting N=V]...
-//! [--log FILE] [--path FILE]` opens a pty pair, prints the device path kerf
+//! [--probe-z Z | --probe-box X0,Y0,Z0,X1,Y1,Z1] [--log FILE] [--path FILE]`
+//! opens a pty pair, prints the device path kerf
 //! (or any grbl sender) should open, links it at PATH if given, and plays a
 //! grbl board on it until SIGINT or SIGTERM; then it writes its log (every
 //! byte received, every line with its answer, bytes lost to overflow) to
@@ -31,7 +32,7 @@ struct Args {
     path: Option<String>,
 }
 
-const USAGE: &str = "fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM] [--report-mask N] [--start X,Y,Z] [--g54 X,Y,Z] [--setting N=V]... [--log FILE] [--path FILE]";
+const USAGE: &str = "fake-grbl [--link PATH] [--speed X] [--rx-buffer BYTES] [--soft-limits MM] [--report-mask N] [--start X,Y,Z] [--g54 X,Y,Z] [--setting N=V]... [--probe-z Z | --probe-box X0,Y0,Z0,X1,Y1,Z1] [--log FILE] [--path FILE]";
 
 /// `X,Y,Z` in mm.
 fn xyz(flag: &str, text: &str) -> Result<[f64; 3], String> {
@@ -96,6 +97,33 @@ fn parse_args() -> Result<Args, String> {
                 args.options.report_mask = value("a mask")?
                     .parse()
                     .map_err(|_| "--report-mask expects 0..3".to_string())?
+            }
+            "--probe-z" => {
+                let z: f64 = value("a height, mm")?
+                    .parse()
+                    .ok()
+                    .filter(|z: &f64| z.is_finite())
+                    .ok_or("--probe-z expects the material's top in machine Z, mm, like -3")?;
+                args.options.probe = Some(kerf_config::ProbeSurface {
+                    plane_z_mm: Some(z),
+                    box_mm: None,
+                });
+            }
+            "--probe-box" => {
+                let text = value("X0,Y0,Z0,X1,Y1,Z1")?;
+                let v: Vec<f64> = text
+                    .split(',')
+                    .map(|t| t.trim().parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .ok()
+                    .filter(|v: &Vec<f64>| v.len() == 6 && v.iter().all(|c| c.is_finite()))
+                    .ok_or("--probe-box expects six numbers X0,Y0,Z0,X1,Y1,Z1 (machine mm)")?;
+                let lo = [v[0].min(v[3]), v[1].min(v[4]), v[2].min(v[5])];
+                let hi = [v[0].max(v[3]), v[1].max(v[4]), v[2].max(v[5])];
+                args.options.probe = Some(kerf_config::ProbeSurface {
+                    plane_z_mm: None,
+                    box_mm: Some([lo, hi]),
+                });
             }
             "--soft-limits" => {
                 let mm: f64 = value("mm")?
