@@ -106,6 +106,42 @@ impl BoardInfo {
     }
 }
 
+/// A probe cycle's outcome as the board reported it (`[PRB:x,y,z:s]`,
+/// sent by grbl 1.1 before the probe line's `ok`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeReport {
+    /// Machine position latched at the trip (or where the move ended
+    /// without one, G38.3/G38.5), mm.
+    pub mpos_mm: [f64; 3],
+    /// The probe input changed during the move.
+    pub tripped: bool,
+}
+
+impl ProbeReport {
+    /// The body of `[PRB:...]`: `x,y,z:s` (more axes allowed, the first
+    /// three kept), in the board's report units.
+    pub fn parse(body: &str, inches: bool) -> Option<Self> {
+        let (axes, flag) = body.rsplit_once(':')?;
+        let tripped = match flag.trim() {
+            "1" => true,
+            "0" => false,
+            _ => return None,
+        };
+        let v: Vec<f64> = axes
+            .split(',')
+            .map(|t| t.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+            .collect::<Option<_>>()?;
+        if v.len() < 3 {
+            return None;
+        }
+        let scale = if inches { 25.4 } else { 1.0 };
+        Some(Self {
+            mpos_mm: [v[0] * scale, v[1] * scale, v[2] * scale],
+            tripped,
+        })
+    }
+}
+
 /// `[VER:1.1h.20190830:]` -> version; `[OPT:V,15,128]` -> blocks, bytes.
 pub fn build_info(lines: &[String]) -> (Option<String>, Option<usize>, Option<usize>) {
     let mut version = None;
@@ -207,5 +243,22 @@ mod tests {
         );
         let r = StatusReport::parse("<Idle|MPos:1.0000,0.0000,0.0000|FS:0,0>").unwrap();
         assert_eq!(machine_position(&r, [0.0; 3], true), [25.4, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn probe_reports_are_read_in_the_boards_units() {
+        assert_eq!(
+            ProbeReport::parse("1.000,-2.500,-3.125:1", false),
+            Some(ProbeReport {
+                mpos_mm: [1.0, -2.5, -3.125],
+                tripped: true
+            })
+        );
+        let p = ProbeReport::parse("0.1000,0.0000,-1.0000,5.000:0", true).unwrap();
+        assert!(!p.tripped);
+        assert!((p.mpos_mm[0] - 2.54).abs() < 1e-12 && (p.mpos_mm[2] + 25.4).abs() < 1e-12);
+        for bad in ["1,2:1", "1,2,3", "1,2,x:1", "1,2,3:2", "", "nan,0,0:1"] {
+            assert_eq!(ProbeReport::parse(bad, false), None, "{bad}");
+        }
     }
 }

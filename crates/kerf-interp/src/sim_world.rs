@@ -201,6 +201,12 @@ pub enum Inputs {
     /// A machine that does not report inputs (a kerf-link board today):
     /// G38.x and M66 waits are refused at their line.
     Unavailable,
+    /// A machine that probes by itself (a grbl board runs G38.x and reports
+    /// where it tripped): a probe move is left as it is, and its outcome is
+    /// given with [`WorldInterpreter::probe_done`] before another block runs
+    /// (a block that comes first, in the same line or call, is refused). It
+    /// has no inputs for M66: a wait is refused at its line.
+    External,
 }
 
 /// The interpreter as the language layer's [`kerf_gcode::Machine`], with the
@@ -211,20 +217,86 @@ pub enum Inputs {
 pub struct WorldInterpreter {
     pub interp: Interpreter,
     pub inputs: Inputs,
+    /// [`Inputs::External`]: the line of the probe move whose outcome is
+    /// not known yet.
+    probe_pending: Option<u32>,
 }
 
 impl WorldInterpreter {
     pub fn new(interp: Interpreter, inputs: Inputs) -> Self {
-        Self { interp, inputs }
+        Self {
+            interp,
+            inputs,
+            probe_pending: None,
+        }
+    }
+
+    /// The line of a probe move executed whose outcome has not been given
+    /// ([`Inputs::External`]).
+    pub fn probe_pending(&self) -> Option<u32> {
+        self.probe_pending
+    }
+
+    /// The outcome of the pending probe move: where the input changed
+    /// (machine coordinates; None: it did not) and where the machine came to
+    /// rest. Sets `#5061`-`#5070` and the position
+    /// ([`Interpreter::probe_result`]).
+    pub fn probe_done(&mut self, trip: Option<Position>, rest: Position) {
+        self.interp.probe_result(trip, rest);
+        self.probe_pending = None;
+    }
+
+    /// The pending probe will not report (its line was dropped, the machine
+    /// reset): the interpreter goes on from `position`, the probe
+    /// parameters unchanged.
+    pub fn probe_forgotten(&mut self, position: Position) {
+        if self.probe_pending.take().is_some() {
+            self.interp.set_position(position);
+        }
     }
 }
 
 impl kerf_gcode::Machine for WorldInterpreter {
     fn execute(&mut self, block: &kerf_gcode::Block, out: &mut Vec<Move>) -> Result<(), Error> {
+        if let Some(probe) = self.probe_pending {
+            return Err(Error::new(
+                block.line,
+                1,
+                ErrorKind::Unsupported {
+                    what: format!(
+                        "a block run before the probe at line {probe} has reported (on this \
+                         machine a probe's outcome is known once the board stops: give G38.x \
+                         a line of its own, outside subroutines and loops)"
+                    ),
+                },
+            ));
+        }
         let first = out.len();
         self.interp.block(block, out)?;
         let mut moves = out.split_off(first);
         let r = match self.inputs {
+            Inputs::External => {
+                if let Some(m) = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Io(IoCommand::Wait { .. })))
+                {
+                    Err(Error::new(
+                        m.line,
+                        1,
+                        ErrorKind::Unsupported {
+                            what: "input waits (M66) on a grbl board: grbl has no inputs kerf \
+                                   can read"
+                                .into(),
+                        },
+                    ))
+                } else {
+                    self.probe_pending = moves
+                        .iter()
+                        .find(|m| matches!(m.kind, MoveKind::Probe { .. }))
+                        .map(|m| m.line);
+                    Ok(())
+                }
+            }
             Inputs::Sim(probe) => resolve(&mut moves, &mut self.interp, probe.as_ref()),
             Inputs::Unavailable => match moves.iter().find(|m| {
                 matches!(

@@ -40,7 +40,7 @@ use std::time::{Duration, Instant};
 
 use kerf_config::Config;
 use kerf_gcode::{Move, MoveKind};
-use kerf_grbl::board::BoardInfo;
+use kerf_grbl::board::{BoardInfo, ProbeReport};
 use kerf_grbl::convert::{ConvertOptions, Writer};
 use kerf_grbl::link::{Link, LinkOptions, ProgramLine, SerialLink, open_serial};
 use kerf_grbl::{AlarmCode, BoardMessage, MachineState, Overrides, Realtime, Streamer};
@@ -146,6 +146,11 @@ struct State {
     requests: VecDeque<String>,
     overrides: Overrides,
     job: Option<Arc<JobLink>>,
+    /// `[PRB:]` reports so far, and the last.
+    probes: u64,
+    last_probe: Option<ProbeReport>,
+    /// The `ALARM:N` that ended the last job, if one did.
+    job_alarm: Option<u8>,
 }
 
 /// The grbl board and the thread that owns its port. See the module
@@ -229,6 +234,18 @@ impl Board {
     /// Keeps the board's overrides at these (feed, rapid, spindle).
     pub fn set_overrides(&self, overrides: Overrides) {
         lock(&self.shared.state).overrides = overrides;
+    }
+
+    /// How many `[PRB:]` reports the board has sent since kerfd started,
+    /// and the last one.
+    pub fn probe_reports(&self) -> (u64, Option<ProbeReport>) {
+        let st = lock(&self.shared.state);
+        (st.probes, st.last_probe)
+    }
+
+    /// The `ALARM:N` the board raised in the last job (taken).
+    pub fn take_job_alarm(&self) -> Option<u8> {
+        lock(&self.shared.state).job_alarm.take()
     }
 
     /// Sends a line of kerfd's own (`$X`, `$n=v`) once no job runs; a
@@ -362,6 +379,7 @@ fn job_thread(
             )));
         }
         st.job = Some(link.clone());
+        st.job_alarm = None;
     }
     let mpos = [status.pos_mm[0], status.pos_mm[1], status.pos_mm[2]];
     let wco = info.wco_mm;
@@ -585,8 +603,19 @@ fn board_thread(shared: &Shared) {
             }
             continue;
         };
+        // A job waits for kerfd's own lines sent before it (an `$X` the
+        // board must hear before the job's G-code) to be answered.
+        let next_job = || {
+            let st = lock(&shared.state);
+            if st.requests.is_empty() {
+                st.job.clone()
+            } else {
+                None
+            }
+        };
         if job.is_none()
-            && let Some(link) = lock(&shared.state).job.clone()
+            && c.streamer.is_done()
+            && let Some(link) = next_job()
         {
             job = Some(Active {
                 link,
@@ -1007,6 +1036,9 @@ fn handle(
                         } else {
                             BackendError::Other(format!("the grbl board raised ALARM:{n} ({what})"))
                         };
+                        if j.end.is_none() {
+                            lock(&shared.state).job_alarm = Some(*n);
+                        }
                         j.end.get_or_insert(Outcome::Fault(fault));
                         // grbl flushes its buffers in an alarm: nothing will be answered.
                         c.streamer.clear();
@@ -1042,6 +1074,16 @@ fn handle(
                         j.idle_reports = 2;
                     }
                 }
+            }
+        }
+        BoardMessage::Feedback { tag, body } if tag == "PRB" => {
+            match ProbeReport::parse(body, c.link.reports_inches()) {
+                Some(p) => {
+                    let mut st = lock(&shared.state);
+                    st.probes += 1;
+                    st.last_probe = Some(p);
+                }
+                None => warn!("grbl board: unreadable probe report [PRB:{body}]"),
             }
         }
         BoardMessage::Message(m) => {

@@ -137,13 +137,19 @@ impl Work {
     /// True while the work pushes moves into the queue (the stream is
     /// feeding the machine), false while it waits for the machine to stop.
     pub fn is_feeding(&self) -> bool {
-        matches!(self.actions.front(), Some(Action::Push(_, _)))
+        matches!(
+            self.actions.front(),
+            Some(Action::Push(_, _) | Action::Probe(_))
+        )
     }
 }
 
 enum Action {
     /// Queue a move on a job of this kind.
     Push(Move, JobKind),
+    /// Queue a probe move on a grbl board's job (its outcome is read when
+    /// the job ends).
+    Probe(Move),
     /// G4: once the machine has stopped, this many seconds.
     Dwell(f64),
     DwellUntil(Instant),
@@ -177,6 +183,8 @@ enum Abort {
     SoftLimit,
     /// kerfd is stopping.
     Shutdown,
+    /// A grbl board's probe move took longer than it can.
+    ProbeTimeout,
 }
 
 struct Job {
@@ -249,6 +257,30 @@ struct Inner {
     last_job: Option<(String, kerf_rt::Counters)>,
     /// The axis `$H` asked for (a grbl board homes itself).
     home_axis: Option<char>,
+    /// A grbl board's probe move in its job: its outcome is read when the
+    /// job ends (the line after it is interpreted only then).
+    probe: Option<ProbeWait>,
+}
+
+/// A probe move on a grbl board, until its job ends.
+#[derive(Debug, Clone, Copy)]
+struct ProbeWait {
+    line: u32,
+    code: &'static str,
+    /// The board's `[PRB:]` count before the move.
+    reports_before: u64,
+    /// The move's own time at its feed, s.
+    move_s: f64,
+    /// Time spent moving, scaled by the feed override (held time does not
+    /// count), s.
+    progress_s: f64,
+    last: Instant,
+}
+
+impl ProbeWait {
+    /// Longest wait for a probe move beyond its own time (grbl's
+    /// acceleration at both ends, the report).
+    const MARGIN_S: f64 = 5.0;
 }
 
 /// The machine. See the module documentation.
@@ -302,10 +334,10 @@ fn new_program(
 /// The interpreter with what answers its probe moves and input waits: the
 /// simulated machine's `[probe]` surface; a board reports no inputs yet.
 fn world(config: &Config, interp: Interpreter) -> WorldInterpreter {
-    let inputs = if config.daemon.backend == DaemonBackend::Sim {
-        Inputs::Sim(config.probe)
-    } else {
-        Inputs::Unavailable
+    let inputs = match config.daemon.backend {
+        DaemonBackend::Sim => Inputs::Sim(config.probe),
+        DaemonBackend::Grbl => Inputs::External,
+        DaemonBackend::Board => Inputs::Unavailable,
     };
     WorldInterpreter::new(interp, inputs)
 }
@@ -450,6 +482,7 @@ impl Machine {
             stopping: false,
             last_job: None,
             home_axis: None,
+            probe: None,
         };
         Ok(Self {
             inner: Mutex::new(inner),
@@ -537,13 +570,17 @@ impl Machine {
     /// effect, as in grbl).
     pub fn abandon(&self, conn: ConnId, work: Work) {
         let mut g = self.lock();
-        let unqueued = work.actions.iter().any(|a| matches!(a, Action::Push(..)));
+        let unqueued = work
+            .actions
+            .iter()
+            .any(|a| matches!(a, Action::Push(..) | Action::Probe(_)));
         if unqueued && let Some(p) = work.queued_to {
             warn!(
                 conn,
                 "a line waiting for the queue was dropped with its connection"
             );
             g.program.machine_mut().interp.set_position(p);
+            g.program.machine_mut().probe_forgotten(p);
         }
     }
 
@@ -875,8 +912,11 @@ impl Machine {
             g.message(conn, m);
         }
         if let Some(e) = sink.errors.first() {
-            // The language's own errors have no grbl wording: say it.
-            if e.code().starts_with("E05") {
+            // The language's own errors have no grbl wording, nor does what
+            // kerf does not support on this machine: say it.
+            if e.code().starts_with("E05")
+                || matches!(e.kind, kerf_gcode::ErrorKind::Unsupported { .. })
+            {
                 g.message(conn, &e.kind.to_string());
             }
             g.send(conn, &response::error(grbl_error(&e.kind)));
@@ -897,6 +937,10 @@ impl Machine {
         }
         let moves = sink.moves;
         if g.mode == Mode::Check {
+            // Check mode probes nothing (grbl's GC_PROBE_CHECK_MODE): the
+            // program goes on from the probe's end point.
+            let at = g.program.machine().interp.state().position;
+            g.program.machine_mut().probe_forgotten(at);
             if moves.iter().any(|m| matches!(m.kind, MoveKind::End)) {
                 self.end_program(g, conn);
             }
@@ -912,18 +956,25 @@ impl Machine {
             });
         }
         g.streamer = Some(conn);
-        let actions = moves
-            .into_iter()
-            .filter_map(|m| match m.kind {
-                MoveKind::Dwell { seconds } => Some(Action::Dwell(seconds)),
-                MoveKind::Pause { optional: false } => Some(Action::Pause),
+        let mut actions = VecDeque::with_capacity(moves.len() + 1);
+        for m in moves {
+            match m.kind {
+                MoveKind::Dwell { seconds } => actions.push_back(Action::Dwell(seconds)),
+                MoveKind::Pause { optional: false } => actions.push_back(Action::Pause),
                 // M1: kerf has no optional-stop switch; it is off.
-                MoveKind::Pause { optional: true } => None,
-                MoveKind::End => Some(Action::End),
-                MoveKind::ToolChange { tool } => Some(Action::ToolChange(tool)),
-                _ => Some(Action::Push(m, JobKind::Program)),
-            })
-            .collect();
+                MoveKind::Pause { optional: true } => {}
+                MoveKind::End => actions.push_back(Action::End),
+                MoveKind::ToolChange { tool } => actions.push_back(Action::ToolChange(tool)),
+                MoveKind::Probe { .. } => {
+                    // A grbl board probes by itself: the move is its job's
+                    // last; the line is answered (and the next one read)
+                    // once the job has ended and the outcome is in.
+                    actions.push_back(Action::Probe(m));
+                    actions.push_back(Action::AwaitJobEnd);
+                }
+                _ => actions.push_back(Action::Push(m, JobKind::Program)),
+            }
+        }
         self.work(
             g,
             conn,
@@ -980,6 +1031,26 @@ impl Machine {
                         work.actions.push_front(Action::Push(*mv, kind));
                         return Step::Wait(work);
                     }
+                    if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
+                        *q = end;
+                    }
+                }
+                Action::Probe(mv) => {
+                    if self.in_alarm(g) {
+                        g.send(conn, &response::error(ErrorCode::SystemGcLock));
+                        return Step::Done;
+                    }
+                    let line = g.program_line;
+                    let wait = self
+                        .grbl
+                        .as_ref()
+                        .and_then(|board| probe_wait(&mv, line, board));
+                    let end = move_end(&mv);
+                    if let Err(mv) = self.push(g, mv, JobKind::Program) {
+                        work.actions.push_front(Action::Probe(*mv));
+                        return Step::Wait(work);
+                    }
+                    g.probe = wait;
                     if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
                         *q = end;
                     }
@@ -1197,6 +1268,14 @@ impl Machine {
                 if let Some(board) = &self.grbl {
                     // The board may be in alarm of its own (a reset in motion).
                     board.request("$X");
+                    // A job that ended in an alarm left the interpreter at
+                    // the board's last report before it stopped: go on from
+                    // where it stands now.
+                    let pos = self.control.status().pos_mm;
+                    g.program
+                        .machine_mut()
+                        .interp
+                        .set_position(position_of(&g.config, &pos));
                 }
                 if self.in_alarm(g) {
                     self.control.reset();
@@ -1365,7 +1444,22 @@ impl Machine {
         let running = self.control.is_running();
         let commands = self.control.commands();
         let hold_requested = g.hold_requested;
+        let probe_late = self.probe_late(&mut g, hold_requested || commands.hold);
         let Some(job) = g.job.as_mut() else { return };
+        if let Some(w) = probe_late
+            && job.aborting.is_none()
+        {
+            error!(
+                line = w.line,
+                "{} took {:.1} s, its move {:.1} s: stopping the board",
+                w.code,
+                w.progress_s,
+                w.move_s
+            );
+            job.aborting = Some(Abort::ProbeTimeout);
+            self.control.abort();
+            return;
+        }
         if job.aborting.is_some() {
             if running && !commands.abort {
                 self.control.abort();
@@ -1456,7 +1550,94 @@ impl Machine {
         }
     }
 
+    /// A grbl board's probe move: its time goes on while the board moves
+    /// (scaled by the feed override, not while held); the wait if it is
+    /// over.
+    fn probe_late(&self, g: &mut Inner, held: bool) -> Option<ProbeWait> {
+        let feed = f64::from(g.overrides.feed_pct) / 100.0;
+        let held = held || g.door;
+        let running = g.job.is_some();
+        let w = g.probe.as_mut()?;
+        let now = Instant::now();
+        if running && !held {
+            w.progress_s += (now - w.last).as_secs_f64() * feed;
+        }
+        w.last = now;
+        (running && w.progress_s > w.move_s + ProbeWait::MARGIN_S).then_some(*w)
+    }
+
     fn reap(&self, g: &mut Inner, job: Job) {
+        let probe = g.probe.take();
+        let aborting = job.aborting;
+        let completed = self.reap_job(g, job);
+        if let Some(w) = probe {
+            self.probe_outcome(g, w, completed, aborting);
+        }
+    }
+
+    /// The outcome of a grbl board's probe move once its job has ended:
+    /// `#5061`-`#5070` from the board's `[PRB:]` and the interpreter where
+    /// the board came to rest; a probe that failed or took too long leaves
+    /// the machine in alarm (the line's answer comes after).
+    fn probe_outcome(&self, g: &mut Inner, w: ProbeWait, completed: bool, aborting: Option<Abort>) {
+        if g.program.machine().probe_pending().is_none() {
+            // A reset meanwhile: the interpreter started again.
+            return;
+        }
+        let end = self.control.status().pos_mm;
+        let rest = position_of(&g.config, &end);
+        let report = self.grbl.as_ref().and_then(|b| {
+            let (count, last) = b.probe_reports();
+            last.filter(|_| count > w.reports_before)
+        });
+        if !completed {
+            g.program.machine_mut().probe_forgotten(rest);
+            if aborting == Some(Abort::ProbeTimeout) {
+                g.alarm.get_or_insert(AlarmCode::ProbeFailContact);
+                g.broadcast(&response::alarm(AlarmCode::ProbeFailContact));
+                g.broadcast_message(&format!(
+                    "{} at line {}: no outcome after {:.1} s of a {:.1} s move; the board was stopped",
+                    w.code, w.line, w.progress_s, w.move_s
+                ));
+            } else {
+                g.broadcast_message(&format!(
+                    "{} at line {} failed: the probe parameters are unchanged",
+                    w.code, w.line
+                ));
+            }
+            return;
+        }
+        match report {
+            Some(r) => {
+                let mut trip = rest;
+                trip.0[..3].copy_from_slice(&r.mpos_mm);
+                info!(
+                    line = w.line,
+                    "{}: tripped {} at {:?}, at rest at {:?}",
+                    w.code,
+                    r.tripped,
+                    r.mpos_mm,
+                    &end[..3]
+                );
+                g.program
+                    .machine_mut()
+                    .probe_done(r.tripped.then_some(trip), rest);
+            }
+            None => {
+                g.program.machine_mut().probe_forgotten(rest);
+                g.alarm.get_or_insert(AlarmCode::ProbeFailContact);
+                g.broadcast(&response::alarm(AlarmCode::ProbeFailContact));
+                g.broadcast_message(&format!(
+                    "{} at line {}: the grbl board sent no [PRB:] report (grbl built without \
+                     MESSAGE_PROBE_COORDINATES?), so where it tripped is unknown",
+                    w.code, w.line
+                ));
+            }
+        }
+    }
+
+    /// Ends a finished job; true if it completed.
+    fn reap_job(&self, g: &mut Inner, job: Job) -> bool {
         let result = job.thread.join();
         g.hold_requested = false;
         let end = self.control.status().pos_mm;
@@ -1471,7 +1652,7 @@ impl Machine {
                     .machine_mut()
                     .interp
                     .set_position(position_of(&g.config, &end));
-                return;
+                return false;
             }
             Err(_) => {
                 error!("the job thread panicked");
@@ -1481,7 +1662,7 @@ impl Machine {
                     .machine_mut()
                     .interp
                     .set_position(position_of(&g.config, &end));
-                return;
+                return false;
             }
         };
         if report.counters.deadline_misses > 0 {
@@ -1512,10 +1693,17 @@ impl Machine {
             }
             (Outcome::Aborted, Some(_)) => {}
             (outcome, _) => {
+                // A grbl board's own alarm is said as it said it (ALARM:5
+                // for a probe without contact).
+                let board_alarm = self
+                    .grbl
+                    .as_ref()
+                    .and_then(|b| b.take_job_alarm())
+                    .and_then(AlarmCode::from_number);
                 let code = match outcome {
                     Outcome::Fault(BackendError::Travel { .. }) => AlarmCode::SoftLimit,
                     Outcome::Aborted => AlarmCode::AbortCycle,
-                    _ => AlarmCode::HardLimit,
+                    _ => board_alarm.unwrap_or(AlarmCode::HardLimit),
                 };
                 error!("job stopped: {outcome}: ALARM:{}", code.number());
                 g.alarm.get_or_insert(code);
@@ -1528,6 +1716,7 @@ impl Machine {
                 g.broadcast_message(&format!("job stopped{line}: {outcome}"));
             }
         }
+        completed
     }
 
     /// kerfd stops: the job is brought to rest within the limits.
@@ -1551,6 +1740,37 @@ impl Machine {
     pub fn is_idle(&self) -> bool {
         self.lock().job.is_none()
     }
+}
+
+/// The wait for a probe move on a grbl board.
+/// `line` counts the lines of the program (the move's own number may be
+/// its N word).
+fn probe_wait(mv: &Move, line: u32, board: &grbl::Board) -> Option<ProbeWait> {
+    let MoveKind::Probe {
+        geometry,
+        feed_mm_s,
+        mode,
+    } = &mv.kind
+    else {
+        return None;
+    };
+    let d: f64 = (0..3)
+        .map(|k| (geometry.to.0[k] - geometry.from.0[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    Some(ProbeWait {
+        line,
+        code: match (mode.toward, mode.error_if_no_contact) {
+            (true, true) => "G38.2",
+            (true, false) => "G38.3",
+            (false, true) => "G38.4",
+            (false, false) => "G38.5",
+        },
+        reports_before: board.probe_reports().0,
+        move_s: d / feed_mm_s.max(1e-9),
+        progress_s: 0.0,
+        last: Instant::now(),
+    })
 }
 
 /// Where a move leaves the tool (None for moves that do not move it).

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use common::{Client, mpos, options, program, stream};
+use common::{Client, mpos, near, options, program, stream};
 use kerf_grbl::convert::{interpret, program_path};
 use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
 use kerf_grbl::link::{Command, Link, LinkOptions, ProgramLine};
@@ -455,4 +455,135 @@ fn a_board_that_went_away_is_opened_again() {
     let fake = second.finish().unwrap();
     assert_eq!(fake.position(), [2.0, 1.0, 1.0]);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A board at the origin whose probe touches the material at machine
+/// Z = `plane_z`.
+fn probing_board(plane_z: f64) -> PtyBoard {
+    PtyBoard::start(
+        FakeOptions {
+            probe: Some(kerf_config::ProbeSurface {
+                plane_z_mm: Some(plane_z),
+                box_mm: None,
+            }),
+            ..FakeOptions::default()
+        },
+        1.0,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_probe_on_the_board_sets_its_parameters_before_the_next_line_is_read() {
+    let board = probing_board(-3.0);
+    let d = kerfd(&board.path, 30.0);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [0.0; 3]);
+    // The sender streams ahead (character counting): the line after the
+    // probe is in kerfd's buffer long before the probe trips, and it uses
+    // the trip height (work Z: machine -3 less G54's -1).
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90 G10 L2 P1 Z-1\nG38.2 Z-10 F300\nG0 Z[#5063 + 1]\nG0 X[#5070 * 4]\n"),
+        128,
+    );
+    assert_eq!(answers, ["ok"; 4], "{:?}", c.log);
+    let r = c.wait_state(MachineState::Idle);
+    let (params, _) = c.command("$#");
+    assert!(
+        params.iter().any(|l| l == "[PRB:0.000,0.000,-3.000:1]"),
+        "{params:?}"
+    );
+    drop(c);
+    drop(d);
+    let fake = board.finish().unwrap();
+    // Work Z -1 is machine -2; #5070 = 1.
+    assert!(
+        near(fake.position(), [4.0, 0.0, -2.0]),
+        "{:?}",
+        fake.position()
+    );
+    assert!(near(mpos(&r), [4.0, 0.0, -2.0]), "{r:?}");
+    let lines: Vec<&str> = fake.log().lines.iter().map(|(l, _)| l.as_str()).collect();
+    let probe = lines.iter().position(|l| l.starts_with("G38.2")).unwrap();
+    let after = lines
+        .iter()
+        .position(|l| l.starts_with("G0") && l.contains("Z-2"))
+        .unwrap_or_else(|| panic!("{lines:?}"));
+    assert!(probe < after, "{lines:?}");
+    // The probe came to rest below the contact; the line after it starts
+    // from there (all its axes written).
+    assert!(fake.log().lines[probe].1.starts_with("ok"));
+}
+
+#[test]
+fn a_probe_without_contact_stops_the_program_at_its_line() {
+    let board = probing_board(-30.0);
+    let d = kerfd(&board.path, 30.0);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [0.0; 3]);
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90\nG38.2 Z-2 F600\nG0 Z[#5063 + 5]\nG0 X10\n"),
+        128,
+    );
+    assert_eq!(answers[..2], ["ok", "ok"], "{:?}", c.log);
+    assert!(
+        answers[2..].iter().all(|a| a == "error:9"),
+        "nothing after the failed probe runs: {answers:?}"
+    );
+    assert!(c.log.iter().any(|l| l == "ALARM:5"), "{:?}", c.log);
+    assert!(
+        c.log.iter().any(|l| l.contains("G38.2 at line 2 failed")),
+        "{:?}",
+        c.log
+    );
+    c.wait_state(MachineState::Alarm);
+    // kerfd shows where the board stopped: the probe's end.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let r = c.status();
+        if near(mpos(&r), [0.0, 0.0, -2.0]) {
+            break;
+        }
+        assert!(Instant::now() < deadline, "{r:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Unlocked, the program goes on from there.
+    let (_, ok) = c.command("$X");
+    assert_eq!(ok, "ok");
+    let (_, ok) = c.command("G91 G0 Z1");
+    assert_eq!(ok, "ok");
+    let r = c.wait_state(MachineState::Idle);
+    assert!(near(mpos(&r), [0.0, 0.0, -1.0]), "{r:?}");
+    drop(c);
+    drop(d);
+    let fake = board.finish().unwrap();
+    let lines: Vec<&str> = fake.log().lines.iter().map(|(l, _)| l.as_str()).collect();
+    assert!(
+        lines
+            .iter()
+            .all(|l| !l.contains("X10") && !l.contains("Z5")),
+        "{lines:?}"
+    );
+    assert_eq!(fake.state(), MachineState::Idle);
+}
+
+#[test]
+fn m66_on_a_grbl_board_is_refused_at_its_line() {
+    let board = probing_board(-3.0);
+    let d = kerfd(&board.path, 30.0);
+    let mut c = Client::connect(d.addr);
+    wait_connected(&mut c, [0.0; 3]);
+    let (answers, _) = stream(&mut c, &program("M66 P0 L3 Q1\nG0 X1\n"), 128);
+    assert_eq!(answers[1], "ok", "{answers:?}");
+    assert!(answers[0].starts_with("error:"), "{answers:?}");
+    assert!(
+        c.log.iter().any(|l| l.contains("grbl has no inputs")),
+        "{:?}",
+        c.log
+    );
+    drop(c);
+    drop(d);
+    board.finish().unwrap();
 }
