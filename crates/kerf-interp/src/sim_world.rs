@@ -182,6 +182,47 @@ mod tests {
     }
 
     #[test]
+    fn an_external_probe_waits_for_its_outcome_before_the_next_block() {
+        use kerf_gcode::Machine;
+        let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::External);
+        let mut out = Vec::new();
+        let block = |n: u32, text: &str| parse_line(n, text).unwrap();
+        w.execute(&block(1, "G21 G90 G10 L2 P1 Z-1"), &mut out)
+            .unwrap();
+        w.execute(&block(2, "G38.2 Z-20 F100"), &mut out).unwrap();
+        assert!(matches!(
+            out.last().map(|m| &m.kind),
+            Some(MoveKind::Probe { .. })
+        ));
+        assert_eq!(w.probe_pending(), Some(2));
+        let e = w.execute(&block(3, "G0 Z5"), &mut out).unwrap_err();
+        assert_eq!((e.line, e.code()), (3, "E0205"), "{e}");
+        let mut trip = Position::default();
+        trip.0[2] = -3.0;
+        let mut rest = trip;
+        rest.0[2] = -3.2;
+        w.probe_done(Some(trip), rest);
+        assert_eq!(w.probe_pending(), None);
+        assert_eq!(w.parameter(5063), Some(-2.0));
+        assert_eq!(w.parameter(5070), Some(1.0));
+        out.clear();
+        w.execute(&block(3, "G91 G0 Z1"), &mut out).unwrap();
+        let MoveKind::Rapid(g) = &out[0].kind else {
+            panic!("{out:?}")
+        };
+        assert!((g.from.0[2] + 3.2).abs() < 1e-12 && (g.to.0[2] + 2.2).abs() < 1e-12);
+        let e = w.execute(&block(4, "M66 P0 L3 Q1"), &mut out).unwrap_err();
+        assert!(e.to_string().contains("grbl has no inputs"), "{e}");
+        // A probe that will not report: the position is given, the
+        // parameters stay.
+        w.execute(&block(5, "G90 G38.3 Z-30 F100"), &mut out)
+            .unwrap();
+        w.probe_forgotten(rest);
+        assert_eq!(w.probe_pending(), None);
+        assert_eq!(w.parameter(5063), Some(-2.0));
+    }
+
+    #[test]
     fn waits_time_out_on_the_simulated_inputs() {
         let (moves, interp) = run(&["M66 P0 L3 Q2.5"], None);
         assert_eq!(moves[0].kind, MoveKind::Dwell { seconds: 2.5 });
@@ -218,8 +259,9 @@ pub struct WorldInterpreter {
     pub interp: Interpreter,
     pub inputs: Inputs,
     /// [`Inputs::External`]: the line of the probe move whose outcome is
-    /// not known yet.
-    probe_pending: Option<u32>,
+    /// not known yet, and the last probe's trip point and whether it
+    /// tripped before it (the interpreter assumes a trip at the end point).
+    probe_pending: Option<(u32, Position, bool)>,
 }
 
 impl WorldInterpreter {
@@ -234,7 +276,7 @@ impl WorldInterpreter {
     /// The line of a probe move executed whose outcome has not been given
     /// ([`Inputs::External`]).
     pub fn probe_pending(&self) -> Option<u32> {
-        self.probe_pending
+        self.probe_pending.map(|(line, ..)| line)
     }
 
     /// The outcome of the pending probe move: where the input changed
@@ -248,9 +290,10 @@ impl WorldInterpreter {
 
     /// The pending probe will not report (its line was dropped, the machine
     /// reset): the interpreter goes on from `position`, the probe
-    /// parameters unchanged.
+    /// parameters back at the last probe's.
     pub fn probe_forgotten(&mut self, position: Position) {
-        if self.probe_pending.take().is_some() {
+        if let Some((_, at, tripped)) = self.probe_pending.take() {
+            self.interp.probe_result(tripped.then_some(at), at);
             self.interp.set_position(position);
         }
     }
@@ -258,7 +301,7 @@ impl WorldInterpreter {
 
 impl kerf_gcode::Machine for WorldInterpreter {
     fn execute(&mut self, block: &kerf_gcode::Block, out: &mut Vec<Move>) -> Result<(), Error> {
-        if let Some(probe) = self.probe_pending {
+        if let Some((probe, ..)) = self.probe_pending {
             return Err(Error::new(
                 block.line,
                 1,
@@ -272,6 +315,7 @@ impl kerf_gcode::Machine for WorldInterpreter {
             ));
         }
         let first = out.len();
+        let last_probe = self.interp.machine().probe.clone();
         self.interp.block(block, out)?;
         let mut moves = out.split_off(first);
         let r = match self.inputs {
@@ -293,7 +337,7 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     self.probe_pending = moves
                         .iter()
                         .find(|m| matches!(m.kind, MoveKind::Probe { .. }))
-                        .map(|m| m.line);
+                        .map(|m| (m.line, last_probe.machine, last_probe.tripped));
                     Ok(())
                 }
             }

@@ -173,6 +173,10 @@ impl SampleSink for Feed {
 fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let mut setup = run::Setup::new(&args.sample)?;
     setup.verify |= args.verify;
+    if choice == Choice::Board {
+        // A real board: its probe is not the simulated surface.
+        setup.inputs = kerf_interp::sim_world::Inputs::Unavailable;
+    }
     if args.verify && setup.profile != run::Profile::Planned {
         return Err(Failure::Usage(
             "--verify checks the planned profile's contract; the constant profile keeps no limits by design".into(),

@@ -192,6 +192,9 @@ pub struct Setup {
     pub files: crate::state::MachineFiles,
     /// Check every sample (`--verify`; always in debug builds).
     pub verify: bool,
+    /// What gives probe moves and input waits their outcome: the simulated
+    /// `[probe]` surface, unless the machine is a real board.
+    pub inputs: kerf_interp::sim_world::Inputs,
 }
 
 impl Setup {
@@ -218,6 +221,7 @@ impl Setup {
             )));
         }
         let axes = config.axes.iter().map(|a| a.name.clone()).collect();
+        let inputs = kerf_interp::sim_world::Inputs::Sim(config.probe);
         let files = crate::state::MachineFiles::load(args.config.as_deref())
             .map_err(|e| Failure::Usage(e.to_string()))?;
         Ok(Self {
@@ -230,6 +234,7 @@ impl Setup {
             config_file: args.config.clone(),
             axes,
             verify: cfg!(debug_assertions),
+            inputs,
         })
     }
 
@@ -359,7 +364,7 @@ impl Moves {
             File::open(&path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
         let config = setup.interp_config();
         let machine = config.machine.clone();
-        let inputs = kerf_interp::sim_world::Inputs::Sim(setup.config.probe);
+        let inputs = setup.inputs;
         let mut home = [None; 6];
         for (axis, index) in setup.config.axes.iter().zip(setup.config.axis_indices()) {
             if let Some(h) = home.get_mut(index) {

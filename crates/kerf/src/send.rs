@@ -28,9 +28,12 @@ use std::time::Duration;
 use indicatif::{ProgressBar, ProgressStyle};
 use kerf_config::Config;
 use kerf_gcode::Position;
-use kerf_grbl::convert::{ConvertOptions, convert_program, interpret};
+use kerf_gcode::{Interpreter, Move, MoveKind, Parameters, Program};
+use kerf_grbl::board::{ProbeReport, machine_position};
+use kerf_grbl::convert::{ConvertOptions, Writer, convert_program, interpret};
 use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
 use kerf_grbl::{Error, MachineState, Realtime};
+use kerf_interp::sim_world::{Inputs, WorldInterpreter};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -72,6 +75,8 @@ enum Failure {
     Usage(String),
     Invalid(String),
     Job(Error),
+    /// A probe's outcome could not be had (the board stopped in alarm).
+    Probe(String),
 }
 
 pub fn run(args: &Args) -> ExitCode {
@@ -89,6 +94,10 @@ pub fn run(args: &Args) -> ExitCode {
         Err(Failure::Job(e)) => {
             crate::report!("kerf send: {e}");
             job_status(&e)
+        }
+        Err(Failure::Probe(m)) => {
+            crate::report!("kerf send: {m}");
+            ExitCode::from(1)
         }
     }
 }
@@ -160,8 +169,11 @@ fn run_on_grbl(
 ) -> Result<(), Failure> {
     let tolerance_mm = tolerance.unwrap_or(config.grbl.convert_tolerance_mm);
     // Validated before the board is opened: a bad program never reaches it.
-    interpret(text, name, kerf_gcode::Config::default())
+    let validated = interpret(text, name, kerf_gcode::Config::default())
         .map_err(|e| Failure::Invalid(e.to_string()))?;
+    let probes = validated
+        .iter()
+        .any(|m| matches!(m.kind, MoveKind::Probe { .. }));
     let device = open_serial(port, baud.unwrap_or(config.grbl.baud)).map_err(Failure::Job)?;
     let mut link = Link::new(device, LinkOptions::default());
     link.connect().map_err(Failure::Job)?;
@@ -204,7 +216,213 @@ fn run_on_grbl(
         rx_buffer_bytes: rx_bytes,
         ..LinkOptions::default()
     });
+    if probes {
+        let probing = Probing {
+            text,
+            name,
+            interp: kerf_gcode::Config {
+                initial_position: initial,
+                ..kerf_gcode::Config::default()
+            },
+            options: &options,
+            wco_mm: info.wco_mm,
+        };
+        return run_probing(link, &probing, &converted.lines, check);
+    }
     stream_connected(link, &converted.lines, check)
+}
+
+/// A program that probes, for [`run_probing`].
+struct Probing<'a> {
+    text: &'a str,
+    name: &'a str,
+    interp: kerf_gcode::Config,
+    options: &'a ConvertOptions,
+    /// The board's work offset: kerf's coordinates are its work
+    /// coordinates, its reports are machine positions.
+    wco_mm: [f64; 3],
+}
+
+/// A program with probe moves (G38.2-G38.5) on a grbl board: interpreted
+/// and converted a piece at a time, each piece ending with a probe move.
+/// A piece is streamed and run to rest; the board's `[PRB:x,y,z:s]` (and
+/// where it came to rest) set `#5061`-`#5070` and the position before the
+/// next line is interpreted, so nothing after a probe reaches the board
+/// before its outcome is known. A probe that fails (grbl's ALARM:4/5) ends
+/// the job there.
+fn run_probing<P: std::io::Read + std::io::Write>(
+    mut link: Link<P>,
+    p: &Probing<'_>,
+    whole: &[ProgramLine],
+    check: bool,
+) -> Result<(), Failure> {
+    /// Moves in order; the first error.
+    #[derive(Default)]
+    struct Collect {
+        moves: Vec<Move>,
+        error: Option<kerf_gcode::Error>,
+    }
+    impl kerf_gcode::Sink for Collect {
+        fn block(&mut self, _: &kerf_gcode::Block, moves: &mut Vec<Move>) {
+            self.moves.append(moves);
+        }
+        fn message(&mut self, _: kerf_gcode::Message) {}
+        fn warning(&mut self, _: kerf_gcode::Warning) {}
+        fn error(&mut self, e: kerf_gcode::Error) {
+            self.error.get_or_insert(e);
+        }
+    }
+    let (tx, controls) = mpsc::channel::<Command>();
+    spawn_stdin_controls(tx.clone());
+    let _interrupts = Interrupts::install(tx);
+    if check {
+        // Check mode probes nothing: the program as converted up front.
+        check_pass(&mut link, whole, &controls)?;
+    }
+    let invalid = |e: kerf_gcode::Error| {
+        Failure::Invalid(
+            Error::Convert {
+                file: p.name.into(),
+                line: e.line,
+                message: e.to_string(),
+            }
+            .to_string(),
+        )
+    };
+    let world = WorldInterpreter::new(Interpreter::new(p.interp.clone()), Inputs::External);
+    let mut program = Program::new(world, Parameters::new(), kerf_gcode::Options::default());
+    let mut subs = kerf_gcode::NoSubroutines;
+    let mut sink = Collect::default();
+    let mut writer = Writer::new(p.options, p.name).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let mut lines = Vec::new();
+    let started = std::time::Instant::now();
+    let mut sent = 0usize;
+    let convert = |sink: &mut Collect, writer: &mut Writer, lines: &mut Vec<ProgramLine>| {
+        for m in sink.moves.drain(..) {
+            writer
+                .push(&m, lines)
+                .map_err(|e| Failure::Invalid(e.to_string()))?;
+        }
+        Ok::<(), Failure>(())
+    };
+    for (n, bytes) in kerf_gcode::lines(p.text.as_bytes()) {
+        program.line(n, bytes, &mut subs, &mut sink);
+        if let Some(e) = sink.error.take() {
+            return Err(invalid(e));
+        }
+        convert(&mut sink, &mut writer, &mut lines)?;
+        let Some(probe_line) = program.machine().probe_pending() else {
+            continue;
+        };
+        let (prb, mpos) = stream_piece(&mut link, &lines, &controls)?;
+        sent += lines.len();
+        lines.clear();
+        let Some(prb) = prb else {
+            return Err(Failure::Probe(format!(
+                "{}:{probe_line}: the board sent no [PRB:] report for the probe (grbl built \
+                 without MESSAGE_PROBE_COORDINATES?): where it tripped is unknown; stopped there",
+                p.name
+            )));
+        };
+        let interp = &program.machine().interp;
+        let kerf = |b: [f64; 3]| {
+            let mut q = interp.state().position;
+            for i in 0..3 {
+                q.0[i] = b[i] - p.wco_mm[i];
+            }
+            q
+        };
+        let (trip, rest) = (kerf(prb.mpos_mm), kerf(mpos));
+        crate::report!(
+            "kerf: {}:{probe_line}: {} (work X{:.3} Y{:.3} Z{:.3}); going on from there",
+            p.name,
+            if prb.tripped {
+                "the probe tripped"
+            } else {
+                "no contact"
+            },
+            trip.0[0],
+            trip.0[1],
+            trip.0[2]
+        );
+        program
+            .machine_mut()
+            .probe_done(prb.tripped.then_some(trip), rest);
+        // The board stands where the probe stopped it.
+        writer = Writer::new(
+            &ConvertOptions {
+                start_mm: Some(rest.xyz()),
+                ..p.options.clone()
+            },
+            p.name,
+        )
+        .map_err(|e| Failure::Invalid(e.to_string()))?;
+    }
+    program.finish(&mut subs, &mut sink);
+    if let Some(e) = sink.error.take() {
+        return Err(invalid(e));
+    }
+    convert(&mut sink, &mut writer, &mut lines)?;
+    let (_, mpos) = stream_piece(&mut link, &lines, &controls)?;
+    sent += lines.len();
+    crate::report!(
+        "kerf send: {sent} lines sent in {:.1} s, the machine at X{:.3} Y{:.3} Z{:.3}",
+        started.elapsed().as_secs_f64(),
+        mpos[0],
+        mpos[1],
+        mpos[2]
+    );
+    Ok(())
+}
+
+/// Streams `lines` and runs them to rest; the board's probe report among
+/// its answers, and its machine position at the end.
+fn stream_piece<P: std::io::Read + std::io::Write>(
+    link: &mut Link<P>,
+    lines: &[ProgramLine],
+    controls: &mpsc::Receiver<Command>,
+) -> Result<(Option<ProbeReport>, [f64; 3]), Failure> {
+    let inches = link.reports_inches();
+    let mut prb = None;
+    let summary = link
+        .stream(lines, controls, &mut |e| {
+            if let Event::Message(m) = e {
+                match m.strip_prefix("PRB:") {
+                    Some(body) => prb = ProbeReport::parse(body, inches),
+                    None => crate::report!("[{m}]"),
+                }
+            }
+        })
+        .map_err(Failure::Job)?;
+    let mpos = match &summary.final_status {
+        Some(r) => machine_position(r, link.last_wco(), link.reports_inches()),
+        None => link.last_position().unwrap_or_default(),
+    };
+    Ok((prb, mpos))
+}
+
+/// `$C` on, the lines through the board's check mode, `$C` off.
+fn check_pass<P: std::io::Read + std::io::Write>(
+    link: &mut Link<P>,
+    lines: &[ProgramLine],
+    controls: &mpsc::Receiver<Command>,
+) -> Result<(), Failure> {
+    let (_, r) = link
+        .command("$C", Duration::from_secs(5))
+        .map_err(Failure::Job)?;
+    if let Err(code) = r {
+        return Err(Failure::Job(Error::BoardError {
+            code,
+            source_line: 0,
+            text: "$C".into(),
+        }));
+    }
+    let checked = run_job(link, lines, controls, "checking");
+    let _ = link.command("$C", Duration::from_secs(5));
+    let _ = link.wait_for_banner();
+    checked?;
+    crate::report!("kerf send: check mode accepted all {} lines", lines.len());
+    Ok(())
 }
 
 /// Entry for `kerf run PROGRAM --backend grbl --port DEVICE`.
@@ -222,6 +440,10 @@ pub fn run_backend(program: &Path, config: &Config, port: &str) -> ExitCode {
         Err(Failure::Invalid(m)) => {
             crate::report!("{m}");
             crate::report!("kerf run: the program has errors; nothing was run");
+            ExitCode::from(1)
+        }
+        Err(Failure::Probe(m)) => {
+            crate::report!("kerf run: {m}");
             ExitCode::from(1)
         }
         Err(Failure::Job(e)) => {
@@ -288,21 +510,7 @@ fn stream_connected<P: std::io::Read + std::io::Write>(
     spawn_stdin_controls(tx.clone());
     let _interrupts = Interrupts::install(tx);
     if check {
-        let (_, r) = link
-            .command("$C", Duration::from_secs(5))
-            .map_err(Failure::Job)?;
-        if let Err(code) = r {
-            return Err(Failure::Job(Error::BoardError {
-                code,
-                source_line: 0,
-                text: "$C".into(),
-            }));
-        }
-        let checked = run_job(&mut link, lines, &controls, "checking");
-        let _ = link.command("$C", Duration::from_secs(5));
-        let _ = link.wait_for_banner();
-        checked?;
-        crate::report!("kerf send: check mode accepted all {} lines", lines.len());
+        check_pass(&mut link, lines, &controls)?;
     }
     run_job(&mut link, lines, &controls, "sending")
 }

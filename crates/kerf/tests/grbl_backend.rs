@@ -298,3 +298,67 @@ fn ctrl_c_holds_the_board_then_resets_it_and_says_where_it_stopped() {
         "stopped on the first line: {p:?}"
     );
 }
+
+/// A board whose probe touches the material at machine Z `plane_z`, with
+/// G54 at Z-1 on the board (kerf's coordinates are its work coordinates).
+fn probing_board(plane_z: f64) -> PtyBoard {
+    PtyBoard::start(
+        FakeOptions {
+            work_offset_mm: [0.0, 0.0, -1.0],
+            probe: Some(kerf_config::ProbeSurface {
+                plane_z_mm: Some(plane_z),
+                box_mm: None,
+            }),
+            ..FakeOptions::default()
+        },
+        5.0,
+    )
+    .unwrap()
+}
+
+fn program_file(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kerf-grbl-probe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn a_probe_sets_5063_from_the_boards_report_before_the_next_line() {
+    // Machine Z -3 is work Z -2: the line after the probe goes 1 mm above
+    // the contact, and X by the success flag.
+    let file = program_file(
+        "probe.nc",
+        "G21 G90\nG38.2 Z-10 F300\nG0 Z[#5063 + 1]\nG0 X[#5070 * 4]\nM2\n",
+    );
+    let board = probing_board(-3.0);
+    let out = run_kerf(&file, &board.path);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("the probe tripped"), "{stderr}");
+    let fake = board.finish().unwrap();
+    let p = fake.position();
+    assert!(
+        (p[0] - 4.0).abs() < 1e-3 && (p[2] + 2.0).abs() < 1e-3,
+        "{p:?}: {:?}",
+        fake.log().lines
+    );
+}
+
+#[test]
+fn a_probe_without_contact_stops_the_run_and_sends_nothing_after_it() {
+    let file = program_file("miss.nc", "G21 G90\nG38.2 Z-2 F600\nG0 Z5\nG0 X10\nM2\n");
+    let board = probing_board(-30.0);
+    let out = run_kerf(&file, &board.path);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("ALARM:5"), "{stderr}");
+    let fake = board.finish().unwrap();
+    let received = String::from_utf8_lossy(&fake.log().received).into_owned();
+    assert!(
+        !received.contains("X10") && !received.contains("Z5"),
+        "{received}"
+    );
+    assert_eq!(fake.state(), MachineState::Alarm);
+}
