@@ -315,7 +315,7 @@ impl kerf_gcode::Machine for WorldInterpreter {
             ));
         }
         let first = out.len();
-        let last_probe = self.interp.machine().probe.clone();
+        let last_probe = self.interp.machine().probe;
         self.interp.block(block, out)?;
         let mut moves = out.split_off(first);
         let r = match self.inputs {

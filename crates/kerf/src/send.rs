@@ -327,8 +327,8 @@ fn run_probing<P: std::io::Read + std::io::Write>(
         let interp = &program.machine().interp;
         let kerf = |b: [f64; 3]| {
             let mut q = interp.state().position;
-            for i in 0..3 {
-                q.0[i] = b[i] - p.wco_mm[i];
+            for ((q, b), w) in q.0.iter_mut().zip(b).zip(p.wco_mm) {
+                *q = b - w;
             }
             q
         };
