@@ -582,4 +582,3 @@ fn the_curves_proptest_once_found_keep_every_limit() {
         check(&format!("recorded case {k}"), &c, program);
     }
 }
-
