@@ -118,6 +118,183 @@ pub fn nodes<const D: usize>(p: &[Point<D>; 6]) -> ([Geometric<D>; NODES], [f64;
     (geo, s)
 }
 
+/// The blend's nodes with, besides those of [`nodes`], one at every
+/// parameter where a component of the unit tangent has an extremum (see
+/// [`tangent_extrema`]): between two neighbouring nodes every |T_i| then lies
+/// within its values at the two nodes. Parameters, geometry and arc lengths
+/// from t = 0, in order; the last arc length is the blend's length.
+pub fn nodes_with_extrema<const D: usize>(
+    p: &[Point<D>; 6],
+) -> (Vec<f64>, Vec<Geometric<D>>, Vec<f64>) {
+    let (geo, s) = nodes(p);
+    let extra = tangent_extrema(p);
+    let n = NODES + extra.len();
+    let (mut ts, mut gs, mut ss) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    let speed = |t: f64| derivs(p, t)[1].norm();
+    let mut e = extra.iter().copied().peekable();
+    for i in 0..NODES {
+        if i > 0 {
+            while let Some(t) = e.next_if(|&t| t < NODE_T[i]) {
+                if t <= NODE_T[i - 1] {
+                    continue;
+                }
+                ts.push(t);
+                gs.push(Geometric::from_derivatives(&derivs(p, t)));
+                let part = kerf_geom::quad::gauss16(&mut |x| speed(x), NODE_T[i - 1], t);
+                ss.push((s[i - 1] + part).min(s[i]));
+            }
+        }
+        ts.push(NODE_T[i]);
+        gs.push(geo[i]);
+        ss.push(s[i]);
+    }
+    (ts, gs, ss)
+}
+
+/// The parameters in (0, 1), ascending, where a component T_i of the unit
+/// tangent B' / |B'| is stationary: the roots of
+/// dT_i/dt |B'|³ = B''_i |B'|² - B'_i (B'·B''), a polynomial of degree 11
+/// (B' is of degree 4), solved exactly (to rounding) on the power basis by
+/// isolating each root between the stationary points of the polynomial, found
+/// the same way. The velocity limit of an axis is set by |T_i|, and a peak of
+/// it between nodes escapes the nodes' limits.
+pub fn tangent_extrema<const D: usize>(p: &[Point<D>; 6]) -> Vec<f64> {
+    // B'(t) = 5 Σ b4_k Δ_k in the power basis, per axis.
+    let d1: [Point<D>; 5] = std::array::from_fn(|k| (p[k + 1] - p[k]) * 5.0);
+    let first: [[f64; 5]; D] = std::array::from_fn(|i| bernstein_to_power(&d1.map(|d| d[i])));
+    let second: [Vec<f64>; D] = std::array::from_fn(|i| derivative(&first[i]));
+    let mut sq = vec![0.0; 9];
+    let mut dot = vec![0.0; 8];
+    for i in 0..D {
+        add(&mut sq, &mul(&first[i], &first[i]));
+        add(&mut dot, &mul(&first[i], &second[i]));
+    }
+    let mut out = Vec::new();
+    for i in 0..D {
+        let mut n = mul(&second[i], &sq);
+        let b = mul(&first[i], &dot);
+        for (x, y) in n.iter_mut().zip(&b) {
+            *x -= y;
+        }
+        // T_i constant (an axis the blend does not move, a straight blend):
+        // nothing to find.
+        if n.iter().all(|&c| c == 0.0) {
+            continue;
+        }
+        out.extend(roots_in_unit(&n));
+    }
+    out.retain(|t| *t > 0.0 && *t < 1.0);
+    out.sort_by(f64::total_cmp);
+    out.dedup();
+    out
+}
+
+/// Power-basis coefficients (ascending) of Σ c_k b4_k(t).
+fn bernstein_to_power(c: &[f64; 5]) -> [f64; 5] {
+    // b_{k,4}(t) = Σ_{j>=k} (-1)^(j-k) C(4,j) C(j,k) t^j.
+    const BINOM: [[f64; 5]; 5] = [
+        [1.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0, 0.0, 0.0],
+        [1.0, 2.0, 1.0, 0.0, 0.0],
+        [1.0, 3.0, 3.0, 1.0, 0.0],
+        [1.0, 4.0, 6.0, 4.0, 1.0],
+    ];
+    let mut out = [0.0; 5];
+    for (k, &ck) in c.iter().enumerate() {
+        for j in k..5 {
+            let sign = if (j - k) % 2 == 0 { 1.0 } else { -1.0 };
+            out[j] += sign * BINOM[4][j] * BINOM[j][k] * ck;
+        }
+    }
+    out
+}
+
+fn derivative(c: &[f64]) -> Vec<f64> {
+    c.iter()
+        .enumerate()
+        .skip(1)
+        .map(|(j, &x)| j as f64 * x)
+        .collect()
+}
+
+fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+fn add(a: &mut [f64], b: &[f64]) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += y;
+    }
+}
+
+fn horner(c: &[f64], t: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &x| acc * t + x)
+}
+
+/// The roots of the polynomial `c` (power basis, ascending) in [0, 1] where
+/// it changes sign: between neighbouring stationary points (the roots of its
+/// derivative, found recursively) it is monotonic and has at most one, found
+/// by bisection to rounding. (A root of even multiplicity, where the sign
+/// does not change, is not an extremum of what `c` is the derivative of.)
+fn roots_in_unit(c: &[f64]) -> Vec<f64> {
+    let mut c = c.to_vec();
+    while c.len() > 1 && c.last() == Some(&0.0) {
+        c.pop();
+    }
+    if c.len() < 2 {
+        return Vec::new();
+    }
+    let mut edges = vec![0.0];
+    edges.extend(roots_in_unit(&derivative(&c)));
+    edges.push(1.0);
+    let mut out = Vec::new();
+    for w in edges.windows(2) {
+        let (mut lo, mut hi) = (w[0], w[1]);
+        let (flo, fhi) = (horner(&c, lo), horner(&c, hi));
+        if flo == 0.0 {
+            out.push(lo);
+            continue;
+        }
+        if fhi == 0.0 || flo.signum() == fhi.signum() {
+            continue;
+        }
+        // Bounded: a double halves the interval at most ~1100 times before
+        // the midpoint equals an end.
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            let fm = horner(&c, mid);
+            if fm == 0.0 {
+                (lo, hi) = (mid, mid);
+                break;
+            }
+            if fm.signum() == flo.signum() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        out.push(0.5 * (lo + hi));
+    }
+    if horner(&c, 1.0) == 0.0 {
+        out.push(1.0);
+    }
+    out.dedup();
+    out
+}
+
 /// The blend's length, measured as [`nodes`] measures it.
 pub fn length<const D: usize>(p: &[Point<D>; 6]) -> f64 {
     let d1: [Point<D>; 5] = std::array::from_fn(|k| (p[k + 1] - p[k]) * 5.0);
@@ -166,6 +343,78 @@ mod tests {
             P3::new(2.5, 0.8, 0.0),
             P3::new(3.0, 1.6, 0.1),
         ]
+    }
+
+    /// A 3-D blend whose tangent components turn through extrema between the
+    /// fixed nodes (a line into a ZX circle, as the fuzz target found).
+    fn twisted() -> [P3; 6] {
+        [
+            P3::new(0.0, 0.0, 0.0),
+            P3::new(0.1, -0.1, 0.1),
+            P3::new(0.2, -0.2, 0.2),
+            P3::new(0.35, -0.2, 0.45),
+            P3::new(0.35, -0.2, 0.6),
+            P3::new(0.3, -0.2, 0.75),
+        ]
+    }
+
+    #[test]
+    fn tangent_extrema_are_where_a_dense_scan_finds_them() {
+        for p in [sample(), twisted()] {
+            let ext = tangent_extrema(&p);
+            let tangent = |t: f64| Geometric::from_derivatives(&derivs(&p, t)).tangent;
+            // Every sign change of dT_i (a local extremum on a fine grid) has a
+            // root of the polynomial next to it.
+            let n = 4000;
+            for i in 0..3 {
+                for k in 1..n {
+                    let (a, b, c) = (
+                        tangent((k - 1) as f64 / n as f64)[i],
+                        tangent(k as f64 / n as f64)[i],
+                        tangent((k + 1) as f64 / n as f64)[i],
+                    );
+                    if (b - a) * (c - b) < 0.0 && (b - a).abs() > 1e-12 && (c - b).abs() > 1e-12 {
+                        let t = k as f64 / n as f64;
+                        assert!(
+                            ext.iter().any(|&e| (e - t).abs() <= 1.0 / n as f64),
+                            "axis {i}: an extremum near {t} missed ({ext:?})"
+                        );
+                    }
+                }
+            }
+            // And between neighbouring nodes every |T_i| is within its values
+            // at the two ends.
+            let (ts, geo, s) = nodes_with_extrema(&p);
+            assert!(ts.windows(2).all(|w| w[0] < w[1]), "{ts:?}");
+            assert!(s.windows(2).all(|w| w[0] <= w[1]), "{s:?}");
+            assert!((s[s.len() - 1] - length(&p)).abs() <= 1e-15);
+            for k in 1..ts.len() {
+                for q in 1..64 {
+                    let t = ts[k - 1] + (ts[k] - ts[k - 1]) * q as f64 / 64.0;
+                    let here = tangent(t);
+                    for i in 0..3 {
+                        let bound = geo[k - 1].tangent[i].abs().max(geo[k].tangent[i].abs());
+                        assert!(
+                            here[i].abs() <= bound + 1e-12,
+                            "axis {i} at t {t}: {} over {bound}",
+                            here[i].abs()
+                        );
+                    }
+                }
+            }
+            // The arc lengths of the added nodes agree with the NURBS's.
+            let mut knots = vec![0.0; 6];
+            knots.extend([1.0; 6]);
+            let nurbs = Nurbs::new(5, p.to_vec(), vec![1.0; 6], knots).unwrap();
+            for (t, s) in ts.iter().zip(&s) {
+                let exact = nurbs.arc_length(0.0, *t);
+                assert!(
+                    (exact - s).abs() <= 1e-12 * nurbs.length(),
+                    "t {t}: {s} vs {exact}"
+                );
+            }
+        }
+        assert!(!tangent_extrema(&twisted()).is_empty());
     }
 
     #[test]

@@ -180,8 +180,8 @@ impl<const D: usize> Piece<D> {
             && let Geometry::Nurbs(n) = &self.geometry
             && let Ok(p) = <&[Point<D>; 6]>::try_from(n.points())
         {
-            let (geo, s) = crate::bezier::nodes(p);
-            let total = s[crate::bezier::NODES - 1];
+            let (_, geo, s) = crate::bezier::nodes_with_extrema(p);
+            let total = s.last().copied().unwrap_or(0.0);
             let scale = if total > 0.0 {
                 self.length_mm / total
             } else {
@@ -204,6 +204,7 @@ impl<const D: usize> Piece<D> {
                 last.s_mm = self.s1_mm();
             }
             self.in_path_order(&mut out[first..]);
+            axis_speeds_between(&mut out[first..], limits);
             return;
         }
         let mut cursor = Cursor::default();
@@ -581,6 +582,40 @@ impl<const D: usize> Piece<D> {
             peaks[2] = golden(a, b, |u| -v_of(&self.geometric(u, cursor)));
         }
         params.extend(peaks.iter().filter(|u| u.is_finite()));
+        // The extrema of each tangent component (dT/ds = K: where a component
+        // of the curvature changes sign, at an arc's axis crossings): a node
+        // there, so that no |T_i| peaks between nodes, where the node caps
+        // miss it and the generator's axis check (the tangent interpolated
+        // between nodes 3 degrees apart) under-estimates it. Within 3 degrees
+        // of turn K_i changes sign at most once.
+        for i in 0..D {
+            let (ka, kb) = (ga.curvature[i], gb.curvature[i]);
+            if !(ka.is_finite() && kb.is_finite())
+                || ka == 0.0
+                || kb == 0.0
+                || ka.signum() == kb.signum()
+            {
+                continue;
+            }
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                let km = self.geometric(mid, cursor).curvature[i];
+                if !km.is_finite() || km == 0.0 {
+                    (lo, hi) = (mid, mid);
+                    break;
+                }
+                if km.signum() == ka.signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            params.push(0.5 * (lo + hi));
+        }
     }
 
     /// At every interior knot inside the piece where the curvature vector
@@ -671,6 +706,38 @@ impl<const D: usize> Path<D> for Piece<D> {
 }
 
 /// Golden-section search for the maximum of `f` on (a, b).
+/// Caps every node of a blend by each axis' velocity at the largest |T_i| of
+/// the node and its neighbours. (A blend has few nodes, about 15 degrees of
+/// turn apart, where the tangent interpolated between nodes by the
+/// generator's axis check is no bound of the true one; other pieces' nodes
+/// are 3 degrees apart, with one at every extremum of T_i, and that check
+/// follows their tangent to well within the velocity share.) Between two nodes the envelope interpolates the
+/// square of their caps (or takes one end's cap for the whole interval, next
+/// to a corner); where no |T_i| peaks strictly between the nodes (a blend's
+/// nodes include every extremum of every tangent component) the largest
+/// |T_i| over the interval is at one of its ends, so both caps, and the
+/// envelope in between, hold the axis within its velocity share all along
+/// the interval, not only at the nodes. (The generator's own axis check
+/// interpolates the tangent between nodes and is no bound of its peak.)
+fn axis_speeds_between<const D: usize>(nodes: &mut [Node<D>], limits: &Limits<D>) {
+    let tangents: Vec<Point<D>> = nodes.iter().map(|n| n.tangent.abs()).collect();
+    for (j, n) in nodes.iter_mut().enumerate() {
+        let lo = j.saturating_sub(1);
+        let hi = (j + 1).min(tangents.len() - 1);
+        let mut v = f64::INFINITY;
+        for i in 0..D {
+            let t = (lo..=hi).map(|k| tangents[k][i]).fold(0.0, f64::max);
+            if t > 0.0 {
+                v = v.min(limits.shares.velocity * limits.vel_mm_s[i] / t);
+            }
+        }
+        if v < n.v_limit_mm_s {
+            n.v_limit_mm_s = v;
+            n.limit = Limit::Velocity;
+        }
+    }
+}
+
 fn golden(a: f64, b: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut lo, mut hi) = (a, b);
