@@ -724,11 +724,13 @@ fn axis_speeds_between<const D: usize>(nodes: &mut [Node<D>], limits: &Limits<D>
     for (j, n) in nodes.iter_mut().enumerate() {
         let lo = j.saturating_sub(1);
         let hi = (j + 1).min(tangents.len() - 1);
+        let largest = tangents[lo..=hi]
+            .iter()
+            .fold(Point::<D>::zeros(), |m, t| m.sup(t));
         let mut v = f64::INFINITY;
-        for i in 0..D {
-            let t = (lo..=hi).map(|k| tangents[k][i]).fold(0.0, f64::max);
-            if t > 0.0 {
-                v = v.min(limits.shares.velocity * limits.vel_mm_s[i] / t);
+        for (t, vel) in largest.iter().zip(limits.vel_mm_s.iter()) {
+            if *t > 0.0 {
+                v = v.min(limits.shares.velocity * vel / t);
             }
         }
         if v < n.v_limit_mm_s {
