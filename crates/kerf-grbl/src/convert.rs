@@ -118,26 +118,29 @@ pub fn convert_program(
     convert_moves(&moves, file, options)
 }
 
+/// A language-layer sink that keeps the moves in order and the first error
+/// (for a whole program here, for a program streamed in pieces by `kerf send`).
+#[derive(Debug, Default)]
+pub struct CollectMoves {
+    pub moves: Vec<Move>,
+    pub error: Option<kerf_gcode::Error>,
+}
+
+impl kerf_gcode::Sink for CollectMoves {
+    fn block(&mut self, _: &kerf_gcode::Block, moves: &mut Vec<Move>) {
+        self.moves.append(moves);
+    }
+    fn message(&mut self, _: kerf_gcode::Message) {}
+    fn warning(&mut self, _: kerf_gcode::Warning) {}
+    fn error(&mut self, e: kerf_gcode::Error) {
+        self.error.get_or_insert(e);
+    }
+}
+
 /// The canonical moves of a whole program (every line validated), through
 /// kerf's language layer (parameters, expressions, O-words; subroutine
 /// files are not looked up here).
 pub fn interpret(text: &str, file: &str, interp: kerf_gcode::Config) -> Result<Vec<Move>> {
-    /// Moves in order; the first error.
-    #[derive(Default)]
-    struct Moves {
-        moves: Vec<Move>,
-        error: Option<kerf_gcode::Error>,
-    }
-    impl kerf_gcode::Sink for Moves {
-        fn block(&mut self, _: &kerf_gcode::Block, moves: &mut Vec<Move>) {
-            self.moves.append(moves);
-        }
-        fn message(&mut self, _: kerf_gcode::Message) {}
-        fn warning(&mut self, _: kerf_gcode::Warning) {}
-        fn error(&mut self, e: kerf_gcode::Error) {
-            self.error.get_or_insert(e);
-        }
-    }
     let bad = |e: kerf_gcode::Error| Error::Convert {
         file: file.into(),
         line: e.line,
@@ -148,7 +151,7 @@ pub fn interpret(text: &str, file: &str, interp: kerf_gcode::Config) -> Result<V
         kerf_gcode::Parameters::new(),
         kerf_gcode::Options::default(),
     );
-    let mut sink = Moves::default();
+    let mut sink = CollectMoves::default();
     let mut subs = kerf_gcode::NoSubroutines;
     for (n, bytes) in kerf_gcode::lines(text.as_bytes()) {
         program.line(n, bytes, &mut subs, &mut sink);

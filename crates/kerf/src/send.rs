@@ -28,9 +28,9 @@ use std::time::Duration;
 use indicatif::{ProgressBar, ProgressStyle};
 use kerf_config::Config;
 use kerf_gcode::Position;
-use kerf_gcode::{Interpreter, Move, MoveKind, Parameters, Program};
+use kerf_gcode::{Interpreter, MoveKind, Parameters, Program};
 use kerf_grbl::board::{ProbeReport, machine_position};
-use kerf_grbl::convert::{ConvertOptions, Writer, convert_program, interpret};
+use kerf_grbl::convert::{CollectMoves, ConvertOptions, Writer, convert_program, interpret};
 use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
 use kerf_grbl::{Error, MachineState, Realtime};
 use kerf_interp::sim_world::{Inputs, WorldInterpreter};
@@ -298,22 +298,6 @@ fn run_probing<P: std::io::Read + std::io::Write>(
     whole: &[ProgramLine],
     check: bool,
 ) -> Result<(), Failure> {
-    /// Moves in order; the first error.
-    #[derive(Default)]
-    struct Collect {
-        moves: Vec<Move>,
-        error: Option<kerf_gcode::Error>,
-    }
-    impl kerf_gcode::Sink for Collect {
-        fn block(&mut self, _: &kerf_gcode::Block, moves: &mut Vec<Move>) {
-            self.moves.append(moves);
-        }
-        fn message(&mut self, _: kerf_gcode::Message) {}
-        fn warning(&mut self, _: kerf_gcode::Warning) {}
-        fn error(&mut self, e: kerf_gcode::Error) {
-            self.error.get_or_insert(e);
-        }
-    }
     let (tx, controls) = mpsc::channel::<Command>();
     spawn_stdin_controls(tx.clone());
     let _interrupts = Interrupts::install(tx);
@@ -334,12 +318,12 @@ fn run_probing<P: std::io::Read + std::io::Write>(
     let world = WorldInterpreter::new(Interpreter::new(p.interp.clone()), Inputs::External);
     let mut program = Program::new(world, Parameters::new(), kerf_gcode::Options::default());
     let mut subs = kerf_gcode::NoSubroutines;
-    let mut sink = Collect::default();
+    let mut sink = CollectMoves::default();
     let mut writer = Writer::new(p.options, p.name).map_err(|e| Failure::Invalid(e.to_string()))?;
     let mut lines = Vec::new();
     let started = std::time::Instant::now();
     let mut sent = 0usize;
-    let convert = |sink: &mut Collect, writer: &mut Writer, lines: &mut Vec<ProgramLine>| {
+    let convert = |sink: &mut CollectMoves, writer: &mut Writer, lines: &mut Vec<ProgramLine>| {
         for m in sink.moves.drain(..) {
             writer
                 .push(&m, lines)
