@@ -125,6 +125,29 @@ mod tests {
     }
 
     #[test]
+    fn near_pole_of_a_rational_span_reaches_full_precision() {
+        // The parametric speed of a degree-1 rational span with weights 87
+        // and 0.023: |C'| ~ 1 / (w0 (1 - t) + w1 t)^2, whose integral is
+        // 1 / (w0 w1).
+        let (w0, w1) = (87.4523677618287, 0.022995286187624586);
+        let f = |t: f64| 1.0 / (w0 * (1.0 - t) + w1 * t).powi(2);
+        let exact = 1.0 / (w0 * w1);
+        for (a, b) in [(0.0, 1.0), (0.5, 1.0), (0.999, 1.0), (0.0, 0.9999)] {
+            let exact = if (a, b) == (0.0, 1.0) {
+                exact
+            } else {
+                let g = |t: f64| 1.0 / ((w0 - w1) * (w0 * (1.0 - t) + w1 * t));
+                g(b) - g(a)
+            };
+            let v = integrate(f, a, b);
+            assert!(
+                ((v - exact) / exact).abs() < 1e-13,
+                "[{a}, {b}]: {v} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
     fn rounding_noise_does_not_recurse_to_the_depth_limit() {
         // An integrand whose halves' estimates only agree to rounding: counts
         // the evaluations; 2^30 of them would never finish.

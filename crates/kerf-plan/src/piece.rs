@@ -107,8 +107,16 @@ impl<const D: usize> Piece<D> {
         self.geometric(self.u1, &mut Cursor::default()).tangent
     }
 
-    /// The parameter at arc length `d` from the start of the piece (Newton on
-    /// the arc length, safeguarded by bisection).
+    /// The parameter at arc length `d` from the start of the piece: Newton
+    /// on the arc length inside a bracket that every iterate narrows, with a
+    /// bisection whenever the Newton step leaves the bracket or does not at
+    /// least halve the step before it (Numerical Recipes' `rtsafe`). Plain
+    /// Newton safeguarded only by the bracket can oscillate between its ends
+    /// without narrowing it: on a degree-1 rational span with weights 0.01 and
+    /// 50 (the parametric speed varies 2e7-fold) it left 60 iterations 9e-4 mm
+    /// off, and the sampler put the tool 1.7e-4 mm ahead of its plan (1.45x
+    /// a jerk limit, fuzz case `jerk_1_45x_y_ci_find`). Bisection alone reaches
+    /// adjacent doubles in ~1100 halvings at most; the cap is that.
     pub fn u_at_length(&self, d: f64) -> f64 {
         if d <= 0.0 {
             return self.u0;
@@ -119,13 +127,16 @@ impl<const D: usize> Piece<D> {
         if let Geometry::Line(_) = self.geometry {
             return self.u0 + (self.u1 - self.u0) * (d / self.length_mm);
         }
+        let tolerance = 1e-12 * self.length_mm.max(1.0);
         let mut cursor = Cursor::default();
         let (mut lo, mut hi) = (self.u0, self.u1);
         let mut u = self.u0 + (self.u1 - self.u0) * d / self.length_mm;
-        for _ in 0..60 {
+        let mut step_before = hi - lo;
+        let mut step = step_before;
+        for _ in 0..1200 {
             let f = self.geometry.arc_length(self.u0, u) - d;
-            if f.abs() <= 1e-12 * self.length_mm.max(1.0) {
-                break;
+            if f.abs() <= tolerance {
+                return u;
             }
             if f > 0.0 {
                 hi = u;
@@ -133,13 +144,24 @@ impl<const D: usize> Piece<D> {
                 lo = u;
             }
             let [_, c1] = self.geometry.derivs::<2>(u, &mut cursor);
-            let step = f / c1.norm();
-            let next = u - step;
-            u = if next > lo && next < hi && step.is_finite() {
-                next
+            let speed = c1.norm();
+            let newton = u - f / speed;
+            let useful = newton > lo
+                && newton < hi
+                && newton.is_finite()
+                && (2.0 * f).abs() <= (step_before * speed).abs();
+            step_before = step;
+            if useful {
+                step = f / speed;
+                u = newton;
             } else {
-                0.5 * (lo + hi)
-            };
+                step = 0.5 * (hi - lo);
+                u = lo + step;
+                if u <= lo || u >= hi {
+                    // The bracket is down to adjacent doubles.
+                    return u.clamp(lo, hi);
+                }
+            }
         }
         u
     }
