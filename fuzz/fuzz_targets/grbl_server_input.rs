@@ -4,7 +4,7 @@
 //! panic; every non-realtime byte is accounted for; no line holds a line end.
 #![no_main]
 
-use kerf_grbl::fake::{FakeGrbl, FakeOptions};
+use fake_grbl::{FakeGrbl, FakeOptions};
 use kerf_grbl::{
     Input, InputSplitter, LineKind, MachineState, Settings, SplitMode, SplitterConfig, classify,
 };

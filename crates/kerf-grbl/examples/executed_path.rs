@@ -14,9 +14,7 @@
 //! program is read from there), `--offset` its work offset (G54...): the
 //! program's coordinates are the board's work coordinates.
 
-use kerf_grbl::convert::{interpret, program_path};
-
-type P3 = [f64; 3];
+use fake_grbl::executed::{P3, compare};
 
 fn xyz(text: &str) -> Result<P3, String> {
     let v: Vec<f64> = text
@@ -31,70 +29,6 @@ fn xyz(text: &str) -> Result<P3, String> {
         return Err(format!("{text:?}: expected x,y,z"));
     }
     Ok([v[0], v[1], v[2]])
-}
-
-fn d3(a: P3, b: P3) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-fn seg(p: P3, a: P3, b: P3) -> f64 {
-    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
-    let l2: f64 = ab.iter().map(|v| v * v).sum();
-    let t = if l2 > 0.0 {
-        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    d3(p, std::array::from_fn(|i| a[i] + ab[i] * t))
-}
-
-/// Largest distance from `from` (subdivided to 5 um) to the polyline `to`.
-fn one_way(from: &[P3], to: &[P3]) -> f64 {
-    use std::collections::HashMap;
-    const CELL: f64 = 0.25;
-    let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for i in 0..to.len().saturating_sub(1) {
-        let n = ((d3(to[i], to[i + 1]) / CELL).ceil() as usize).max(1);
-        for k in 0..=n {
-            let f = k as f64 / n as f64;
-            let p: P3 = std::array::from_fn(|j| to[i][j] + (to[i + 1][j] - to[i][j]) * f);
-            let v = grid.entry(key(&p)).or_default();
-            if v.last() != Some(&i) {
-                v.push(i);
-            }
-        }
-    }
-    let mut worst = 0.0f64;
-    let mut check = |p: P3| {
-        let k = key(&p);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    for &i in grid
-                        .get(&[k[0] + dx, k[1] + dy, k[2] + dz])
-                        .into_iter()
-                        .flatten()
-                    {
-                        best = best.min(seg(p, to[i], to[i + 1]));
-                    }
-                }
-            }
-        }
-        worst = worst.max(best);
-    };
-    for w in from.windows(2) {
-        let n = ((d3(w[0], w[1]) / 0.005).ceil() as usize).max(1);
-        for k in 0..n {
-            let f = k as f64 / n as f64;
-            check(std::array::from_fn(|j| w[0][j] + (w[1][j] - w[0][j]) * f));
-        }
-    }
-    if let Some(p) = from.last() {
-        check(*p);
-    }
-    worst
 }
 
 fn main() -> Result<(), String> {
@@ -130,36 +64,20 @@ fn main() -> Result<(), String> {
             None => p,
         });
     }
-    let work: P3 = std::array::from_fn(|i| start[i] - offset[i]);
-    let mut initial = kerf_gcode::Position::default();
-    initial.0[..3].copy_from_slice(&work);
-    let moves = interpret(
-        &text,
-        &program,
-        kerf_gcode::Config {
-            initial_position: initial,
-            ..kerf_gcode::Config::default()
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let expected: Vec<P3> = program_path(&moves, work, 0.005)
-        .into_iter()
-        .map(|p| std::array::from_fn(|i| p[i] + offset[i]))
-        .collect();
-    let end = *expected.last().ok_or("no motion")?;
-    let last = *path.last().ok_or("an empty path")?;
+    let c = compare(&text, &program, &path, start, offset)?;
+    let (last, end) = (c.board_end_mm, c.program_end_mm);
     println!(
         "{program}: {} blocks; ended at {:.4},{:.4},{:.4}, the program at {:.4},{:.4},{:.4} (off by {:.4} mm); executed path {:.2} um from the program's, the program's {:.2} um from it",
-        path.len().saturating_sub(1),
+        c.blocks,
         last[0],
         last[1],
         last[2],
         end[0],
         end[1],
         end[2],
-        d3(last, end),
-        one_way(&path, &expected) * 1e3,
-        one_way(&expected, &path) * 1e3
+        c.end_off_mm(),
+        c.executed_off_mm * 1e3,
+        c.program_off_mm * 1e3
     );
     Ok(())
 }

@@ -24,7 +24,9 @@
 //! - [`words`]: grbl's G-code word reader.
 //! - [`convert`]: kerf programs to grbl G-code; NURBS to checked biarcs.
 //! - [`link`]: IO: streaming to a board over a serial port or a socket.
-//! - [`fake`]: a fake grbl 1.1h board (state machine and a serial runner).
+//!
+//! The fake grbl board that tests run against is its own crate, `fake-grbl`
+//! (crates/fake-grbl), so this library ships none.
 
 pub mod board;
 pub mod client;
@@ -32,7 +34,6 @@ pub mod codes;
 pub mod command;
 pub mod convert;
 pub mod error;
-pub mod fake;
 pub mod link;
 pub mod number;
 pub mod realtime;

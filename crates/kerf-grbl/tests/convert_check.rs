@@ -3,17 +3,17 @@
 //! (centre = start + IJK, radius = |IJK|), or run on the fake grbl board
 //! (grbl's `mc_arc` in single precision, targets rounded to steps), and its
 //! two-sided distance from a dense sampling of the true curve (kerf-geom's
-//! evaluation) measured with a spatial grid.
+//! evaluation) measured with a spatial grid (`fake_grbl::executed::one_way`).
 
-use std::collections::HashMap;
 use std::path::Path as FsPath;
 
+use fake_grbl::executed::one_way;
+use fake_grbl::{FakeGrbl, FakeOptions};
 use kerf_gcode::MoveKind;
 use kerf_geom::{Cursor, Nurbs, Path, Point};
 use kerf_grbl::convert::{
     ConvertOptions, GrblArcs, chord_blocks, convert_moves, convert_program, fit_nurbs, interpret,
 };
-use kerf_grbl::fake::{FakeGrbl, FakeOptions};
 use kerf_grbl::{BoardMessage, LineReader, MachineState, Streamer};
 
 type P3 = [f64; 3];
@@ -139,51 +139,6 @@ fn dist(a: P3, b: P3) -> f64 {
 
 fn lerp(a: P3, b: P3, t: f64) -> P3 {
     std::array::from_fn(|i| a[i] + (b[i] - a[i]) * t)
-}
-
-fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
-    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
-    let l2: f64 = ab.iter().map(|v| v * v).sum();
-    let t = if l2 > 0.0 {
-        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    dist(p, lerp(a, b, t))
-}
-
-/// Largest distance from any point of `from` to the polyline `to`, with a grid.
-fn one_way(from: &[P3], to: &[P3]) -> f64 {
-    const CELL: f64 = 0.25;
-    let key = |p: &P3| {
-        [
-            (p[0] / CELL).floor() as i64,
-            (p[1] / CELL).floor() as i64,
-            (p[2] / CELL).floor() as i64,
-        ]
-    };
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (i, p) in to.iter().enumerate().take(to.len().saturating_sub(1)) {
-        grid.entry(key(p)).or_default().push(i);
-    }
-    let mut worst = 0.0f64;
-    for p in from {
-        let k = key(p);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &i in v {
-                            best = best.min(seg_dist(*p, to[i], to[i + 1]));
-                        }
-                    }
-                }
-            }
-        }
-        worst = worst.max(best);
-    }
-    worst
 }
 
 /// The program's own path as a dense polyline, from where the board

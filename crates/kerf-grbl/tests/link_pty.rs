@@ -5,7 +5,7 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
-use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use fake_grbl::{FakeGrbl, FakeOptions, PtyBoard};
 use kerf_grbl::link::{Command, Event, Link, LinkOptions, ProgramLine, open_serial};
 use kerf_grbl::{Error, MachineState, Realtime};
 use serialport::SerialPort;

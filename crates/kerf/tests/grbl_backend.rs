@@ -3,34 +3,17 @@
 //! on its end point to one step with the executed path within the
 //! tolerance; the issue-14 square; Ctrl-C while the board moves.
 
-use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use kerf_grbl::convert::{interpret, program_path};
-use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use fake_grbl::executed::{Comparison, compare, part_programs};
+use fake_grbl::{FakeGrbl, FakeOptions, PtyBoard};
 use kerf_grbl::{MachineState, Realtime};
 
-type P3 = [f64; 3];
-
 fn programs() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs");
-    let mut files = Vec::new();
-    let mut dirs = vec![root];
-    while let Some(dir) = dirs.pop() {
-        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
-            let p = entry.path();
-            if p.is_dir() {
-                dirs.push(p);
-            } else if p.extension().is_some_and(|x| x == "nc" || x == "ngc") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
+    part_programs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs"))
 }
 
 /// A board away from the origin, with G54 set, a fine step (1 um) and
@@ -54,69 +37,6 @@ fn options() -> FakeOptions {
 
 const STEP_MM: f64 = 0.001;
 
-fn dist(a: P3, b: P3) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
-    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
-    let l2: f64 = ab.iter().map(|v| v * v).sum();
-    let t = if l2 > 0.0 {
-        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    dist(p, std::array::from_fn(|i| a[i] + ab[i] * t))
-}
-
-/// Largest distance from a point of `from` to the polyline `to` (a grid of
-/// 0.25 mm cells; `from` is subdivided to 5 um).
-fn one_way(from: &[P3], to: &[P3]) -> f64 {
-    const CELL: f64 = 0.25;
-    let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for i in 0..to.len().saturating_sub(1) {
-        // Every cell a segment passes through (segments are short).
-        let n = ((dist(to[i], to[i + 1]) / CELL).ceil() as usize).max(1);
-        for k in 0..=n {
-            let f = k as f64 / n as f64;
-            let p: P3 = std::array::from_fn(|j| to[i][j] + (to[i + 1][j] - to[i][j]) * f);
-            let v = grid.entry(key(&p)).or_default();
-            if v.last() != Some(&i) {
-                v.push(i);
-            }
-        }
-    }
-    let mut worst = 0.0f64;
-    let mut check = |p: P3| {
-        let k = key(&p);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &i in v {
-                            best = best.min(seg_dist(p, to[i], to[i + 1]));
-                        }
-                    }
-                }
-            }
-        }
-        worst = worst.max(best);
-    };
-    for w in from.windows(2) {
-        let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
-        for k in 0..n {
-            let f = k as f64 / n as f64;
-            check(std::array::from_fn(|j| w[0][j] + (w[1][j] - w[0][j]) * f));
-        }
-    }
-    if let Some(p) = from.last() {
-        check(*p);
-    }
-    worst
-}
-
 /// `kerf run PROGRAM --backend grbl --port PATH` (a fast, quiet board link).
 fn run_kerf(program: &Path, port: &str) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_kerf"))
@@ -132,51 +52,24 @@ fn run_kerf(program: &Path, port: &str) -> std::process::Output {
         .expect("kerf runs")
 }
 
-/// The program's path in the board's machine coordinates: kerf's
-/// coordinates are the board's work coordinates, starting where it stands.
-fn expected_path(program: &Path, start_mm: P3, g54: P3) -> (Vec<P3>, P3) {
-    let text = std::fs::read_to_string(program).unwrap();
-    let work_start: P3 = std::array::from_fn(|i| start_mm[i] - g54[i]);
-    let mut initial = kerf_gcode::Position::default();
-    initial.0[..3].copy_from_slice(&work_start);
-    let moves = interpret(
-        &text,
-        "p",
-        kerf_gcode::Config {
-            initial_position: initial,
-            ..kerf_gcode::Config::default()
-        },
-    )
-    .unwrap();
-    let path: Vec<P3> = program_path(&moves, work_start, 0.005)
-        .into_iter()
-        .map(|p| std::array::from_fn(|i| p[i] + g54[i]))
-        .collect();
-    let end = *path.last().unwrap();
-    (path, end)
-}
-
-fn check_run(program: &Path, board: FakeGrbl, tolerance_mm: f64) -> (f64, f64) {
+/// The board's executed path against the program's: kerf's coordinates
+/// are the board's work coordinates, starting where it stands.
+fn check_run(program: &Path, board: FakeGrbl, tolerance_mm: f64) -> Comparison {
     let o = options();
-    let (expected, end) = expected_path(program, o.start_mm, o.work_offset_mm);
-    let path = &board.log().path;
     let name = program.display();
     assert_eq!(board.state(), MachineState::Idle, "{name}");
-    let last = *path.last().unwrap();
-    for i in 0..3 {
-        assert!(
-            (last[i] - end[i]).abs() <= STEP_MM / 2.0 + 1e-9,
-            "{name}: the board ended at {last:?}, the program at {end:?}"
-        );
-    }
-    let out = one_way(path, &expected);
-    let back = one_way(&expected, path);
-    let budget = tolerance_mm + STEP_MM + 1e-6;
-    assert!(
-        out <= budget && back <= budget,
-        "{name}: executed path {out} mm from the program's, the program's {back} mm from it"
-    );
-    (out, back)
+    let text = std::fs::read_to_string(program).unwrap();
+    let c = compare(
+        &text,
+        &name.to_string(),
+        &board.log().path,
+        o.start_mm,
+        o.work_offset_mm,
+    )
+    .unwrap();
+    c.check(tolerance_mm, STEP_MM)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    c
 }
 
 #[test]
@@ -191,12 +84,12 @@ fn every_shipped_program_runs_on_a_grbl_board_away_from_the_origin() {
         assert!(stderr.contains("X5.000 Y-4.000 Z2.000 (work)"), "{stderr}");
         let fake = board.finish().unwrap();
         assert_eq!(fake.log().overflowed_bytes, 0);
-        let (out, back) = check_run(file, fake, 0.005);
+        let c = check_run(file, fake, 0.005);
         eprintln!(
             "{}: executed path within {:.2} um / {:.2} um",
             file.display(),
-            out * 1e3,
-            back * 1e3
+            c.executed_off_mm * 1e3,
+            c.program_off_mm * 1e3
         );
     }
 }

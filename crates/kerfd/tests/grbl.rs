@@ -8,15 +8,14 @@
 
 mod common;
 
-use std::collections::HashMap;
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use common::{Client, mpos, near, options, program, stream};
-use kerf_grbl::convert::{interpret, program_path};
-use kerf_grbl::fake::{FakeGrbl, FakeOptions, PtyBoard};
+use fake_grbl::executed::{compare, part_programs};
+use fake_grbl::{FakeGrbl, FakeOptions, PtyBoard};
 use kerf_grbl::link::{Command, Link, LinkOptions, ProgramLine};
 use kerf_grbl::status::MachineState;
 use kerf_grbl::{Overrides, Realtime};
@@ -74,83 +73,7 @@ fn wait_connected(c: &mut Client, at: P3) {
 }
 
 fn programs() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs");
-    let mut files = Vec::new();
-    let mut dirs = vec![root];
-    while let Some(dir) = dirs.pop() {
-        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
-            let p = entry.path();
-            if p.is_dir() {
-                dirs.push(p);
-            } else if p.extension().is_some_and(|x| x == "nc" || x == "ngc") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-}
-
-fn dist(a: P3, b: P3) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-fn seg_dist(p: P3, a: P3, b: P3) -> f64 {
-    let ab: P3 = std::array::from_fn(|i| b[i] - a[i]);
-    let l2: f64 = ab.iter().map(|v| v * v).sum();
-    let t = if l2 > 0.0 {
-        ((0..3).map(|i| (p[i] - a[i]) * ab[i]).sum::<f64>() / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    dist(p, std::array::from_fn(|i| a[i] + ab[i] * t))
-}
-
-/// Largest distance from a point of the polyline `from` (subdivided to
-/// 5 um) to the polyline `to`, with a grid of 0.25 mm cells.
-fn one_way(from: &[P3], to: &[P3]) -> f64 {
-    const CELL: f64 = 0.25;
-    let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for i in 0..to.len().saturating_sub(1) {
-        let n = ((dist(to[i], to[i + 1]) / CELL).ceil() as usize).max(1);
-        for k in 0..=n {
-            let f = k as f64 / n as f64;
-            let p: P3 = std::array::from_fn(|j| to[i][j] + (to[i + 1][j] - to[i][j]) * f);
-            let v = grid.entry(key(&p)).or_default();
-            if v.last() != Some(&i) {
-                v.push(i);
-            }
-        }
-    }
-    let mut worst = 0.0f64;
-    let mut check = |p: P3| {
-        let k = key(&p);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &i in v {
-                            best = best.min(seg_dist(p, to[i], to[i + 1]));
-                        }
-                    }
-                }
-            }
-        }
-        worst = worst.max(best);
-    };
-    for w in from.windows(2) {
-        let n = ((dist(w[0], w[1]) / 0.005).ceil() as usize).max(1);
-        for k in 0..n {
-            let f = k as f64 / n as f64;
-            check(std::array::from_fn(|j| w[0][j] + (w[1][j] - w[0][j]) * f));
-        }
-    }
-    if let Some(p) = from.last() {
-        check(*p);
-    }
-    worst
+    part_programs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../programs"))
 }
 
 /// A character-counting grbl sender on kerfd: streams the program's own
@@ -202,44 +125,23 @@ fn every_shipped_program_through_kerfd_to_a_grbl_board() {
         let name = file.display();
         // kerfd's machine coordinates are the board's: the program starts
         // at the board's machine position, in kerfd's (zero) work offsets.
-        let mut initial = kerf_gcode::Position::default();
-        initial.0[..3].copy_from_slice(&start);
-        let moves = interpret(
-            &text,
-            "p",
-            kerf_gcode::Config {
-                initial_position: initial,
-                ..kerf_gcode::Config::default()
-            },
-        )
-        .unwrap();
-        let expected = program_path(&moves, start, 0.005);
-        let end = *expected.last().unwrap();
         let path = &fake.log().path;
-        let last = *path.last().unwrap();
+        let c = compare(&text, &name.to_string(), path, start, [0.0; 3]).unwrap();
+        c.check(0.005, STEP_MM)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         for i in 0..3 {
             assert!(
-                (last[i] - end[i]).abs() <= STEP_MM / 2.0 + 1e-9,
-                "{name}: the board ended at {last:?}, the program at {end:?}"
-            );
-            assert!(
-                (mpos(&end_report)[i] - last[i]).abs() < 1e-3,
-                "{name}: kerfd reports {end_report:?}, the board is at {last:?}"
+                (mpos(&end_report)[i] - c.board_end_mm[i]).abs() < 1e-3,
+                "{name}: kerfd reports {end_report:?}, the board is at {:?}",
+                c.board_end_mm
             );
         }
         assert_eq!(fake.log().overflowed_bytes, 0, "{name}");
-        let out = one_way(path, &expected);
-        let back = one_way(&expected, path);
-        let budget = 0.005 + STEP_MM + 1e-6;
-        assert!(
-            out <= budget && back <= budget,
-            "{name}: executed path {out} mm from the program's, the program's {back} mm from it"
-        );
         eprintln!(
             "{name}: {} blocks, executed path within {:.2} / {:.2} um",
-            path.len(),
-            out * 1e3,
-            back * 1e3
+            c.blocks,
+            c.executed_off_mm * 1e3,
+            c.program_off_mm * 1e3
         );
     }
 }

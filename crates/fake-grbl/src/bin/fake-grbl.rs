@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use kerf_grbl::fake::{self, FakeGrbl, FakeOptions, RunOptions};
+use fake_grbl::{FakeGrbl, FakeOptions, RunOptions};
 use serialport::SerialPort;
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -168,7 +168,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
     };
     let mut board = FakeGrbl::new(args.options);
-    let result = fake::run(
+    let result = fake_grbl::run(
         &mut master,
         &mut board,
         RunOptions {

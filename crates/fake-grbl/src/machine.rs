@@ -25,14 +25,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::codes::{AlarmCode, ErrorCode};
-use crate::command::{GRBL_LINE_BUFFER_SIZE, SystemCommand};
-use crate::number::MM_PER_INCH;
-use crate::realtime::{Overrides, Realtime};
-use crate::response::{self, BANNER, Message, OK, Parameters, ParserState};
-use crate::settings::Settings;
-use crate::status::{MachineState, ReportOptions, Snapshot, StatusReporter};
-use crate::words::{Jog, Word, code_parts};
+use kerf_grbl::codes::{AlarmCode, ErrorCode};
+use kerf_grbl::command::{GRBL_LINE_BUFFER_SIZE, SystemCommand};
+use kerf_grbl::number::MM_PER_INCH;
+use kerf_grbl::realtime::{Overrides, Realtime};
+use kerf_grbl::response::{self, BANNER, Message, OK, Parameters, ParserState};
+use kerf_grbl::settings::Settings;
+use kerf_grbl::status::{MachineState, ReportOptions, Snapshot, StatusReporter};
+use kerf_grbl::words::{Jog, Word, code_parts};
 
 /// How the fake board is built.
 #[derive(Debug, Clone, PartialEq)]
@@ -884,7 +884,7 @@ impl FakeGrbl {
                 self.modal.spindle_rpm
             },
             overrides: self.overrides,
-            accessories: crate::status::Accessories {
+            accessories: kerf_grbl::status::Accessories {
                 spindle_cw: match self.modal.spindle {
                     3 => Some(true),
                     4 => Some(false),
