@@ -75,8 +75,14 @@ pub enum InterpError {
         line: u32,
         source: kerf_geom::NurbsError,
     },
-    #[error("line {line}: {message}")]
-    Plan { line: u32, message: String },
+    /// The planner refused the move (`source` says why, and names the line
+    /// itself where it knows it).
+    #[error("{}", plan_text(*.line, .source))]
+    Plan {
+        line: u32,
+        #[source]
+        source: kerf_plan::PlanError,
+    },
     #[error(
         "the machine must have 3 to 6 axes, X Y Z first, with positive velocity limits ({found} axes given)"
     )]
@@ -87,4 +93,13 @@ pub enum InterpError {
         "the sample stream broke its contract, a bug in kerf (please report it with the program): {0}"
     )]
     Verify(Box<verify::Violation>),
+}
+
+/// A refused move's message, the line said once: the planner's own errors
+/// name it, except an abort's.
+fn plan_text(line: u32, e: &kerf_plan::PlanError) -> String {
+    match e {
+        kerf_plan::PlanError::Aborted => format!("line {line}: {e}"),
+        _ => e.to_string(),
+    }
 }

@@ -298,10 +298,7 @@ impl<const D: usize, T: Interpolator> PlannedSampler<D, T> {
                             feed_mm_s,
                             blend_tolerance_mm: tolerance,
                         })
-                        .map_err(|e| InterpError::Plan {
-                            line,
-                            message: e.to_string(),
-                        })
+                        .map_err(|source| InterpError::Plan { line, source })
                 }
             },
         }

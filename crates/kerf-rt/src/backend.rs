@@ -111,13 +111,35 @@ pub enum BackendError {
     /// A job is already running on this machine.
     #[error("a job is already running on this machine")]
     Busy,
-    /// The motion source failed; its message.
+    /// The planned motion source failed (a move the interpreter or the
+    /// planner refused, the sample stream's checker): the interpreter's
+    /// error, to match on (`InterpError::Verify` is a breach of the
+    /// contract).
+    #[error("motion source: {0}")]
+    Interp(#[from] kerf_interp::InterpError),
+    /// Another motion source failed (one outside kerf's libraries whose
+    /// errors are text: a binary's, a test's); its message.
     #[error("motion source: {0}")]
     Source(String),
     #[error("{0}")]
     Io(#[from] std::io::Error),
     #[error("{0}")]
     Other(String),
+}
+
+impl BackendError {
+    /// The motion source ended the job ([`BackendError::Interp`] or
+    /// [`BackendError::Source`]), not the backend or the loop.
+    pub fn is_source(&self) -> bool {
+        matches!(self, BackendError::Interp(_) | BackendError::Source(_))
+    }
+}
+
+/// A source that cannot fail ([`crate::testing::VecSource`]).
+impl From<std::convert::Infallible> for BackendError {
+    fn from(never: std::convert::Infallible) -> Self {
+        match never {}
+    }
 }
 
 /// An executor of samples. One small trait, as in ramp-maker: set up, take the

@@ -242,7 +242,7 @@ fn alarm_of(o: &Outcome) -> Option<AlarmCause> {
         Outcome::Aborted => Some(AlarmCause::Abort),
         Outcome::EmergencyStop => Some(AlarmCause::EmergencyStop),
         Outcome::Fault(BackendError::Travel { .. }) => Some(AlarmCause::Travel),
-        Outcome::Fault(BackendError::Source(_)) => Some(AlarmCause::Source),
+        Outcome::Fault(e) if e.is_source() => Some(AlarmCause::Source),
         Outcome::Fault(_) => Some(AlarmCause::Backend),
         Outcome::Underrun { .. } => Some(AlarmCause::Underrun),
     }
@@ -390,7 +390,7 @@ where
             Ok(None) if cmd.emergency_stop => break Outcome::EmergencyStop,
             Ok(None) if cmd.abort => break Outcome::Aborted,
             Ok(None) => break Outcome::Completed,
-            Err(e) => Err(BackendError::Source(e.to_string())),
+            Err(e) => Err(e.into()),
         };
         if let Err(e) = r {
             break Outcome::Fault(e);
@@ -436,11 +436,9 @@ const MAX_TAIL: usize = 200_000;
 /// How the producer ended.
 enum ProducerEnd {
     /// The source returned `Ok(None)` under these commands.
-    Finished {
-        aborted: bool,
-        estop: bool,
-    },
-    SourceError(String),
+    Finished { aborted: bool, estop: bool },
+    /// The source failed with this.
+    SourceError(BackendError),
     /// The loop stopped first.
     LoopStopped,
 }
@@ -537,13 +535,13 @@ where
                 ProducerEnd::Finished { estop: true, .. } => Outcome::EmergencyStop,
                 ProducerEnd::Finished { aborted: true, .. } => Outcome::Aborted,
                 ProducerEnd::Finished { .. } | ProducerEnd::LoopStopped => Outcome::Completed,
-                ProducerEnd::SourceError(m) => Outcome::Fault(BackendError::Source(m)),
+                ProducerEnd::SourceError(e) => Outcome::Fault(e),
             };
-        } else if let (Outcome::Underrun { .. }, ProducerEnd::SourceError(m)) =
-            (&end.outcome, &produced)
+        } else if let (Outcome::Underrun { .. }, ProducerEnd::SourceError(e)) =
+            (&end.outcome, produced)
         {
             // The source failed while moving; the loop braked on its tail.
-            end.outcome = Outcome::Fault(BackendError::Source(m.clone()));
+            end.outcome = Outcome::Fault(e);
         }
         end
     })
@@ -653,7 +651,7 @@ impl Producer<'_> {
                     break;
                 }
                 Err(e) => {
-                    end = Some(ProducerEnd::SourceError(e.to_string()));
+                    end = Some(ProducerEnd::SourceError(e.into()));
                     break;
                 }
             }

@@ -273,7 +273,7 @@ fn steer(limits: &RetimeLimits, dt: f64, sigma0: f64, rate0: f64, goal: f64) -> 
 impl<I, E> MotionSource for Retimed<I, E>
 where
     I: Iterator<Item = Result<Item, E>> + Send,
-    E: std::fmt::Display + Send,
+    E: Into<crate::BackendError> + Send,
 {
     type Error = E;
 

@@ -14,12 +14,13 @@
 //!   position (time goes on; the loop needs one sample per period).
 //! - `abort`: bring the machine to rest within the limits, then return `Ok(None)`.
 //! - `emergency_stop`: return `Ok(None)` at once (the loop already stopped).
-//! - `Ok(None)` ends the job; `Err` ends it with an alarm.
+//! - `Ok(None)` ends the job; `Err` ends it with an alarm, the error kept as
+//!   the job's fault (`Outcome::Fault`).
 //!
 //! `next` is timed by the producer (the compute-time histogram); it may
 //! allocate, but the lead is all the slack it has.
 
-use crate::backend::{Event, Sample};
+use crate::backend::{BackendError, Event, Sample};
 use crate::control::Commands;
 
 /// One thing a motion source yields.
@@ -55,7 +56,10 @@ pub enum Item {
 /// `next` runs on the job's thread, between the backend's calls, under the
 /// same rules.
 pub trait MotionSource: Send {
-    type Error: std::fmt::Display;
+    /// Why the source failed: the job ends with it as its fault, typed
+    /// (`InterpError` for the planned source becomes
+    /// [`BackendError::Interp`]), so a caller can match on the kind.
+    type Error: Into<BackendError>;
 
     /// The next item, obeying `cmd`; `Ok(None)` when the job is over.
     fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, Self::Error>;

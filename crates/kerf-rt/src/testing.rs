@@ -120,10 +120,10 @@ pub struct FnSource<F>(pub F);
 
 impl<F> MotionSource for FnSource<F>
 where
-    F: FnMut(&Commands) -> Result<Option<Item>, String> + Send,
+    F: FnMut(&Commands) -> Result<Option<Item>, BackendError> + Send,
 {
-    type Error = String;
-    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, String> {
+    type Error = BackendError;
+    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, BackendError> {
         (self.0)(cmd)
     }
 }

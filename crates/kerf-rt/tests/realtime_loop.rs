@@ -216,14 +216,15 @@ fn the_loop_starts_once_the_lead_is_queued_and_ends_when_the_source_does() {
     assert_eq!(rec.samples().len(), 100);
 }
 
-#[test]
-fn a_source_error_ends_the_job_in_alarm_after_the_samples_before_it() {
+/// A job whose source yields 30 samples, then fails with `error`.
+fn failing_after_30(error: kerf_rt::BackendError) -> (kerf_rt::Report, usize, Control) {
     let period_s = 0.001;
     let mut k = 0u64;
+    let mut error = Some(error);
     let mut source = FnSource(move |_cmd: &kerf_rt::Commands| {
         k += 1;
         if k > 30 {
-            return Err("line 12: the planner gave up".to_string());
+            return Err(error.take().expect("the job ends at the first error"));
         }
         Ok(Some(Item::Sample(Sample::new(
             (k - 1) as f64 * period_s,
@@ -234,13 +235,62 @@ fn a_source_error_ends_the_job_in_alarm_after_the_samples_before_it() {
     let mut rec = Recorder::new(Pacing::WallClock);
     let setup = testing::setup_xyz(period_s, [0.0; 3]);
     let report = run_job(&mut source, &mut rec, &setup, &cfg(period_s), &control).unwrap();
+    (report, rec.samples().len(), control)
+}
+
+#[test]
+fn a_source_error_ends_the_job_in_alarm_after_the_samples_before_it() {
+    let (report, samples, control) = failing_after_30(kerf_rt::BackendError::Source(
+        "line 12: the planner gave up".to_string(),
+    ));
     match &report.outcome {
         kerf_rt::Outcome::Fault(kerf_rt::BackendError::Source(m)) => {
             assert!(m.contains("line 12"), "{m}")
         }
         o => panic!("{o:?}"),
     }
-    assert_eq!(rec.samples().len(), 30);
+    assert_eq!(samples, 30);
+    assert_eq!(control.status().alarm, Some(kerf_rt::AlarmCause::Source));
+}
+
+#[test]
+fn the_planned_sources_error_reaches_the_report_typed_with_its_chain() {
+    use kerf_interp::InterpError;
+    use std::error::Error as _;
+    let refused = InterpError::Plan {
+        line: 12,
+        source: kerf_plan::PlanError::Feed {
+            line: 12,
+            feed_mm_s: -1.0,
+        },
+    };
+    let (report, samples, control) = failing_after_30(refused.clone().into());
+    let kerf_rt::Outcome::Fault(e) = &report.outcome else {
+        panic!("{:?}", report.outcome)
+    };
+    // The kind to match on, the same message as before, and the chain down
+    // to the planner's own error.
+    assert!(
+        matches!(e, kerf_rt::BackendError::Interp(i) if *i == refused),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), format!("motion source: {refused}"));
+    assert!(
+        e.to_string()
+            .starts_with("motion source: line 12: feed -1 mm/s"),
+        "the line said once: {e}"
+    );
+    let planner = e
+        .source()
+        .and_then(|s| s.source())
+        .expect("a chain of three");
+    assert!(
+        planner
+            .downcast_ref::<kerf_plan::PlanError>()
+            .is_some_and(|p| matches!(p, kerf_plan::PlanError::Feed { line: 12, .. })),
+        "{planner:?}"
+    );
+    assert_eq!(samples, 30);
     assert_eq!(control.status().alarm, Some(kerf_rt::AlarmCause::Source));
 }
 

@@ -151,7 +151,7 @@ impl Check {
 /// Pass 2: the samples, as the loop's items, into a bounded channel; a `Line`
 /// event whenever the source line changes.
 struct Feed {
-    tx: std::sync::mpsc::SyncSender<Result<Item, String>>,
+    tx: std::sync::mpsc::SyncSender<Result<Item, kerf_rt::BackendError>>,
     line: u32,
 }
 
@@ -274,7 +274,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let pulled = Arc::new(AtomicU64::new(0));
     // The machine state the program leaves, from the planned reader.
     let (state_tx, state_rx) = std::sync::mpsc::channel::<kerf_gcode::MachineState>();
-    let mut source: Box<dyn kerf_rt::MotionSource<Error = String>> =
+    let mut source: Box<dyn kerf_rt::MotionSource<Error = kerf_rt::BackendError>> =
         if setup.profile == run::Profile::Planned {
             let mut cfg = config.clone();
             cfg.period_s = setup.period_s;
@@ -316,9 +316,13 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
                     let mut feed = Feed { tx, line: 0 };
                     match run::sample_program(&stream_setup, &mut feed, None) {
                         Ok(_) | Err(Failure::BrokenPipe) => {}
-                        Err(Failure::Usage(m)) => drop(feed.tx.send(Err(m))),
-                        Err(Failure::Invalid(m)) => drop(feed.tx.send(Err(m.join("; ")))),
-                        Err(Failure::Stopped(m)) => drop(feed.tx.send(Err(m))),
+                        Err(Failure::Usage(m) | Failure::Stopped(m)) => {
+                            drop(feed.tx.send(Err(kerf_rt::BackendError::Source(m))))
+                        }
+                        Err(Failure::Invalid(m)) => drop(
+                            feed.tx
+                                .send(Err(kerf_rt::BackendError::Source(m.join("; ")))),
+                        ),
                     }
                 })
                 .map_err(|e| Failure::Usage(format!("cannot start the sampler: {e}")))?;
@@ -422,9 +426,9 @@ impl<S> Counted<S> {
 }
 
 impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for Counted<S> {
-    type Error = String;
-    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<Item>, String> {
-        let item = self.inner.next(cmd).map_err(|e| e.to_string())?;
+    type Error = kerf_rt::BackendError;
+    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<Item>, Self::Error> {
+        let item = self.inner.next(cmd).map_err(Into::into)?;
         match &item {
             // The next sample is the position it rests at.
             Some(Item::Held) => self.held_at = Some(None),

@@ -9,8 +9,8 @@
 
 use kerf_config::Config;
 use kerf_gcode::Move;
-use kerf_rt::planned::{self, Feeder, Full, PlannedSource};
-use kerf_rt::{Commands, Item, MAX_AXES, MotionSource, Sample};
+use kerf_rt::planned::{self, Feeder, Full};
+use kerf_rt::{MAX_AXES, MotionSource};
 
 /// The daemon's side of a job's motion queue. Never blocks.
 pub trait Feed: Send {
@@ -45,20 +45,9 @@ impl Feed for Feeder {
     }
 }
 
-/// A job's motion source, its error made text.
-pub type Source = Box<dyn MotionSource<Error = String>>;
-
-struct Planned(PlannedSource);
-
-impl MotionSource for Planned {
-    type Error = String;
-    fn next(&mut self, cmd: &Commands) -> Result<Option<Item>, String> {
-        self.0.next(cmd).map_err(|e| e.to_string())
-    }
-    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
-        self.0.braking_tail(max, tail)
-    }
-}
+/// A job's motion source: the planned source, its error the interpreter's
+/// (the job's fault is `BackendError::Interp`, to match on).
+pub type Source = Box<dyn MotionSource<Error = kerf_interp::InterpError>>;
 
 /// The feeder and the source of a new job starting at `start_mm` (sample
 /// order, the configured axes first).
@@ -67,7 +56,7 @@ pub fn channel(
     start_mm: [f64; MAX_AXES],
 ) -> Result<(Box<dyn Feed>, Source), String> {
     let (feeder, source) = planned::channel(config, start_mm).map_err(|e| e.to_string())?;
-    Ok((Box::new(feeder), Box::new(Planned(source))))
+    Ok((Box::new(feeder), Box::new(source)))
 }
 
 /// The queue size a job of this machine will have (`$I`, `Bf:` while idle).
