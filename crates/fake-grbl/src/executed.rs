@@ -81,9 +81,10 @@ fn segment_dist(p: P3, a: P3, b: P3) -> f64 {
 }
 
 /// The largest distance from a point of the polyline `from` (subdivided to
-/// 5 um) to the polyline `to`, mm; 0 if `to` has fewer than two points and
-/// infinite if `from` has points and `to` has no segment near them (a grid
-/// of 0.25 mm cells, searched one cell around).
+/// 5 um) to the polyline `to`, mm, found on a grid of 0.25 mm cells searched
+/// one cell around: a point with no segment of `to` that near reads as
+/// infinitely far (so does every point when `to` has fewer than two); 0
+/// when `from` is empty.
 pub fn one_way(from: &[P3], to: &[P3]) -> f64 {
     const CELL: f64 = 0.25;
     let key = |p: &P3| p.map(|v| (v / CELL).floor() as i64);
