@@ -123,8 +123,94 @@ pub enum BackendError {
     Source(String),
     #[error("{0}")]
     Io(#[from] std::io::Error),
+    /// A backend's or the loop's setting out of range: refused before
+    /// anything moves.
+    #[error("{key} = {value} must be {expected}")]
+    Setting {
+        key: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+    /// More axes than the backend carries.
+    #[error("{backend}: {count} axes, at most {max}")]
+    TooManyAxes {
+        backend: &'static str,
+        count: usize,
+        max: usize,
+    },
+    #[error("axis {axis}: steps_per_mm must be positive")]
+    StepsPerMm { axis: String },
+    #[error(
+        "axis {axis}: max_step_rate_hz = {rate_hz} but pulses of stepdir.min_pulse_s = {min_pulse_s} s allow at most {fastest_hz:.0}"
+    )]
+    PulseRate {
+        axis: String,
+        rate_hz: f64,
+        min_pulse_s: f64,
+        fastest_hz: f64,
+    },
+    /// The job's axes are not the backend's.
+    #[error("{backend}: the job's axes {job:?} are not the machine's {machine:?}")]
+    Axes {
+        backend: &'static str,
+        job: Vec<String>,
+        machine: Vec<String>,
+    },
+    #[error("the job's period {job_s} s is not the loop's {loop_s} s")]
+    Period { job_s: f64, loop_s: f64 },
+    /// A sample the backend cannot take: a caller broke the stream's
+    /// contract (the realtime loop never hands one on).
+    #[error("{backend}: sample at t = {t_s} s {problem}")]
+    Sample {
+        backend: &'static str,
+        t_s: f64,
+        problem: SampleProblem,
+    },
+    #[error("stepdir: the start position of {axis}, {pos_mm} mm, is not a step count")]
+    StartNotSteps { axis: String, pos_mm: f64 },
+    /// The step generator cannot place an axis' pulses within a period.
+    #[error(
+        "stepdir: axis {axis} cannot fit its step pulses before t = {t_s} s (pulse {pulse_ns} ns, dir setup {dir_setup_ns} ns)"
+    )]
+    Pulses {
+        axis: String,
+        t_s: f64,
+        pulse_ns: i64,
+        dir_setup_ns: i64,
+    },
+    #[error(
+        "stepdir: more than {capacity} edges between two samples (samples further apart than the period?)"
+    )]
+    Edges { capacity: usize },
+    /// The step generator's trace file writer lost edges or died.
+    #[error("stepdir: {0}")]
+    Trace(TraceProblem),
+    /// A failure of a backend outside kerf-rt whose errors are text (a
+    /// board link's, a test fake's); its message.
     #[error("{0}")]
     Other(String),
+}
+
+/// What is wrong with a sample ([`BackendError::Sample`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SampleProblem {
+    #[error("has a non-finite coordinate")]
+    NonFinite,
+    #[error("has no usable time")]
+    Time,
+    #[error("goes back in time")]
+    BackInTime,
+    #[error("puts {axis} at {pos_mm} mm, not a step count")]
+    NotAStepCount { axis: String, pos_mm: f64 },
+}
+
+/// What happened to the step trace ([`BackendError::Trace`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TraceProblem {
+    #[error("the trace writer fell behind; {lost} edges lost, trace incomplete")]
+    Lost { lost: u64 },
+    #[error("the trace writer panicked")]
+    Panicked,
 }
 
 impl BackendError {

@@ -78,10 +78,11 @@ impl Backend for DryRun {
     fn execute(&mut self, s: &Sample) -> Result<(), BackendError> {
         let n = self.axes.len().min(s.pos_mm.len());
         if !s.t_s.is_finite() || s.pos_mm[..n].iter().any(|p| !p.is_finite()) {
-            return Err(BackendError::Other(format!(
-                "dry-run: sample at t = {} s has a non-finite coordinate",
-                s.t_s
-            )));
+            return Err(BackendError::Sample {
+                backend: "dry-run",
+                t_s: s.t_s,
+                problem: crate::SampleProblem::NonFinite,
+            });
         }
         self.row.clear();
         match self.format {

@@ -165,21 +165,20 @@ where
     S: MotionSource + ?Sized,
     B: Backend + ?Sized,
 {
-    if !(cfg.period_s.is_finite()
-        && cfg.period_s > 0.0
-        && cfg.lead_s.is_finite()
-        && cfg.lead_s > 0.0)
-    {
-        return Err(BackendError::Other(format!(
-            "loop period {} s and lead {} s must be positive",
-            cfg.period_s, cfg.lead_s
-        )));
+    for (key, value) in [("loop period_s", cfg.period_s), ("loop lead_s", cfg.lead_s)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(BackendError::Setting {
+                key,
+                value,
+                expected: "positive",
+            });
+        }
     }
     if (setup.period_s - cfg.period_s).abs() > 1e-12 * cfg.period_s {
-        return Err(BackendError::Other(format!(
-            "the job's period {} s is not the loop's {} s",
-            setup.period_s, cfg.period_s
-        )));
+        return Err(BackendError::Period {
+            job_s: setup.period_s,
+            loop_s: cfg.period_s,
+        });
     }
     control.begin_job(&Snapshot {
         pos_mm: setup.start_mm,

@@ -33,7 +33,9 @@ pub mod stepdir;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
 
-pub use backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
+pub use backend::{
+    Backend, BackendError, Event, MAX_AXES, Pacing, Sample, SampleProblem, Setup, TraceProblem,
+};
 pub use control::{
     AlarmCause, Commands, Control, Counters, ExternalJob, FEED_OVERRIDE_PCT, Snapshot, State,
     Status,

@@ -111,11 +111,11 @@ impl Backend for Sim {
         if setup.axes.len() != self.axes.len()
             || setup.axes.iter().zip(&self.axes).any(|(a, b)| *a != b.name)
         {
-            return Err(BackendError::Other(format!(
-                "sim: the job's axes {:?} are not the machine's {:?}",
-                setup.axes,
-                self.axes.iter().map(|a| &a.name).collect::<Vec<_>>()
-            )));
+            return Err(BackendError::Axes {
+                backend: "sim",
+                job: setup.axes.iter().map(|a| a.to_string()).collect(),
+                machine: self.axes.iter().map(|a| a.name.to_string()).collect(),
+            });
         }
         let keep = SimState {
             spindle_rpm: self.state.spindle_rpm,

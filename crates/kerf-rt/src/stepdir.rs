@@ -20,7 +20,9 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::thread::JoinHandle;
 
-use crate::backend::{Backend, BackendError, Event, MAX_AXES, Pacing, Sample, Setup};
+use crate::backend::{
+    Backend, BackendError, Event, MAX_AXES, Pacing, Sample, SampleProblem, Setup, TraceProblem,
+};
 
 /// Edges the trace ring holds (the writer drains it every millisecond).
 const TRACE_RING: usize = 1 << 20;
@@ -64,39 +66,43 @@ impl StepDirConfig {
 
     fn validate(&self) -> Result<(), BackendError> {
         if !(self.min_pulse_s.is_finite() && self.min_pulse_s > 0.0) {
-            return Err(BackendError::Other(format!(
-                "stepdir.min_pulse_s = {} must be positive",
-                self.min_pulse_s
-            )));
+            return Err(BackendError::Setting {
+                key: "stepdir.min_pulse_s",
+                value: self.min_pulse_s,
+                expected: "positive",
+            });
         }
         if !(self.dir_setup_s.is_finite() && self.dir_setup_s >= 0.0) {
-            return Err(BackendError::Other(format!(
-                "stepdir.dir_setup_s = {} must be 0 or more",
-                self.dir_setup_s
-            )));
+            return Err(BackendError::Setting {
+                key: "stepdir.dir_setup_s",
+                value: self.dir_setup_s,
+                expected: "0 or more",
+            });
         }
         if self.axes.len() > MAX_AXES {
-            return Err(BackendError::Other(format!(
-                "stepdir: {} axes, at most {MAX_AXES}",
-                self.axes.len()
-            )));
+            return Err(BackendError::TooManyAxes {
+                backend: "stepdir",
+                count: self.axes.len(),
+                max: MAX_AXES,
+            });
         }
         for a in &self.axes {
             if !(a.steps_per_mm.is_finite() && a.steps_per_mm > 0.0) {
-                return Err(BackendError::Other(format!(
-                    "axis {}: steps_per_mm must be positive",
-                    a.name
-                )));
+                return Err(BackendError::StepsPerMm {
+                    axis: a.name.clone(),
+                });
             }
             let fastest = 1.0 / (2.0 * self.min_pulse_s);
             if a.max_step_rate_hz.is_nan()
                 || a.max_step_rate_hz <= 0.0
                 || a.max_step_rate_hz > fastest * (1.0 + 1e-12)
             {
-                return Err(BackendError::Other(format!(
-                    "axis {}: max_step_rate_hz = {} but pulses of stepdir.min_pulse_s = {} s allow at most {:.0}",
-                    a.name, a.max_step_rate_hz, self.min_pulse_s, fastest
-                )));
+                return Err(BackendError::PulseRate {
+                    axis: a.name.clone(),
+                    rate_hz: a.max_step_rate_hz,
+                    min_pulse_s: self.min_pulse_s,
+                    fastest_hz: fastest,
+                });
             }
         }
         Ok(())
@@ -227,19 +233,20 @@ impl Engine {
         if setup.axes.len() != self.names.len()
             || setup.axes.iter().zip(&self.names).any(|(a, b)| a != b)
         {
-            return Err(BackendError::Other(format!(
-                "stepdir: the job's axes {:?} are not the step generator's {:?}",
-                setup.axes, self.names
-            )));
+            return Err(BackendError::Axes {
+                backend: "stepdir",
+                job: setup.axes.iter().map(|a| a.to_string()).collect(),
+                machine: self.names.iter().map(|a| a.to_string()).collect(),
+            });
         }
         let mut cap = 0usize;
         for (i, st) in self.steppers.iter_mut().enumerate() {
             let s = setup.start_mm[i] * st.steps_per_mm;
             if !s.is_finite() || s.abs() > 1e15 {
-                return Err(BackendError::Other(format!(
-                    "stepdir: start position of {} is not a step count",
-                    self.names[i]
-                )));
+                return Err(BackendError::StartNotSteps {
+                    axis: self.names[i].to_string(),
+                    pos_mm: setup.start_mm[i],
+                });
             }
             st.count = s.round() as i64;
             self.prev_steps[i] = s;
@@ -262,20 +269,22 @@ impl Engine {
         emit: &mut impl FnMut(&[Edge]) -> Result<(), BackendError>,
     ) -> Result<(), BackendError> {
         if !s.t_s.is_finite() || s.t_s.abs() > 1e9 {
-            return Err(BackendError::Other(format!(
-                "stepdir: sample time {} s",
-                s.t_s
-            )));
+            return Err(BackendError::Sample {
+                backend: "stepdir",
+                t_s: s.t_s,
+                problem: SampleProblem::Time,
+            });
         }
         let t_abs = (s.t_s * 1e9).round() as i64;
         let origin = *self.origin_ns.get_or_insert(t_abs);
         let t1 = t_abs - origin;
         let t0 = if self.samples == 0 { t1 } else { self.prev_t };
         if t1 < t0 {
-            return Err(BackendError::Other(format!(
-                "stepdir: sample at t = {} s goes back in time",
-                s.t_s
-            )));
+            return Err(BackendError::Sample {
+                backend: "stepdir",
+                t_s: s.t_s,
+                problem: SampleProblem::BackInTime,
+            });
         }
         self.buf.clear();
         self.buf.append(&mut self.pending);
@@ -284,10 +293,14 @@ impl Engine {
             let s0 = self.prev_steps[i];
             let s1 = s.pos_mm[i] * st.steps_per_mm;
             if !s1.is_finite() || s1.abs() > 1e15 {
-                return Err(BackendError::Other(format!(
-                    "stepdir: {} = {} mm is not a step count",
-                    self.names[i], s.pos_mm[i]
-                )));
+                return Err(BackendError::Sample {
+                    backend: "stepdir",
+                    t_s: s.t_s,
+                    problem: SampleProblem::NotAStepCount {
+                        axis: self.names[i].to_string(),
+                        pos_mm: s.pos_mm[i],
+                    },
+                });
             }
             let target = s1.round() as i64;
             let dt = t1 - t0;
@@ -327,10 +340,12 @@ impl Engine {
                     if dt == 0 {
                         return Err(step_rate(&self.names[i], f64::INFINITY, st.max_rate_hz));
                     }
-                    return Err(BackendError::Other(format!(
-                        "stepdir: axis {} cannot fit its step pulses before t = {} s (pulse {} ns, dir setup {} ns)",
-                        self.names[i], s.t_s, w, ds
-                    )));
+                    return Err(BackendError::Pulses {
+                        axis: self.names[i].to_string(),
+                        t_s: s.t_s,
+                        pulse_ns: w,
+                        dir_setup_ns: ds,
+                    });
                 }
                 push(
                     &mut self.buf,
@@ -397,10 +412,9 @@ impl Engine {
 
 fn push(buf: &mut Vec<Edge>, e: Edge) -> Result<(), BackendError> {
     if buf.len() == buf.capacity() {
-        return Err(BackendError::Other(format!(
-            "stepdir: more than {} edges between two samples (samples further apart than the period?)",
-            buf.capacity()
-        )));
+        return Err(BackendError::Edges {
+            capacity: buf.capacity(),
+        });
     }
     buf.push(e);
     Ok(())
@@ -510,9 +524,7 @@ impl StepDir {
                 }
             }
             if *lost > 0 {
-                return Err(BackendError::Other(format!(
-                    "stepdir: the trace writer fell behind; {lost} edges lost, trace incomplete"
-                )));
+                return Err(BackendError::Trace(TraceProblem::Lost { lost: *lost }));
             }
             Ok(())
         }
@@ -564,9 +576,7 @@ impl Backend for StepDir {
                 Ok(Ok(())) => {}
                 Ok(Err(e)) => return Err(BackendError::Io(e)),
                 Err(_) => {
-                    return Err(BackendError::Other(
-                        "stepdir: the trace writer panicked".into(),
-                    ));
+                    return Err(BackendError::Trace(TraceProblem::Panicked));
                 }
             }
             let _ = write!(summary, "\n  trace: {} edges", self.engine.edges);

@@ -266,10 +266,12 @@ fn pulses_that_cannot_fit_before_the_next_sample_are_refused_by_the_prepass() {
         Sample::new(2.0 * PERIOD_S, &[(s1 - 249.9) / SPM, 0.0, 0.0]),
     ];
     let setup = testing::setup_xyz(PERIOD_S, [0.0; 3]);
-    let err = stepdir::prepass(&cfg, &setup, samples)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("axis x cannot fit"), "{err}");
+    let err = stepdir::prepass(&cfg, &setup, samples).unwrap_err();
+    assert!(
+        matches!(&err, BackendError::Pulses { axis, dir_setup_ns: 20_000, .. } if axis == "x"),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("axis x cannot fit"), "{err}");
     // The same stream a little slower fits.
     let slower = [
         samples[0],
@@ -298,8 +300,68 @@ fn a_maximum_rate_the_pulse_width_cannot_reach_is_refused() {
         min_pulse_s: 2e-6,
         dir_setup_s: 1e-6,
     };
-    let err = StepDir::new(cfg, None).err().unwrap().to_string();
-    assert!(err.contains("max_step_rate_hz"), "{err}");
+    let err = StepDir::new(cfg.clone(), None).err().unwrap();
+    assert!(
+        matches!(&err, BackendError::PulseRate { fastest_hz, .. } if *fastest_hz == 250_000.0),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("max_step_rate_hz"), "{err}");
+    let err = StepDir::new(
+        StepDirConfig {
+            min_pulse_s: -1.0,
+            ..cfg
+        },
+        None,
+    )
+    .err()
+    .unwrap();
+    assert!(
+        matches!(
+            err,
+            BackendError::Setting {
+                key: "stepdir.min_pulse_s",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn a_sample_that_is_not_a_step_count_or_goes_back_in_time_is_named() {
+    let setup = testing::setup_xyz(PERIOD_S, [0.0; 3]);
+    let err = stepdir::prepass(
+        &config(),
+        &setup,
+        [
+            Sample::new(0.0, &[0.0; 3]),
+            Sample::new(PERIOD_S, &[f64::NAN, 0.0, 0.0]),
+        ],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, BackendError::Sample { problem: kerf_rt::SampleProblem::NotAStepCount { axis, .. }, .. } if axis == "x"),
+        "{err:?}"
+    );
+    let err = stepdir::prepass(
+        &config(),
+        &setup,
+        [
+            Sample::new(PERIOD_S, &[0.0; 3]),
+            Sample::new(0.0, &[0.0; 3]),
+        ],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            BackendError::Sample {
+                problem: kerf_rt::SampleProblem::BackInTime,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
 }
 
 #[test]
