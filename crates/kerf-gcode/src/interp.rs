@@ -311,6 +311,9 @@ pub struct Interpreter {
     contexts: Vec<SavedContext>,
     call_level: usize,
     warnings: Vec<Warning>,
+    /// The words of the block being executed, in a buffer kept between
+    /// blocks (taken out while a block runs; see [`Codes`]).
+    codes: Option<Box<Codes>>,
     /// A `%` or a word block has been seen (a `%` after it closes the program).
     started: bool,
     warned_after_end: bool,
@@ -365,6 +368,7 @@ impl Interpreter {
             contexts: Vec::new(),
             call_level: 0,
             warnings: Vec::new(),
+            codes: None,
             started: false,
             warned_after_end: false,
         }
@@ -577,41 +581,40 @@ impl Interpreter {
     /// One block: its words sorted, then the steps of [`Exec::run`] on a copy
     /// of the state, committed only if every step succeeds.
     fn execute(&mut self, block: &Block, out: &mut Vec<Move>) -> Result<(), Error> {
-        let codes = sort_words(block)?;
+        let mut codes = self.codes.take().unwrap_or_default();
+        let result = self.execute_sorted(block, &mut codes, out);
+        self.codes = Some(codes);
+        result
+    }
+
+    #[inline]
+    fn execute_sorted(
+        &mut self,
+        block: &Block,
+        codes: &mut Codes,
+        out: &mut Vec<Move>,
+    ) -> Result<(), Error> {
+        sort_words(block, codes)?;
         if self.nurbs.is_some() {
-            return self.nurbs_continue(block, &codes, out);
+            return self.nurbs_continue(block, codes, out);
         }
-        if self.plain_straight(block, &codes, out) {
+        if self.plain_straight(block, codes, out) {
             return Ok(());
         }
-        self.execute_steps(block, &codes, out)
+        self.execute_steps(block, codes, out)
     }
 
     /// The common block of CAM output, `G1 X.. Y.. Z.. F..` (or G0, or the
     /// axis words alone in G0/G1): the same result as [`Exec::run`] with less
     /// work. False (nothing done) for anything else, errors included.
-    #[inline]
+    #[inline(never)]
     fn plain_straight(&mut self, block: &Block, codes: &Codes, out: &mut Vec<Move>) -> bool {
         const PLAIN: u32 = letter_bits(b"XYZABCF");
         let s = &self.state;
-        let motion = match codes.g {
-            [
-                None,
-                m,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-                None,
-            ] => m,
-            _ => return false,
-        };
+        if codes.has_g_besides(group::MOTION) {
+            return false;
+        }
+        let motion = codes.g[group::MOTION];
         let rapid = match motion.map(|(c, _)| c) {
             Some(G_0) => true,
             Some(G_1) => false,
@@ -619,7 +622,7 @@ impl Interpreter {
             None if s.motion == Motion::Linear => false,
             _ => return false,
         };
-        if codes.m.iter().any(Option::is_some)
+        if codes.has_m()
             || !codes.has_axis()
             || codes.has_any(!PLAIN)
             || s.feed_mode != FeedMode::UnitsPerMinute
@@ -662,10 +665,13 @@ impl Interpreter {
                 path: s.path,
             }
         };
-        out.push(Move {
-            line: block.line,
-            kind,
-        });
+        push_in_place(
+            out,
+            Move {
+                line: block.line,
+                kind,
+            },
+        );
         let s = &mut self.state;
         s.feed = feed;
         s.position = to;
@@ -750,6 +756,21 @@ impl Interpreter {
         }
         Ok(())
     }
+}
+
+/// `out.push(mv)`, with the move written straight into the vector's spare
+/// capacity: `Vec::push` is not inlined here, so the move, built on the
+/// stack, was copied into place by `memcpy` (176 bytes, read back in wider
+/// pieces than it was written: a store-forwarding stall on every block of
+/// the straight-line path; docs/performance.md).
+#[inline(always)]
+fn push_in_place(out: &mut Vec<Move>, mv: Move) {
+    out.reserve(1);
+    let len = out.len();
+    out.spare_capacity_mut()[0].write(mv);
+    // SAFETY: `reserve` made room for one more, and the slot at `len` (the
+    // first of the spare capacity) has just been initialised.
+    unsafe { out.set_len(len + 1) };
 }
 
 /// Restores a saved modal context (M72, or M73 on return), emitting the
@@ -936,8 +957,8 @@ impl Exec<'_> {
         // `if (block->g_modes[...] != -1) convert_...`): a plain G1 block
         // skips all but units and motion.
         let c = self.codes;
-        let g = |group: usize| c.g[group].is_some();
-        let any_m = c.m.iter().any(Option::is_some);
+        let g = |group: usize| c.has_g(group);
+        let any_m = c.has_m();
         if g(group::SPINDLE_MODE) {
             self.spindle_mode()?;
         }
@@ -2632,7 +2653,8 @@ mod tests {
                     seed ^= seed << 17;
                     let text = blocks[(seed % blocks.len() as u64) as usize];
                     let block = parse_line(n + 2, text).unwrap();
-                    let codes = sort_words(&block).unwrap();
+                    let mut codes = Codes::default();
+                    sort_words(&block, &mut codes).unwrap();
                     let (mut oa, mut ob) = (Vec::new(), Vec::new());
                     let ra = if a.plain_straight(&block, &codes, &mut oa) {
                         shortcuts += 1;

@@ -233,7 +233,12 @@ pub fn m_group(code: MCode) -> Result<usize, ErrorKind> {
     }
 }
 
-/// Words of one block, sorted by what reads them.
+/// Words of one block, sorted by what reads them. The interpreter keeps one
+/// and [`sort_words`] refills it for each block: a value word is present
+/// when its bit of `letters` is set, so the values of other letters are left
+/// as an earlier block wrote them, unread (no per-block clearing of the 26
+/// slots, and no copy of the whole struct out of a by-value `Result`).
+#[derive(Debug, Clone)]
 pub(crate) struct Codes {
     /// Per G modal group: (code, column).
     pub g: [Option<(GCode, u32)>; group::COUNT],
@@ -241,10 +246,33 @@ pub(crate) struct Codes {
     pub m: [Option<(MCode, u32)>; m_group::COUNT],
     pub mist_on: Option<u32>,
     pub flood_on: Option<u32>,
-    /// Value words by letter A..Z: (value, column).
-    v: [Option<(f64, u32)>; 26],
+    /// Bit `group` set for each G group of `g` that has a code, and for each
+    /// M group of `m` in `m_groups` (a word each to test, where testing the
+    /// arrays would load what was just stored in narrower pieces).
+    g_groups: u32,
+    m_groups: u32,
+    /// Value words by letter A..Z: the value and its column, meaningful
+    /// where the letter's bit of `letters` is set.
+    value: [f64; 26],
+    column: [u32; 26],
     /// Bit `letter - 'A'` set for each value word present.
     letters: u32,
+}
+
+impl Default for Codes {
+    fn default() -> Self {
+        Self {
+            g: [None; group::COUNT],
+            m: [None; m_group::COUNT],
+            mist_on: None,
+            flood_on: None,
+            g_groups: 0,
+            m_groups: 0,
+            value: [0.0; 26],
+            column: [0; 26],
+            letters: 0,
+        }
+    }
 }
 
 fn idx(letter: char) -> usize {
@@ -268,16 +296,15 @@ const AXIS_BITS: u32 = letter_bits(b"XYZABC");
 
 /// Reads a block's words into [`Codes`], refusing repeats, unknown codes and
 /// two codes of one modal group.
-pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
+pub(crate) fn sort_words(block: &Block, c: &mut Codes) -> Result<(), Error> {
     let line = block.line;
-    let mut c = Codes {
-        g: [None; group::COUNT],
-        m: [None; m_group::COUNT],
-        mist_on: None,
-        flood_on: None,
-        v: [None; 26],
-        letters: 0,
-    };
+    c.g = [None; group::COUNT];
+    c.m = [None; m_group::COUNT];
+    c.mist_on = None;
+    c.flood_on = None;
+    c.g_groups = 0;
+    c.m_groups = 0;
+    c.letters = 0;
     for w in &block.words {
         let here = |kind| Error::new(line, w.column, kind);
         match w.letter {
@@ -308,6 +335,7 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
                     }));
                 }
                 c.g[group] = Some((code, w.column));
+                c.g_groups |= 1 << group;
             }
             'M' => {
                 let code = match code_x10(w.value) {
@@ -340,6 +368,7 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
                         _ => {}
                     }
                     c.m[m_group::COOLANT] = Some((code, w.column));
+                    c.m_groups |= 1 << m_group::COOLANT;
                     continue;
                 }
                 if let Some((first, _)) = c.m[group] {
@@ -350,18 +379,20 @@ pub(crate) fn sort_words(block: &Block) -> Result<Codes, Error> {
                     }));
                 }
                 c.m[group] = Some((code, w.column));
+                c.m_groups |= 1 << group;
             }
             letter => {
                 let i = idx(letter);
-                if c.v[i].is_some() {
+                if c.letters & (1 << i) != 0 {
                     return Err(here(ErrorKind::RepeatedWord { letter }));
                 }
-                c.v[i] = Some((w.value, w.column));
+                c.value[i] = w.value;
+                c.column[i] = w.column;
                 c.letters |= 1 << i;
             }
         }
     }
-    Ok(c)
+    Ok(())
 }
 
 /// `value * 10` as an integer when `value` has at most one decimal.
@@ -372,11 +403,14 @@ fn code_x10(value: f64) -> Option<u16> {
 }
 
 impl Codes {
+    #[inline]
     pub fn get(&self, letter: char) -> Option<(f64, u32)> {
-        self.v[idx(letter)]
+        let i = idx(letter);
+        (self.letters & (1 << i) != 0).then(|| (self.value[i], self.column[i]))
     }
+    #[inline]
     pub fn has(&self, letter: char) -> bool {
-        self.v[idx(letter)].is_some()
+        self.letters & (1 << idx(letter)) != 0
     }
     /// The code of a G group, if the block has one.
     pub fn g(&self, group: usize) -> Option<GCode> {
@@ -389,6 +423,21 @@ impl Codes {
     /// The code of an M group, if the block has one.
     pub fn m(&self, group: usize) -> Option<MCode> {
         self.m[group].map(|(c, _)| c)
+    }
+    /// The block has a code of this G group.
+    #[inline]
+    pub fn has_g(&self, group: usize) -> bool {
+        self.g_groups & (1 << group) != 0
+    }
+    /// The block has a G code of a group other than `group`.
+    #[inline]
+    pub fn has_g_besides(&self, group: usize) -> bool {
+        self.g_groups & !(1 << group) != 0
+    }
+    /// The block has an M code.
+    #[inline]
+    pub fn has_m(&self) -> bool {
+        self.m_groups != 0
     }
     pub fn has_axis(&self) -> bool {
         self.letters & AXIS_BITS != 0

@@ -196,6 +196,7 @@ impl Interpreter {
     /// error leaves the definition as it was. The definition is taken out and
     /// put back (a copy per block made a curve of n points cost n²: 101 s to
     /// check 100 000 points).
+    #[inline(never)]
     pub(super) fn nurbs_continue(
         &mut self,
         block: &Block,
