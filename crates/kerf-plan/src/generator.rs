@@ -62,6 +62,9 @@ pub struct Generator<const D: usize> {
     /// envelope, least braking available from the current position up to the
     /// node, largest curvature from the current interval up to the node).
     scratch: Vec<(f64, f64, f64, f64)>,
+    /// The fastest speed whose braking the scratch covers (see
+    /// `fill_scratch`); a candidate faster than this cannot brake.
+    scratch_v: f64,
     limit: Limit,
     stats: GeneratorStats,
     /// Feed hold: brake to rest within the limits and stay there.
@@ -110,6 +113,7 @@ impl<const D: usize> Generator<D> {
             approach: None,
             stop_cache: None,
             scratch: Vec::with_capacity(4096),
+            scratch_v: f64::INFINITY,
             limit: Limit::End,
             stats: GeneratorStats::default(),
             hold: false,
@@ -548,7 +552,8 @@ impl<const D: usize> Generator<D> {
         let v_top = m.v_mm_s + m.a_mm_s2.abs() * ts + jhi.abs().max(jlo.abs()) * ts * ts;
         let a_top = m.a_mm_s2.abs() + jhi.abs().max(jlo.abs()) * ts;
         let vp_top = v_top + a_top * a_top / (2.0 * j_pred);
-        self.fill_scratch(w, hint, m.s_mm, vp_top, j_pred, limits.period_s);
+        let v_period = m.v_mm_s + m.a_mm_s2.abs() * ts;
+        self.fill_scratch(w, hint, m.s_mm, vp_top, v_period, j_pred, limits.period_s);
         let kappa0 = w
             .node(w.interval(self.period_start_mm.min(m.s_mm), hint))
             .curvature
@@ -837,31 +842,46 @@ impl<const D: usize> Generator<D> {
         hint: usize,
         s: f64,
         v_top: f64,
+        v_period: f64,
         j_pred: f64,
         ts: f64,
     ) {
         self.scratch.clear();
+        self.scratch_v = f64::INFINITY;
         let mut k = w.interval(s, hint);
         let mut cap = w.node(k).braking_mm_s2;
         let mut cap_hi = cap;
         let mut kappa = w.node(k).curvature.norm();
+        let mut e_seen = w.node(k).envelope_mm_s;
         k += 1;
         while k < w.len() && self.scratch.len() < 100_000 {
             let n = w.node(k);
             cap = cap.min(n.braking_mm_s2);
             cap_hi = cap_hi.max(n.braking_mm_s2);
             kappa = kappa.max(n.curvature.norm());
+            e_seen = e_seen.max(n.envelope_mm_s);
             self.scratch.push((n.s_mm, n.envelope_mm_s, cap, kappa));
             // Beyond this even the fastest candidate has room to brake at the
             // least braking seen, after the longest ramp: the envelope's own
             // backward pass covers what lies further. The period itself (and
             // the next) lie within it whatever the period: the chord and
             // sweep tests look at the nodes the period covers.
+            //
+            // The fastest candidate is at most v_top, but one that passes the
+            // upper test is under the envelope where its ramp ends: at most
+            // the largest envelope seen, if its ramp ends among these nodes
+            // (or the speed the period starts with). So the room is for that
+            // speed, and the braking test refuses anything faster
+            // (`scratch_v`). With a huge jerk interval (a jerk limit of 4e5
+            // at Ts = 57 ms: v_top + 1 300 mm/s where the envelope is 0.1)
+            // v_top alone took in every node ahead, 36 721 on a 0.1 mm
+            // curve, for every candidate of every period.
             let d = n.s_mm - s;
-            let room = v_top * v_top / (2.0 * cap.max(1e-6))
-                + v_top * cap_hi / (2.0 * j_pred)
-                + v_top * (1e-3 + 2.0 * ts);
+            let v = v_top.min(v_period.max(e_seen));
+            let room =
+                v * v / (2.0 * cap.max(1e-6)) + v * cap_hi / (2.0 * j_pred) + v * (1e-3 + 2.0 * ts);
             if d > room {
+                self.scratch_v = v;
                 break;
             }
             k += 1;
@@ -951,6 +971,9 @@ impl<const D: usize> Generator<D> {
     /// ramp and braking, sqrt((vp² - E_k²) j / vp), where the least braking
     /// available on the way allows it.
     fn can_brake(&self, vp: f64, sp: f64, e_sp: f64, a0: f64, j: f64) -> bool {
+        if vp > self.scratch_v {
+            return false;
+        }
         let start = self.scratch.partition_point(|&(s, _, _, _)| s <= sp);
         for &(s_k, e_k, cap, _) in &self.scratch[start..] {
             let x = vp * vp - e_k * e_k;
