@@ -27,7 +27,7 @@ use serialport::SerialPort;
 
 use crate::error::LinkError;
 use crate::host::{BoardView, HostLink, LinkOptions, LinkStats, Phase, StreamSetup};
-use crate::wire::{BoardEvent, Units};
+use crate::wire::{BoardEvent, InputsMsg, ProbeMode, ProbeMsg, Units};
 
 /// Axis ids in kerf's order.
 const AXIS_NAMES: [&str; MAX_AXES] = ["x", "y", "z", "a", "b", "c"];
@@ -173,6 +173,11 @@ pub struct BoardBackend {
     started_at: Option<Instant>,
     /// The error that ended the current stream, for calls after it.
     failure: Option<String>,
+    /// The probe to arm at the start of the next stream (version 2).
+    probe_next: Option<ProbeMode>,
+    /// The board ended this stream at its probe's trip: the samples still
+    /// coming are not sent (the move was cut short there).
+    probe_ended: bool,
 }
 
 impl BoardBackend {
@@ -211,6 +216,8 @@ impl BoardBackend {
             t0_s: 0.0,
             started_at: None,
             failure: None,
+            probe_next: None,
+            probe_ended: false,
         };
         b.reopen()?;
         Ok(b)
@@ -269,6 +276,41 @@ impl BoardBackend {
         }
     }
 
+    /// Arms the board's probe for the whole of the next stream (a probe move,
+    /// G38.x, streamed as a job of its own): the board stops it where the
+    /// input trips, and [`BoardBackend::probe_outcome`] says where. Refused
+    /// at `start` by a board older than kerf-link version 2.
+    pub fn arm_probe_next(&mut self, mode: ProbeMode) {
+        self.probe_next = Some(mode);
+    }
+
+    /// The probe outcome of the last stream, once it ended (armed with
+    /// [`BoardBackend::arm_probe_next`]).
+    pub fn probe_outcome(&self) -> Option<ProbeMsg> {
+        self.link.as_ref().and_then(|l| l.probe_outcome()).copied()
+    }
+
+    /// Reads the board's inputs (INPUT_REQ -> INPUTS, kerf-link version 2),
+    /// between streams. Bounded by the link's request timeouts.
+    pub fn read_inputs(&mut self) -> Result<InputsMsg, LinkError> {
+        if self.io.is_some() {
+            return Err(LinkError::Usage(
+                "reading the inputs while a stream runs".into(),
+            ));
+        }
+        if self.port.is_none() || self.link.is_none() {
+            self.reopen()?;
+        }
+        let (Some(port), Some(link)) = (self.port.as_mut(), self.link.as_mut()) else {
+            return Err(LinkError::Usage("no link".into()));
+        };
+        link.ask_inputs(self.clock.now_us())?;
+        pump_until(&mut **port, link, self.clock, |l| l.phase() == Phase::Ready)?;
+        link.inputs()
+            .copied()
+            .ok_or_else(|| LinkError::Usage("no INPUTS answer".into()))
+    }
+
     /// What the board executes for `pos_mm` in this link's units.
     pub fn quantise(&self, pos_mm: f64) -> Option<f64> {
         self.opts.units.quantise(pos_mm)
@@ -311,6 +353,10 @@ impl BoardBackend {
             ids.push(id as u8);
             steps.push(s);
         }
+        let probe = self.probe_next.take();
+        if probe.is_some() {
+            link.check_inputs("probing (G38.x)")?;
+        }
         let stream = StreamSetup {
             period_s: setup.period_s,
             axis_names: setup.axes.clone(),
@@ -348,6 +394,10 @@ impl BoardBackend {
         self.t0_s = 0.0;
         self.started_at = Some(Instant::now());
         self.failure = None;
+        self.probe_ended = false;
+        if let Some(mode) = probe {
+            self.send(Item::Event(BoardEvent::Probe { mode }))?;
+        }
         Ok(())
     }
 
@@ -383,6 +433,9 @@ impl BoardBackend {
     }
 
     fn send(&mut self, item: Item) -> Result<(), LinkError> {
+        if self.probe_ended {
+            return Ok(());
+        }
         let Some(io) = &mut self.io else {
             return Err(match &self.failure {
                 Some(f) => LinkError::Stopped(f.clone()),
@@ -404,9 +457,14 @@ impl BoardBackend {
                 Err(_) => break,
             }
         }
-        let e = self
-            .collect(false)
-            .unwrap_or_else(|| LinkError::Usage("the link thread ended".into()));
+        let e = match self.collect(false) {
+            // The probe tripped: the board stopped the stream there.
+            None if self.probe_outcome().is_some() => {
+                self.probe_ended = true;
+                return Ok(());
+            }
+            e => e.unwrap_or_else(|| LinkError::Usage("the link thread ended".into())),
+        };
         self.failure = Some(e.to_string());
         Err(e)
     }
@@ -444,14 +502,14 @@ impl BoardBackend {
     }
 
     fn end(&mut self) -> Result<String, LinkError> {
-        if self.io.is_none() {
+        if self.io.is_none() && !self.probe_ended {
             return Err(match self.failure.take() {
                 Some(f) => LinkError::Stopped(f),
                 None => LinkError::Usage("finish without a stream".into()),
             });
         }
         self.send(Item::End)?;
-        if let Some(e) = self.collect(false) {
+        if let Some(e) = self.collect(false).filter(|_| !self.probe_ended) {
             self.failure = Some(e.to_string());
             return Err(e);
         }

@@ -20,8 +20,9 @@ use std::collections::VecDeque;
 use crate::codec::{self, MAX_ORDER, MAX_QUANTUM_BITS, Predictor};
 use crate::frame::{FrameDecoder, FrameError, encode_frame};
 use crate::wire::{
-    AckMsg, Axes, BoardEvent, BoardMsg, BoardState, Caps, ConfigMsg, Fault, HostMsg, Refusal,
-    StatusMsg, Units, VERSION,
+    AckMsg, Axes, Axes8, BoardEvent, BoardMsg, BoardState, Caps, ConfigMsg, Fault, HostMsg,
+    InputsMsg, MAX_ANALOG_INPUTS, MAX_DIGITAL_INPUTS, ProbeMode, ProbeMsg, ProbeOutcome, Refusal,
+    StatusMsg, Units, VERSION, VERSION_MIN, VERSION_PROBE,
 };
 use kerf_rt::MAX_AXES;
 
@@ -58,6 +59,16 @@ pub struct BoardSpec {
     pub axes: [Option<AxisLimits>; MAX_AXES],
     /// How often a streaming board acknowledges without being asked, seconds.
     pub ack_interval_s: f64,
+    /// The newest protocol version the board speaks (1 or 2; a version-1
+    /// board has no probe input and answers no input query).
+    pub version: u8,
+    /// What the (simulated) probe touches, in the machine coordinates the
+    /// board executes (X Y Z by axis id); `None`: the probe input stays
+    /// inactive unless a driver sets it ([`Board::set_probe_input`]).
+    pub probe: Option<kerf_config::ProbeSurface>,
+    /// Digital and analog inputs the board has (M66 P / E).
+    pub digital_inputs: u8,
+    pub analog_inputs: u8,
 }
 
 impl BoardSpec {
@@ -82,14 +93,31 @@ impl BoardSpec {
             reorder_frames: 31,
             axes,
             ack_interval_s: 0.01,
+            version: VERSION,
+            probe: config.probe,
+            digital_inputs: 4,
+            analog_inputs: 2,
         }
     }
 
     /// The CAPS answer to a HELLO.
     pub fn caps(&self, nonce: u32) -> Caps {
+        self.caps_for(nonce, VERSION_MIN, self.version)
+    }
+
+    /// The CAPS answer to a HELLO asking for `min..=max`: the newest version
+    /// both speak, or the board's own when they share none (the host then
+    /// refuses it).
+    pub fn caps_for(&self, nonce: u32, min: u8, max: u8) -> Caps {
+        let own = self.version.clamp(VERSION_MIN, VERSION);
+        let version = if max >= VERSION_MIN && min <= own {
+            own.min(max)
+        } else {
+            own
+        };
         Caps {
             nonce,
-            version: VERSION,
+            version,
             max_axes: self.axes.iter().filter(|a| a.is_some()).count() as u8,
             buffer_samples: self.buffer_samples,
             period_min_ns: (self.period_min_s * 1e9).round() as u32,
@@ -115,6 +143,7 @@ struct Session {
     /// Axis id of each sample slot.
     ids: [u8; MAX_AXES],
     steps_per_mm: [f64; MAX_AXES],
+    version: u8,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -150,6 +179,11 @@ struct Stream {
     frac: f64,
     rate: f64,
     target: Target,
+    /// The armed probe (EVENT kind 6), whether one was armed in this stream,
+    /// and its trip: outcome, sample index, commanded position.
+    probe: ProbeMode,
+    probe_armed: bool,
+    probe_trip: Option<(ProbeOutcome, u32, [f64; MAX_AXES])>,
 }
 
 impl Stream {
@@ -240,6 +274,15 @@ pub struct Board {
     nak_due: bool,
     status_due: bool,
     applied: Vec<(u32, BoardEvent)>,
+    /// The probe input as a driver sets it (a firmware's pin); `None`: from
+    /// the spec's surface.
+    probe_input: Option<bool>,
+    digital: u32,
+    analog: [f64; MAX_ANALOG_INPUTS as usize],
+    /// The outcome of the last stream that armed the probe, and whether it
+    /// is still to be sent.
+    last_probe: Option<ProbeMsg>,
+    probe_due: bool,
     pub counters: BoardCounters,
 }
 
@@ -276,12 +319,98 @@ impl Board {
             nak_due: false,
             status_due: false,
             applied: Vec::new(),
+            probe_input: None,
+            digital: 0,
+            analog: [0.0; MAX_ANALOG_INPUTS as usize],
+            last_probe: None,
+            probe_due: false,
             counters: BoardCounters::default(),
         }
     }
 
     pub fn spec(&self) -> &BoardSpec {
         &self.spec
+    }
+
+    /// Sets the probe input (a firmware reads its pin; `None`: the spec's
+    /// simulated surface decides).
+    pub fn set_probe_input(&mut self, active: Option<bool>) {
+        self.probe_input = active;
+    }
+
+    /// Sets digital input `index` (beyond the board's inputs: ignored).
+    pub fn set_digital_input(&mut self, index: u8, level: bool) {
+        if index < self.spec.digital_inputs.min(MAX_DIGITAL_INPUTS) {
+            if level {
+                self.digital |= 1 << index;
+            } else {
+                self.digital &= !(1 << index);
+            }
+        }
+    }
+
+    /// Sets analog input `index` (beyond the board's inputs, or not finite:
+    /// ignored).
+    pub fn set_analog_input(&mut self, index: u8, value: f64) {
+        if index < self.spec.analog_inputs.min(MAX_ANALOG_INPUTS) && value.is_finite() {
+            self.analog[usize::from(index)] = value;
+        }
+    }
+
+    /// The probe input now: active when the commanded X Y Z is inside the
+    /// spec's surface (or as a driver set it).
+    pub fn probe_active(&self) -> bool {
+        probe_level(self.probe_input, self.spec.probe.as_ref(), &self.position)
+    }
+
+    /// The outcome of the last stream that armed the probe.
+    pub fn last_probe(&self) -> Option<&ProbeMsg> {
+        self.last_probe.as_ref()
+    }
+
+    fn inputs(&self, nonce: u32) -> InputsMsg {
+        let n = self.spec.analog_inputs.min(MAX_ANALOG_INPUTS);
+        let mut analog = Axes8 {
+            n,
+            ..Axes8::default()
+        };
+        analog.v[..usize::from(n)].copy_from_slice(&self.analog[..usize::from(n)]);
+        InputsMsg {
+            nonce,
+            probe: self.probe_active(),
+            digital_count: self.spec.digital_inputs.min(MAX_DIGITAL_INPUTS),
+            digital: self.digital,
+            analog,
+        }
+    }
+
+    fn probe_answer(&self, epoch: u8) -> ProbeMsg {
+        if let Some(st) = &self.stream
+            && st.epoch == epoch
+        {
+            let p = self.slot_position();
+            return ProbeMsg {
+                epoch,
+                outcome: if st.probe_armed {
+                    ProbeOutcome::Running
+                } else {
+                    ProbeOutcome::None
+                },
+                trip_index: 0,
+                trip: p,
+                rest: p,
+            };
+        }
+        match self.last_probe {
+            Some(m) if m.epoch == epoch => m,
+            _ => ProbeMsg {
+                epoch,
+                outcome: ProbeOutcome::None,
+                trip_index: 0,
+                trip: Axes::default_n(0),
+                rest: Axes::default_n(0),
+            },
+        }
     }
     pub fn state(&self) -> BoardState {
         self.state
@@ -399,8 +528,12 @@ impl Board {
         self.counters.frames += 1;
         self.last_rx_us = self.now_us;
         match msg {
-            HostMsg::Hello { nonce, .. } => {
-                let caps = self.spec.caps(nonce);
+            HostMsg::Hello {
+                nonce,
+                version_min,
+                version_max,
+            } => {
+                let caps = self.spec.caps_for(nonce, version_min, version_max);
                 self.answer(BoardMsg::Caps(caps));
             }
             HostMsg::Config(c) => {
@@ -450,6 +583,18 @@ impl Board {
                 self.status_due = true;
             }
             HostMsg::StatusRequest => self.status_due = true,
+            // Version 2 (a version-1 board does not know them: no answer).
+            HostMsg::ProbeRequest { epoch } if self.spec.version >= VERSION_PROBE => {
+                let m = self.probe_answer(epoch);
+                self.answer(BoardMsg::Probe(m));
+            }
+            HostMsg::InputRequest { nonce } if self.spec.version >= VERSION_PROBE => {
+                let m = self.inputs(nonce);
+                self.answer(BoardMsg::Inputs(m));
+            }
+            HostMsg::ProbeRequest { .. } | HostMsg::InputRequest { .. } => {
+                self.counters.malformed += 1;
+            }
         }
     }
 
@@ -457,7 +602,7 @@ impl Board {
         if self.session.is_some_and(|s| s.nonce == c.nonce) {
             return Refusal::Ok;
         }
-        if c.version != VERSION {
+        if c.version < VERSION_MIN || c.version > self.spec.version.min(VERSION) {
             return Refusal::Version;
         }
         if self.stream.is_some() {
@@ -499,6 +644,7 @@ impl Board {
             n: ids.len(),
             ids: c.axis_ids.v,
             steps_per_mm: c.steps_per_mm.v,
+            version: c.version,
         });
         Refusal::Ok
     }
@@ -556,6 +702,9 @@ impl Board {
             frac: 0.0,
             rate: 0.0,
             target: Target::Run,
+            probe: ProbeMode::Off,
+            probe_armed: false,
+            probe_trip: None,
         });
         self.last_epoch = epoch;
         self.last_next_seq = 0;
@@ -667,7 +816,10 @@ impl Board {
                 event,
                 ..
             } => {
-                if before_index != st.next_index {
+                // A probe in a version-1 session is a protocol violation.
+                let unknown =
+                    matches!(event, BoardEvent::Probe { .. }) && ses.version < VERSION_PROBE;
+                if before_index != st.next_index || unknown {
                     self.hard_fault(Fault::Stream, 0xff);
                     return true;
                 }
@@ -758,9 +910,23 @@ impl Board {
     }
 
     fn end_stream(&mut self) {
+        let rest = self.slot_position();
         if let Some(st) = self.stream.take() {
             self.last_executed = st.executed();
             self.last_next_seq = st.expected_seq;
+            if st.probe_armed {
+                let (outcome, trip_index, at) =
+                    st.probe_trip
+                        .unwrap_or((ProbeOutcome::NotTripped, 0, rest.v));
+                self.last_probe = Some(ProbeMsg {
+                    epoch: st.epoch,
+                    outcome,
+                    trip_index,
+                    trip: Axes { n: rest.n, v: at },
+                    rest,
+                });
+                self.probe_due = true;
+            }
         }
         self.fault = Fault::None;
         self.set_state(BoardState::Idle);
@@ -998,6 +1164,24 @@ impl Board {
                     if let (_, BoardEvent::TimeOrigin { t0_s }) = e {
                         st.t0_s = t0_s;
                     }
+                    if let (_, BoardEvent::Probe { mode }) = e {
+                        st.probe = mode;
+                        if mode != ProbeMode::Off && st.probe_trip.is_none() {
+                            st.probe_armed = true;
+                            // Armed where the board stands (before this
+                            // tick's motion): already in the state that trips it?
+                            let now =
+                                probe_level(self.probe_input, self.spec.probe.as_ref(), &self.position);
+                            if mode.trips_on(now) {
+                                let mut at = [0.0; MAX_AXES];
+                                for slot in 0..ses.n {
+                                    at[slot] = self.position[usize::from(ses.ids[slot])];
+                                }
+                                st.probe_trip = Some((ProbeOutcome::AlreadyTripped, k, at));
+                                st.probe = ProbeMode::Off;
+                            }
+                        }
+                    }
                     self.applied.push(e);
                 }
             }
@@ -1028,6 +1212,34 @@ impl Board {
         }
         for slot in 0..ses.n {
             self.position[usize::from(ses.ids[slot])] = commanded[slot];
+        }
+        // The probe: the input read at the position commanded this tick. On
+        // a trip the position is latched and the board stops on the path as
+        // for an abort (its own ramp), then ends the stream.
+        if let Some(st) = self.stream.as_mut() {
+            let mut stop = matches!(st.probe_trip, Some((ProbeOutcome::AlreadyTripped, ..)))
+                && st.target != Target::Stop;
+            if st.probe != ProbeMode::Off
+                && st.probe_trip.is_none()
+                && st.probe.trips_on(probe_level(
+                    self.probe_input,
+                    self.spec.probe.as_ref(),
+                    &self.position,
+                ))
+            {
+                st.probe_trip = Some((ProbeOutcome::Tripped, st.executed(), commanded));
+                st.probe = ProbeMode::Off;
+                stop = true;
+            }
+            if stop && !done {
+                st.target = Target::Stop;
+                if st.rate == 0.0 {
+                    self.end_stream();
+                    return;
+                }
+                self.set_state(BoardState::Stopping);
+                return;
+            }
         }
         if done {
             self.end_stream();
@@ -1141,6 +1353,13 @@ impl Board {
     }
 
     fn flush_replies(&mut self) {
+        // A probe's outcome before the status that says the stream ended.
+        if self.probe_due {
+            if let Some(m) = self.last_probe {
+                self.send(&BoardMsg::Probe(m));
+            }
+            self.probe_due = false;
+        }
         // The status first: a host that stops at a fault in the ack has the
         // fault's axis and position already.
         if self.status_due {
@@ -1175,4 +1394,14 @@ impl Board {
             self.ack_due = false;
         }
     }
+}
+
+/// The probe input's level: as a driver set it, else whether the X Y Z
+/// (by axis id) is inside the surface.
+fn probe_level(
+    set: Option<bool>,
+    surface: Option<&kerf_config::ProbeSurface>,
+    position: &[f64; MAX_AXES],
+) -> bool {
+    set.unwrap_or_else(|| surface.is_some_and(|s| s.inside([position[0], position[1], position[2]])))
 }

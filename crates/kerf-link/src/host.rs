@@ -20,8 +20,8 @@ use crate::codec::Predictor;
 use crate::error::LinkError;
 use crate::frame::{FrameDecoder, MAX_BODY, encode_frame};
 use crate::wire::{
-    AckMsg, Axes, BoardEvent, BoardMsg, BoardState, Caps, ConfigMsg, Fault, HostMsg, Refusal,
-    StatusMsg, Units, VERSION,
+    AckMsg, Axes, BoardEvent, BoardMsg, BoardState, Caps, ConfigMsg, Fault, HostMsg, InputsMsg,
+    ProbeMsg, Refusal, StatusMsg, Units, VERSION, VERSION_MIN, VERSION_PROBE,
 };
 use kerf_rt::MAX_AXES;
 
@@ -168,6 +168,10 @@ enum Request {
     },
     /// ABORT whatever the board runs; answered by a report of an idle board.
     Reset,
+    /// INPUT_REQ (version 2) -> INPUTS.
+    Inputs {
+        nonce: u32,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -230,6 +234,13 @@ struct HostStream {
     stalled_since_us: Option<u64>,
     /// Nothing acknowledged for long enough to call it an outage.
     outage: bool,
+    /// A probe was armed in this stream (version 2); its outcome once the
+    /// board gave it; since when the host waits for it (the board is idle),
+    /// and when it last asked.
+    probe_armed: bool,
+    probe: Option<ProbeMsg>,
+    probe_wait_since_us: Option<u64>,
+    probe_asked_us: Option<u64>,
 }
 
 /// The host end of one link.
@@ -273,6 +284,10 @@ pub struct HostLink {
     window_frames: u32,
     window_sends: u32,
     window_bytes: u64,
+    /// The protocol version of the session (CAPS).
+    version: u8,
+    /// The last INPUTS answer.
+    inputs: Option<InputsMsg>,
     pub stats: LinkStats,
 }
 
@@ -325,6 +340,8 @@ impl HostLink {
             window_frames: 0,
             window_sends: 0,
             window_bytes: 0,
+            version: VERSION,
+            inputs: None,
             stats: LinkStats::default(),
         }
     }
@@ -343,6 +360,40 @@ impl HostLink {
     }
     pub fn take_failure(&mut self) -> Option<LinkError> {
         self.failure.take()
+    }
+    /// The protocol version agreed with the board (once it answered HELLO).
+    pub fn version(&self) -> u8 {
+        self.version
+    }
+    /// Whether the board has the probe input and the input query
+    /// (version 2); the error to report otherwise.
+    pub fn check_inputs(&self, what: &str) -> Result<(), LinkError> {
+        if self.version >= VERSION_PROBE {
+            return Ok(());
+        }
+        let name = self.caps.as_ref().map_or("?", |c| c.name.as_str());
+        Err(LinkError::Unsupported(format!(
+            "{what} needs kerf-link version {VERSION_PROBE} (the probe input and the input \
+             query); the board '{name}' on {} speaks version {}",
+            self.port, self.version
+        )))
+    }
+    /// The outcome of this stream's probe, once the board gave it.
+    pub fn probe_outcome(&self) -> Option<&ProbeMsg> {
+        self.stream.as_ref().and_then(|s| s.probe.as_ref())
+    }
+    /// The board's inputs, from the last INPUTS answer.
+    pub fn inputs(&self) -> Option<&InputsMsg> {
+        self.inputs.as_ref()
+    }
+    /// Asks the board for its inputs (INPUT_REQ -> INPUTS, version 2), outside
+    /// a stream.
+    pub fn ask_inputs(&mut self, now_us: u64) -> Result<(), LinkError> {
+        self.check_inputs("reading the board's inputs (M66)")?;
+        let nonce = self.next_nonce();
+        self.inputs = None;
+        self.ask(Request::Inputs { nonce }, now_us);
+        Ok(())
     }
     /// Samples the board has executed in this stream.
     pub fn executed(&self) -> u32 {
@@ -425,7 +476,7 @@ impl HostLink {
             .clamp(1.0, f64::from(u16::MAX)) as u16;
         let msg = ConfigMsg {
             nonce: self.next_nonce(),
-            version: VERSION,
+            version: self.version,
             period_s: setup.period_s,
             units: self.opts.units,
             order,
@@ -534,14 +585,15 @@ impl HostLink {
                     && nonce == c.nonce
                 {
                     self.request_answered();
-                    if c.version != VERSION {
+                    if !(VERSION_MIN..=VERSION).contains(&c.version) {
                         self.fail(LinkError::Version {
                             board: c.version,
-                            host_min: VERSION,
+                            host_min: VERSION_MIN,
                             host_max: VERSION,
                         });
                         return;
                     }
+                    self.version = c.version;
                     self.caps = Some(c);
                     self.phase = Phase::Ready;
                 }
@@ -609,6 +661,31 @@ impl HostLink {
             }
             BoardMsg::Ack(a) => self.on_ack(a),
             BoardMsg::Status(s) => self.on_status(s),
+            BoardMsg::Inputs(i) => {
+                if let Some((Request::Inputs { nonce }, ..)) = self.request
+                    && nonce == i.nonce
+                {
+                    self.request_answered();
+                    self.inputs = Some(i);
+                    self.phase = Phase::Ready;
+                }
+            }
+            BoardMsg::Probe(p) => {
+                if self.phase != Phase::Streaming {
+                    return;
+                }
+                let idle = self.board.state == BoardState::Idle;
+                if let Some(st) = self.stream.as_mut()
+                    && st.probe_armed
+                    && st.epoch == p.epoch
+                    && p.outcome.is_final()
+                {
+                    st.probe = Some(p);
+                    if idle && st.probe_wait_since_us.is_some() {
+                        self.phase = Phase::Done;
+                    }
+                }
+            }
         }
     }
 
@@ -657,6 +734,10 @@ impl HostLink {
             last_expiry_us: 0,
             stalled_since_us: None,
             outage: false,
+            probe_armed: false,
+            probe: None,
+            probe_wait_since_us: None,
+            probe_asked_us: None,
         });
         self.board.state = BoardState::Priming;
         self.board.fault = Fault::None;
@@ -846,6 +927,15 @@ impl HostLink {
                     detail,
                     last,
                 });
+            }
+            BoardState::Idle if st.probe_armed && !st.aborting => {
+                // A probe stream ends where the probe stopped the board (or
+                // at its end): done once the board has said how.
+                if st.probe.is_some() {
+                    self.phase = Phase::Done;
+                } else {
+                    st.probe_wait_since_us.get_or_insert(self.now_us);
+                }
             }
             BoardState::Idle => {
                 let finished = st.end.is_some_and(|n| a.executed == n);
@@ -1099,6 +1189,9 @@ impl HostLink {
 
     /// Queues an event before the next sample.
     pub fn push_event(&mut self, event: BoardEvent) -> Result<(), LinkError> {
+        if matches!(event, BoardEvent::Probe { .. }) {
+            self.check_inputs("probing (G38.x)")?;
+        }
         self.close_frame();
         let st = self
             .stream
@@ -1110,6 +1203,9 @@ impl HostLink {
             before_index: st.next_index,
             event,
         };
+        if matches!(event, BoardEvent::Probe { .. }) {
+            st.probe_armed = true;
+        }
         Self::queue(st, &msg);
         Ok(())
     }
@@ -1284,6 +1380,10 @@ impl HostLink {
                 ));
                 return;
             }
+            self.poll_probe(now_us, out);
+            if self.phase != Phase::Streaming {
+                return;
+            }
             self.poll_stream(now_us, out);
         }
         let heartbeat_us = (self.opts.watchdog_s * 1e6 / 4.0) as u64;
@@ -1291,6 +1391,34 @@ impl HostLink {
             && now_us.saturating_sub(self.last_tx_us) >= heartbeat_us
         {
             self.send_msg(&HostMsg::StatusRequest, out);
+        }
+    }
+
+    /// A probe stream the board ended: PROBE_REQ until its outcome comes
+    /// (every 20 ms; given up after the request patience).
+    fn poll_probe(&mut self, now_us: u64, out: &mut Vec<u8>) {
+        let Some(st) = self.stream.as_ref() else {
+            return;
+        };
+        let (Some(since), None) = (st.probe_wait_since_us, st.probe.as_ref()) else {
+            return;
+        };
+        let epoch = st.epoch;
+        let asked = st.probe_asked_us;
+        let waited_us = now_us.saturating_sub(since) as f64;
+        if waited_us > REQUEST_PATIENCE * self.opts.timeout_s * 1e6 {
+            self.lost(format!(
+                "it ended the probe stream but gave no probe outcome for {:.1} s",
+                waited_us * 1e-6
+            ));
+            return;
+        }
+        if asked.is_some_and(|t| now_us.saturating_sub(t) < 20_000) {
+            return;
+        }
+        self.send_msg(&HostMsg::ProbeRequest { epoch }, out);
+        if let Some(st) = self.stream.as_mut() {
+            st.probe_asked_us = Some(now_us);
         }
     }
 
@@ -1304,6 +1432,7 @@ impl HostLink {
                 Request::Config(_) => "CONFIG",
                 Request::Start { .. } => "START",
                 Request::Reset => "ABORT",
+                Request::Inputs { .. } => "INPUT_REQ",
             };
             let port = self.port.clone();
             let damaged = self.stats.bad_frames_received - self.request_bad_frames;
@@ -1350,7 +1479,7 @@ impl HostLink {
         let msg = match r {
             Request::Hello { nonce } => HostMsg::Hello {
                 nonce,
-                version_min: VERSION,
+                version_min: VERSION_MIN,
                 version_max: VERSION,
             },
             Request::Config(c) => HostMsg::Config(c),
@@ -1366,6 +1495,7 @@ impl HostLink {
                 start,
             },
             Request::Reset => HostMsg::Abort { epoch: 0xff },
+            Request::Inputs { nonce } => HostMsg::InputRequest { nonce },
         };
         if sent.is_none() {
             // A delimiter first: whatever half frame the board holds is ended.

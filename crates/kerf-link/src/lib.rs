@@ -37,4 +37,4 @@ pub use backend::{BoardBackend, BoardControl, LinkSnapshot, link_options};
 pub use board::{AxisLimits, Board, BoardSpec, Executed};
 pub use error::LinkError;
 pub use host::{HostLink, LinkOptions, StreamSetup};
-pub use wire::{BoardEvent, BoardState, Fault, Units};
+pub use wire::{BoardEvent, BoardState, Fault, ProbeMode, ProbeOutcome, Units};

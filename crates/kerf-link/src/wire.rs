@@ -9,8 +9,23 @@
 use crate::error::LinkError;
 use kerf_rt::MAX_AXES;
 
-/// The protocol version this crate speaks.
-pub const VERSION: u8 = 1;
+/// The newest protocol version this crate speaks: 2 added the probe input
+/// (EVENT kind 6, PROBE_REQ / PROBE) and the input query (INPUT_REQ /
+/// INPUTS).
+pub const VERSION: u8 = 2;
+
+/// The oldest version this crate still speaks (a board of version 1 streams
+/// as before; probing and input reads are refused on it).
+pub const VERSION_MIN: u8 = 1;
+
+/// The version that brought the probe input and the input query.
+pub const VERSION_PROBE: u8 = 2;
+
+/// Digital inputs an INPUTS answer carries at most (a u32 bit mask).
+pub const MAX_DIGITAL_INPUTS: u8 = 32;
+
+/// Analog inputs an INPUTS answer carries at most.
+pub const MAX_ANALOG_INPUTS: u8 = 8;
 
 /// Message type bytes, host to board.
 pub mod host_type {
@@ -24,6 +39,10 @@ pub mod host_type {
     pub const RESUME: u8 = 0x21;
     pub const ABORT: u8 = 0x22;
     pub const STATUS_REQ: u8 = 0x23;
+    /// Version 2.
+    pub const PROBE_REQ: u8 = 0x24;
+    /// Version 2.
+    pub const INPUT_REQ: u8 = 0x25;
 }
 
 /// Message type bytes, board to host.
@@ -34,6 +53,10 @@ pub mod board_type {
     pub const ACK: u8 = 0x90;
     pub const NAK: u8 = 0x91;
     pub const STATUS: u8 = 0xA0;
+    /// Version 2.
+    pub const INPUTS: u8 = 0x84;
+    /// Version 2.
+    pub const PROBE: u8 = 0xA1;
 }
 
 /// Bytes of a board name in CAPS, at most.
@@ -394,6 +417,126 @@ pub enum BoardEvent {
     TimeOrigin {
         t0_s: f64,
     },
+    /// Version 2: arms (or disarms) the probe input from the next sample on.
+    Probe {
+        mode: ProbeMode,
+    },
+}
+
+/// What stops a probe move (EVENT kind 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeMode {
+    /// Disarmed.
+    Off,
+    /// Trip when the input becomes active (G38.2, G38.3: contact).
+    Contact,
+    /// Trip when the input becomes inactive (G38.4, G38.5: loss of contact).
+    Loss,
+}
+
+impl ProbeMode {
+    pub fn code(self) -> u8 {
+        match self {
+            ProbeMode::Off => 0,
+            ProbeMode::Contact => 1,
+            ProbeMode::Loss => 2,
+        }
+    }
+    pub fn from_code(c: u8) -> Option<Self> {
+        match c {
+            0 => Some(ProbeMode::Off),
+            1 => Some(ProbeMode::Contact),
+            2 => Some(ProbeMode::Loss),
+            _ => None,
+        }
+    }
+    /// The input state that trips it.
+    pub fn trips_on(self, active: bool) -> bool {
+        match self {
+            ProbeMode::Off => false,
+            ProbeMode::Contact => active,
+            ProbeMode::Loss => !active,
+        }
+    }
+}
+
+/// The outcome of a stream's probe (PROBE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeOutcome {
+    /// No probe was armed in that stream (or the board knows no such stream).
+    None,
+    /// Armed; the stream has not ended yet.
+    Running,
+    /// The stream ended without the input tripping.
+    NotTripped,
+    /// The input tripped at `trip_index`.
+    Tripped,
+    /// The input was already in the tripping state when the probe was armed.
+    AlreadyTripped,
+    Other(u8),
+}
+
+impl ProbeOutcome {
+    pub fn code(self) -> u8 {
+        match self {
+            ProbeOutcome::None => 0,
+            ProbeOutcome::Running => 1,
+            ProbeOutcome::NotTripped => 2,
+            ProbeOutcome::Tripped => 3,
+            ProbeOutcome::AlreadyTripped => 4,
+            ProbeOutcome::Other(c) => c,
+        }
+    }
+    pub fn from_code(c: u8) -> Self {
+        match c {
+            0 => ProbeOutcome::None,
+            1 => ProbeOutcome::Running,
+            2 => ProbeOutcome::NotTripped,
+            3 => ProbeOutcome::Tripped,
+            4 => ProbeOutcome::AlreadyTripped,
+            c => ProbeOutcome::Other(c),
+        }
+    }
+    /// The stream is over and this is its final word.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            ProbeOutcome::NotTripped | ProbeOutcome::Tripped | ProbeOutcome::AlreadyTripped
+        )
+    }
+}
+
+/// PROBE: a stream's probe outcome, positions in mm, sample order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeMsg {
+    pub epoch: u8,
+    pub outcome: ProbeOutcome,
+    /// The sample being executed when the input tripped (0 otherwise).
+    pub trip_index: u32,
+    /// The commanded position at the tick the input was seen tripped.
+    pub trip: Axes<f64>,
+    /// Where the board came to rest (the stream's end without a trip).
+    pub rest: Axes<f64>,
+}
+
+/// INPUTS: the board's inputs when it answered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputsMsg {
+    pub nonce: u32,
+    /// The probe input: active (1) or not (0).
+    pub probe: bool,
+    /// Digital inputs the board has (0..=32) and their levels, bit k input k.
+    pub digital_count: u8,
+    pub digital: u32,
+    /// Analog inputs the board has (0..=8) and their values.
+    pub analog: Axes8,
+}
+
+/// Up to eight analog values.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Axes8 {
+    pub n: u8,
+    pub v: [f64; MAX_ANALOG_INPUTS as usize],
 }
 
 /// Position units: how an f64 millimetre value becomes the link's i64.
@@ -429,6 +572,17 @@ impl<T: Copy + Default> Axes<T> {
         v[..n].copy_from_slice(&values[..n]);
         Self { n: n as u8, v }
     }
+    /// `n` axes, every value the default.
+    pub fn default_n(n: u8) -> Self
+    where
+        T: Default,
+    {
+        Self {
+            n: n.min(MAX_AXES as u8),
+            v: [T::default(); MAX_AXES],
+        }
+    }
+
     pub fn as_slice(&self) -> &[T] {
         &self.v[..usize::from(self.n).min(MAX_AXES)]
     }
@@ -517,6 +671,14 @@ pub enum HostMsg<'a> {
         epoch: u8,
     },
     StatusRequest,
+    /// Version 2: asks for the probe outcome of stream `epoch`.
+    ProbeRequest {
+        epoch: u8,
+    },
+    /// Version 2: asks for the inputs' levels.
+    InputRequest {
+        nonce: u32,
+    },
 }
 
 impl HostMsg<'_> {
@@ -624,6 +786,10 @@ impl HostMsg<'_> {
                         out.u32(index);
                         out.f64(value);
                     }
+                    BoardEvent::Probe { mode } => {
+                        out.u8(6);
+                        out.u8(mode.code());
+                    }
                 }
             }
             HostMsg::End { epoch, seq, total } => {
@@ -645,6 +811,14 @@ impl HostMsg<'_> {
                 out.u8(epoch);
             }
             HostMsg::StatusRequest => out.u8(t::STATUS_REQ),
+            HostMsg::ProbeRequest { epoch } => {
+                out.u8(t::PROBE_REQ);
+                out.u8(epoch);
+            }
+            HostMsg::InputRequest { nonce } => {
+                out.u8(t::INPUT_REQ);
+                out.u32(nonce);
+            }
         }
     }
 
@@ -774,6 +948,11 @@ impl HostMsg<'_> {
                             value: r.f64()?,
                         }
                     }
+                    6 => BoardEvent::Probe {
+                        mode: ProbeMode::from_code(r.u8()?).ok_or(LinkError::Malformed {
+                            what: "EVENT frame: probe mode",
+                        })?,
+                    },
                     _ => {
                         return Err(LinkError::Malformed {
                             what: "EVENT frame: event kind",
@@ -810,6 +989,14 @@ impl HostMsg<'_> {
             t::STATUS_REQ => {
                 r.what = "STATUS_REQ frame";
                 HostMsg::StatusRequest
+            }
+            t::PROBE_REQ => {
+                r.what = "PROBE_REQ frame";
+                HostMsg::ProbeRequest { epoch: r.u8()? }
+            }
+            t::INPUT_REQ => {
+                r.what = "INPUT_REQ frame";
+                HostMsg::InputRequest { nonce: r.u32()? }
             }
             _ => {
                 return Err(LinkError::Malformed {
@@ -909,6 +1096,10 @@ pub enum BoardMsg {
     },
     Ack(AckMsg),
     Status(StatusMsg),
+    /// Version 2.
+    Probe(ProbeMsg),
+    /// Version 2.
+    Inputs(InputsMsg),
 }
 
 impl BoardMsg {
@@ -980,6 +1171,33 @@ impl BoardMsg {
                 out.u16(s.soft_holds);
                 out.u8(s.position.n);
                 for v in s.position.as_slice() {
+                    out.f64(*v);
+                }
+            }
+            BoardMsg::Probe(p) => {
+                out.u8(t::PROBE);
+                out.u8(p.epoch);
+                out.u8(p.outcome.code());
+                out.u32(p.trip_index);
+                // One axis count for both positions.
+                let n = p.trip.n.min(p.rest.n);
+                out.u8(n);
+                for v in &p.trip.v[..usize::from(n).min(MAX_AXES)] {
+                    out.f64(*v);
+                }
+                for v in &p.rest.v[..usize::from(n).min(MAX_AXES)] {
+                    out.f64(*v);
+                }
+            }
+            BoardMsg::Inputs(i) => {
+                out.u8(t::INPUTS);
+                out.u32(i.nonce);
+                out.u8(u8::from(i.probe));
+                out.u8(i.digital_count);
+                out.u32(i.digital);
+                let n = i.analog.n.min(MAX_ANALOG_INPUTS);
+                out.u8(n);
+                for v in &i.analog.v[..usize::from(n)] {
                     out.f64(*v);
                 }
             }
@@ -1096,6 +1314,66 @@ impl BoardMsg {
                     position,
                 })
             }
+            t::PROBE => {
+                r.what = "PROBE frame";
+                let epoch = r.u8()?;
+                let outcome = ProbeOutcome::from_code(r.u8()?);
+                let trip_index = r.u32()?;
+                let trip = read_axes(&mut r, |r| r.f64())?;
+                let mut rest = trip;
+                for v in rest.v.iter_mut().take(usize::from(trip.n)) {
+                    *v = r.f64()?;
+                }
+                BoardMsg::Probe(ProbeMsg {
+                    epoch,
+                    outcome,
+                    trip_index,
+                    trip,
+                    rest,
+                })
+            }
+            t::INPUTS => {
+                r.what = "INPUTS frame";
+                let nonce = r.u32()?;
+                let probe = match r.u8()? {
+                    0 => false,
+                    1 => true,
+                    _ => {
+                        return Err(LinkError::Malformed {
+                            what: "INPUTS frame: probe level",
+                        });
+                    }
+                };
+                let digital_count = r.u8()?;
+                let digital = r.u32()?;
+                if digital_count > MAX_DIGITAL_INPUTS
+                    || (digital_count < 32 && digital >> digital_count != 0)
+                {
+                    return Err(LinkError::Malformed {
+                        what: "INPUTS frame: digital inputs",
+                    });
+                }
+                let n = r.u8()?;
+                if n > MAX_ANALOG_INPUTS {
+                    return Err(LinkError::Malformed {
+                        what: "INPUTS frame: more than 8 analog inputs",
+                    });
+                }
+                let mut analog = Axes8 {
+                    n,
+                    ..Axes8::default()
+                };
+                for v in analog.v.iter_mut().take(usize::from(n)) {
+                    *v = r.f64()?;
+                }
+                BoardMsg::Inputs(InputsMsg {
+                    nonce,
+                    probe,
+                    digital_count,
+                    digital,
+                    analog,
+                })
+            }
             _ => {
                 return Err(LinkError::Malformed {
                     what: "board frame: unknown type",
@@ -1133,6 +1411,9 @@ mod tests {
                     value,
                     analog,
                 }
+            }),
+            (0u8..3).prop_map(|c| BoardEvent::Probe {
+                mode: ProbeMode::from_code(c).unwrap_or(ProbeMode::Off)
             }),
         ]
     }
@@ -1200,6 +1481,8 @@ mod tests {
                 any::<u8>().prop_map(|epoch| HostMsg::Resume { epoch }),
                 any::<u8>().prop_map(|epoch| HostMsg::Abort { epoch }),
                 Just(HostMsg::StatusRequest),
+                any::<u8>().prop_map(|epoch| HostMsg::ProbeRequest { epoch }),
+                any::<u32>().prop_map(|nonce| HostMsg::InputRequest { nonce }),
             ];
         prop_oneof![
             fixed.prop_map(|m| (m, Vec::new())),
@@ -1211,7 +1494,53 @@ mod tests {
         let state = any::<u8>().prop_map(BoardState::from_code);
         let fault = any::<u8>().prop_map(Fault::from_code);
         let f64s = || axes(any::<f64>().prop_filter("NaN != NaN", |x| !x.is_nan()));
+        let finite = || any::<f64>().prop_filter("NaN != NaN", |x| !x.is_nan());
+        let probe = (
+            any::<u8>(),
+            any::<u8>(),
+            any::<u32>(),
+            prop::collection::vec((finite(), finite()), 0..=MAX_AXES),
+        )
+            .prop_map(|(epoch, outcome, trip_index, ps)| {
+                let trip: Vec<f64> = ps.iter().map(|p| p.0).collect();
+                let rest: Vec<f64> = ps.iter().map(|p| p.1).collect();
+                BoardMsg::Probe(ProbeMsg {
+                    epoch,
+                    outcome: ProbeOutcome::from_code(outcome),
+                    trip_index,
+                    trip: Axes::from_slice(&trip),
+                    rest: Axes::from_slice(&rest),
+                })
+            });
+        let inputs = (
+            any::<u32>(),
+            any::<bool>(),
+            0u8..=32,
+            any::<u32>(),
+            prop::collection::vec(finite(), 0..=8),
+        )
+            .prop_map(|(nonce, probe, digital_count, bits, a)| {
+                let digital = if digital_count >= 32 {
+                    bits
+                } else {
+                    bits & ((1u32 << digital_count) - 1)
+                };
+                let mut analog = Axes8 {
+                    n: a.len() as u8,
+                    ..Axes8::default()
+                };
+                analog.v[..a.len()].copy_from_slice(&a);
+                BoardMsg::Inputs(InputsMsg {
+                    nonce,
+                    probe,
+                    digital_count,
+                    digital,
+                    analog,
+                })
+            });
         prop_oneof![
+            probe,
+            inputs,
             (
                 any::<u32>(),
                 any::<u8>(),
