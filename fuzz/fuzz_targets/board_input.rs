@@ -1,12 +1,14 @@
 //! Arbitrary input to the reference board, once it runs a stream: nothing may
 //! panic. With the first byte odd, the rest is a list of message bodies
 //! (separated by 0xfe) sent as well-formed frames, so the fuzzer reaches the
-//! board's message handling and its executor, not only its CRC check.
+//! board's message handling and its executor, not only its CRC check. With
+//! bit 1 of the first byte set the probe is armed (EVENT kind 6) before
+//! the rest comes, against a plane the samples may cross (version 2).
 #![no_main]
 
 use kerf_link::board::{AxisLimits, Board, BoardSpec};
 use kerf_link::frame::encode_frame;
-use kerf_link::wire::{Axes, ConfigMsg, HostMsg, Units, VERSION};
+use kerf_link::wire::{Axes, BoardEvent, ConfigMsg, HostMsg, ProbeMode, Units, VERSION};
 use libfuzzer_sys::fuzz_target;
 
 fn board() -> Board {
@@ -23,6 +25,13 @@ fn board() -> Board {
         reorder_frames: 8,
         axes: [axis, axis, axis, None, None, None],
         ack_interval_s: 0.01,
+        version: VERSION,
+        probe: Some(kerf_config::ProbeSurface {
+            plane_z_mm: Some(-1.0),
+            box_mm: None,
+        }),
+        digital_inputs: 4,
+        analog_inputs: 2,
     })
 }
 
@@ -65,6 +74,23 @@ fuzz_target!(|data: &[u8]| {
         },
         &mut wire,
     );
+    if data.first().is_some_and(|m| m & 2 == 2) {
+        frame(
+            &HostMsg::Event {
+                epoch: 1,
+                seq: 0,
+                before_index: 0,
+                event: BoardEvent::Probe {
+                    mode: if data.first().is_some_and(|m| m & 4 == 4) {
+                        ProbeMode::Loss
+                    } else {
+                        ProbeMode::Contact
+                    },
+                },
+            },
+            &mut wire,
+        );
+    }
     b.receive(&wire, 0);
     let mut now = 1000u64;
     let mut feed = |b: &mut Board, bytes: &[u8]| {

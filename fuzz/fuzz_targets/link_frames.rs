@@ -44,4 +44,20 @@ fuzz_target!(|data: &[u8]| {
     host.poll(1, &mut out);
     host.receive(data, 2);
     host.poll(3, &mut out);
+    // And while it waits for the inputs (version 2's INPUT_REQ), once a
+    // version-2 board answered.
+    let mut host = HostLink::new(LinkOptions::default(), "fuzz", 1);
+    host.hello(0);
+    host.poll(1, &mut out);
+    let mut b = kerf_link::Board::new(kerf_link::BoardSpec::from_config(
+        &kerf_config::Config::builtin(),
+    ));
+    b.receive(&out, 2);
+    out.clear();
+    host.receive(&b.take_output(), 3);
+    if host.ask_inputs(4).is_ok() {
+        host.poll(5, &mut out);
+        host.receive(data, 6);
+        host.poll(7, &mut out);
+    }
 });

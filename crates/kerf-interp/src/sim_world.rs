@@ -239,8 +239,9 @@ pub enum Inputs {
     /// The simulated machine: its `[probe]` surface (none: the probe never
     /// trips), its inputs all off ([`resolve`]).
     Sim(Option<ProbeSurface>),
-    /// A machine that does not report inputs (a kerf-link board today):
-    /// G38.x and M66 waits are refused at their line.
+    /// A machine that does not report inputs (a kerf-link board driven by
+    /// kerfd, or by the constant profile): G38.x and M66 waits are refused
+    /// at their line.
     Unavailable,
     /// A machine that probes by itself (a grbl board runs G38.x and reports
     /// where it tripped): a probe move is left as it is, and its outcome is
@@ -248,6 +249,11 @@ pub enum Inputs {
     /// (a block that comes first, in the same line or call, is refused). It
     /// has no inputs for M66: a wait is refused at its line.
     External,
+    /// A machine that probes and reads its inputs by itself (a kerf-link
+    /// board of protocol version 2): probe moves as for `External`, and an
+    /// M66 wait is left as it is too, its value given with
+    /// [`WorldInterpreter::wait_done`] before another block runs.
+    Board,
 }
 
 /// The interpreter as the language layer's [`kerf_gcode::Machine`], with the
@@ -262,6 +268,8 @@ pub struct WorldInterpreter {
     /// not known yet, and the last probe's trip point and whether it
     /// tripped before it (the interpreter assumes a trip at the end point).
     probe_pending: Option<(u32, Position, bool)>,
+    /// [`Inputs::Board`]: the line of the M66 wait whose value is not known yet.
+    wait_pending: Option<u32>,
 }
 
 impl WorldInterpreter {
@@ -270,7 +278,30 @@ impl WorldInterpreter {
             interp,
             inputs,
             probe_pending: None,
+            wait_pending: None,
         }
+    }
+
+    /// The line of an M66 wait executed whose value has not been given
+    /// ([`Inputs::Board`]).
+    pub fn wait_pending(&self) -> Option<u32> {
+        self.wait_pending
+    }
+
+    /// The value of the pending wait (`#5399`: the input's value, -1 on a
+    /// timeout).
+    pub fn wait_done(&mut self, value: f64) {
+        self.interp.input_result(value);
+        self.wait_pending = None;
+    }
+
+    /// Goes on without the outcomes of the pending probe and wait (a
+    /// validation pass, before the machine runs): the interpreter's own
+    /// assumption stands (the probe trips at its end point, the wait leaves
+    /// `#5399` as it was).
+    pub fn assume_pending(&mut self) {
+        self.probe_pending = None;
+        self.wait_pending = None;
     }
 
     /// The line of a probe move executed whose outcome has not been given
@@ -301,15 +332,15 @@ impl WorldInterpreter {
 
 impl kerf_gcode::Machine for WorldInterpreter {
     fn execute(&mut self, block: &kerf_gcode::Block, out: &mut Vec<Move>) -> Result<(), Error> {
-        if let Some((probe, ..)) = self.probe_pending {
+        if let Some(probe) = self.probe_pending.map(|p| p.0).or(self.wait_pending) {
             return Err(Error::new(
                 block.line,
                 1,
                 ErrorKind::Unsupported {
                     what: format!(
-                        "a block run before the probe at line {probe} has reported (on this \
-                         machine a probe's outcome is known once the board stops: give G38.x \
-                         a line of its own, outside subroutines and loops)"
+                        "a block run before the probe or input wait at line {probe} has \
+                         reported (on this machine its outcome is known once the board stops: \
+                         give G38.x and M66 a line of their own, outside subroutines and loops)"
                     ),
                 },
             ));
@@ -340,6 +371,17 @@ impl kerf_gcode::Machine for WorldInterpreter {
                         .map(|m| (m.line, last_probe.machine, last_probe.tripped));
                     Ok(())
                 }
+            }
+            Inputs::Board => {
+                self.probe_pending = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Probe { .. }))
+                    .map(|m| (m.line, last_probe.machine, last_probe.tripped));
+                self.wait_pending = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Io(IoCommand::Wait { .. })))
+                    .map(|m| m.line);
+                Ok(())
             }
             Inputs::Sim(probe) => resolve(&mut moves, &mut self.interp, probe.as_ref()),
             Inputs::Unavailable => match moves.iter().find(|m| {

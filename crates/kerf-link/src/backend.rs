@@ -16,7 +16,7 @@
 //! says so and names the last sample the board executed; nothing panics, and
 //! [`BoardBackend::reopen`] (or the next `start`) opens the device again.
 
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -106,6 +106,9 @@ struct Shared {
     /// The operator command waiting for the IO thread (CTL_*).
     control: AtomicU8,
     snapshot: Mutex<LinkSnapshot>,
+    /// The board ended the stream at its probe's outcome (lock-free: the
+    /// motion source reads it per sample).
+    probe_done: AtomicBool,
 }
 
 /// Hold, resume and abort the board itself, from any thread. (The realtime
@@ -126,6 +129,13 @@ impl BoardControl {
     pub fn abort(&self) {
         self.shared.control.store(CTL_ABORT, Ordering::Release);
     }
+    /// The board has given the outcome of the stream's probe (it stopped
+    /// the probe move, or ran it to the end): the rest of the move's samples
+    /// are not needed. Lock-free.
+    pub fn probe_done(&self) -> bool {
+        self.shared.probe_done.load(Ordering::Acquire)
+    }
+
     pub fn snapshot(&self) -> LinkSnapshot {
         self.shared
             .snapshot
@@ -382,6 +392,7 @@ impl BoardBackend {
         let (tx, rx) = rtrb::RingBuffer::new(channel);
         let shared = Arc::clone(&self.shared);
         shared.control.store(CTL_NONE, Ordering::Release);
+        shared.probe_done.store(false, Ordering::Release);
         let clock = self.clock;
         let handle = std::thread::Builder::new()
             .name("kerf-link".into())
@@ -727,6 +738,9 @@ fn io_loop(
             }
         }
         link.flush_if_hungry();
+        if link.probe_outcome().is_some() {
+            shared.probe_done.store(true, Ordering::Release);
+        }
         let now = clock.now_us();
         link.poll(now, &mut out);
         write_out(&mut *port, &mut link, &mut out);

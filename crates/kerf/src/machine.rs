@@ -47,6 +47,8 @@ use kerf_rt::{
 
 use crate::run::{self, Failure, SampleSink};
 
+mod board;
+
 /// The real-time backends `kerf run` drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Choice {
@@ -174,8 +176,15 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
     let mut setup = run::Setup::new(&args.sample)?;
     setup.verify |= args.verify;
     if choice == Choice::Board {
-        // A real board: its probe is not the simulated surface.
-        setup.inputs = kerf_interp::sim_world::Inputs::Unavailable;
+        // A real board: its probe is not the simulated surface. With the
+        // planned profile the board probes and reads its inputs itself
+        // (`board`: pass 1 checks the program with every probe running to
+        // its end point and every M66 waiting its timeout).
+        setup.inputs = if setup.profile == run::Profile::Planned {
+            kerf_interp::sim_world::Inputs::Board
+        } else {
+            kerf_interp::sim_world::Inputs::Unavailable
+        };
     }
     if args.verify && setup.profile != run::Profile::Planned {
         return Err(Failure::Usage(
@@ -237,6 +246,39 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
         start_mm,
     };
 
+    if choice == Choice::Board && setup.profile == run::Profile::Planned {
+        let port = args
+            .port
+            .clone()
+            .or_else(|| config.board.port.clone())
+            .ok_or_else(|| {
+                Failure::Usage("--backend board needs --port DEVICE (or [board] port)".into())
+            })?;
+        if io::stdin().is_terminal() {
+            crate::report!(
+                "kerf run: keys: space hold/resume, + / - override by 10 %, 0 override 100 %, q abort, e emergency stop"
+            );
+        }
+        let control = Control::new();
+        return board::run(board::BoardRun {
+            setup: &mut setup,
+            program: &program,
+            port,
+            start_mm,
+            loop_cfg: LoopConfig {
+                period_s: rt_setup.period_s,
+                ..LoopConfig::from_config(config)
+            },
+            control: &control,
+            pulled: Arc::new(AtomicU64::new(0)),
+            total_samples: check.samples,
+            smoothing_line: smoothed
+                .filter(|st| st.moves_smoothed > 0 || st.merged_moves > 0)
+                .map_or(String::new(), |st| {
+                    format!("smoothing: {}\n", run::smoothing_text(&st))
+                }),
+        });
+    }
     let mut backend: Box<dyn Backend> = match (choice, steps_config) {
         (Choice::StepDir, Some(cfg)) => {
             let vcd: Option<Box<dyn Write + Send>> = match &args.output {

@@ -346,8 +346,26 @@ impl kerf_gcode::Sink for ChannelSink {
     }
 }
 
+/// The outcome of a probe move or an input wait that the machine resolves
+/// itself (`Inputs::Board`), for the program thread of
+/// [`ProgramMoves::open_resolving`].
+pub enum Outcome {
+    /// Where the probe tripped (machine coordinates; None: it did not) and
+    /// where the machine came to rest.
+    Probe {
+        trip: Option<Position>,
+        rest: Position,
+    },
+    /// The value an M66 read (`#5399`; -1 on a timeout).
+    Input(f64),
+}
+
 impl Moves {
-    fn open(setup: &Setup, print_messages: bool) -> Result<Self, Failure> {
+    fn open(
+        setup: &Setup,
+        print_messages: bool,
+        outcomes: Option<std::sync::mpsc::Receiver<Outcome>>,
+    ) -> Result<Self, Failure> {
         let path = setup.program.clone();
         let file =
             File::open(&path).map_err(|e| Failure::Usage(format!("{}: {e}", path.display())))?;
@@ -418,6 +436,20 @@ impl Moves {
                         }
                         Line::Text => program.line(line, &text, &mut subs, &mut sink),
                     }
+                    // A machine that resolves probes and waits itself: the
+                    // program stops here until the outcome comes (without a
+                    // channel, a validation pass, the assumption stands).
+                    let world = program.machine();
+                    if world.probe_pending().is_some() || world.wait_pending().is_some() {
+                        match outcomes.as_ref().map(|rx| rx.recv()) {
+                            None => program.machine_mut().assume_pending(),
+                            Some(Ok(Outcome::Probe { trip, rest })) => {
+                                program.machine_mut().probe_done(trip, rest)
+                            }
+                            Some(Ok(Outcome::Input(v))) => program.machine_mut().wait_done(v),
+                            Some(Err(_)) => return,
+                        }
+                    }
                 }
                 if !sink.closed {
                     sink.line = 0;
@@ -476,7 +508,18 @@ pub struct ProgramMoves(Moves);
 
 impl ProgramMoves {
     pub fn open(setup: &Setup) -> Result<Self, Failure> {
-        Ok(Self(Moves::open(setup, true)?))
+        Ok(Self(Moves::open(setup, true, None)?))
+    }
+
+    /// As [`ProgramMoves::open`], for a machine that resolves probe moves and
+    /// input waits itself (`setup.inputs` = `Inputs::Board`): after a line
+    /// that probes or waits, the program waits for its [`Outcome`] on the
+    /// returned sender before it reads the next line.
+    pub fn open_resolving(
+        setup: &Setup,
+    ) -> Result<(Self, std::sync::mpsc::Sender<Outcome>), Failure> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        Ok((Self(Moves::open(setup, true, Some(rx))?), tx))
     }
 
     /// The machine state the program left (the state it started with until
@@ -504,7 +547,7 @@ const MAX_ERRORS: usize = 100;
 /// Pass 1: every block parses, interprets and converts. Warnings go to
 /// standard error.
 fn validate<const D: usize>(setup: &Setup, converter: &MoveConverter<D>) -> Result<(), Failure> {
-    let mut moves = Moves::open(setup, false)?;
+    let mut moves = Moves::open(setup, false, None)?;
     let mut errors = Vec::new();
     let mut more = 0usize;
     while let Some(item) = moves.next() {
@@ -725,7 +768,7 @@ fn sample_d<const D: usize>(
     let start = setup.start_position();
     let on_segment = hook.map(|mut h| Box::new(move |s: &Segment<D>| h(s)) as OnSegment<D>);
     let mut segments = Segments {
-        moves: Moves::open(setup, true)?,
+        moves: Moves::open(setup, true, None)?,
         converter: converter.clone(),
         error: None,
         on_segment,

@@ -35,7 +35,7 @@ struct Args {
     /// Baud rate of --port.
     #[arg(long, default_value_t = 115_200)]
     baud: u32,
-    /// Machine configuration for the board's axes, travel and limits (default: the built-in machine).
+    /// Machine configuration for the board's axes, travel, limits and probe surface ([probe]; default: the built-in machine).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Write the executed samples here as CSV (t,x,y,z); '-' for stdout.
@@ -74,6 +74,33 @@ struct Args {
     /// Exit as if unplugged after this many samples of a stream.
     #[arg(long)]
     vanish_after: Option<u32>,
+    /// Set digital input N (0..=3) to 0 or 1: N=LEVEL (repeatable; M66 P reads them).
+    #[arg(long = "input")]
+    inputs: Vec<String>,
+    /// Set analog input N (0..=1) to a value: N=VALUE (repeatable; M66 E reads them).
+    #[arg(long = "analog")]
+    analog: Vec<String>,
+    /// The newest kerf-link version the board speaks (1: no probe input nor input query, as an old firmware).
+    #[arg(long, default_value_t = kerf_link::wire::VERSION)]
+    protocol: u8,
+}
+
+/// `N=VALUE` of --input and --analog.
+fn parse_input(flag: &str, text: &str) -> Result<(u8, f64), String> {
+    let (n, v) = text
+        .split_once('=')
+        .ok_or_else(|| format!("{flag} {text}: expected N=VALUE"))?;
+    let n: u8 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("{flag} {text}: the input number is not 0..=255"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| format!("{flag} {text}: the value is not a number"))?;
+    Ok((n, v))
 }
 
 #[derive(Subcommand, Debug)]
@@ -121,6 +148,40 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let mut spec = BoardSpec::from_config(&config);
     spec.buffer_samples = args.buffer;
     spec.reorder_frames = args.reorder;
+    if !(kerf_link::wire::VERSION_MIN..=kerf_link::wire::VERSION).contains(&args.protocol) {
+        return Err(format!(
+            "--protocol {}: this board speaks versions {} to {}",
+            args.protocol,
+            kerf_link::wire::VERSION_MIN,
+            kerf_link::wire::VERSION
+        )
+        .into());
+    }
+    spec.version = args.protocol;
+    let mut digital = Vec::new();
+    for t in &args.inputs {
+        let (n, v) = parse_input("--input", t)?;
+        if n >= spec.digital_inputs || !(v == 0.0 || v == 1.0) {
+            return Err(format!(
+                "--input {t}: the board has digital inputs 0 to {} and levels 0 or 1",
+                spec.digital_inputs - 1
+            )
+            .into());
+        }
+        digital.push((n, v == 1.0));
+    }
+    let mut analog = Vec::new();
+    for t in &args.analog {
+        let (n, v) = parse_input("--analog", t)?;
+        if n >= spec.analog_inputs {
+            return Err(format!(
+                "--analog {t}: the board has analog inputs 0 to {}",
+                spec.analog_inputs - 1
+            )
+            .into());
+        }
+        analog.push((n, v));
+    }
     let opts = ServeOptions {
         speed: args.speed,
         rx: Faults::parse(&args.rx_faults).map_err(|e| format!("--rx-faults: {e}"))?,
@@ -145,6 +206,12 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
     let mut board = Board::new(spec);
+    for (n, level) in digital {
+        board.set_digital_input(n, level);
+    }
+    for (n, v) in analog {
+        board.set_analog_input(n, v);
+    }
     let report = match &args.port {
         Some(path) => {
             let mut port = serialport::new(path, args.baud)
