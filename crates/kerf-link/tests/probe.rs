@@ -144,3 +144,28 @@ fn a_version_1_board_streams_but_is_refused_probing_and_inputs() {
     let e = s.host.ask_inputs(s.now_us).unwrap_err().to_string();
     assert!(e.contains("M66"), "{e}");
 }
+
+#[test]
+fn the_version_2_messages_match_the_documented_bytes() {
+    use kerf_link::wire::HostMsg;
+    let body = |m: HostMsg<'_>| {
+        let mut b = Vec::new();
+        m.encode(&mut b);
+        b
+    };
+    assert_eq!(
+        body(HostMsg::Event {
+            epoch: 1,
+            seq: 0,
+            before_index: 0,
+            event: BoardEvent::Probe {
+                mode: ProbeMode::Contact
+            },
+        }),
+        [0x11, 1, 0, 0, 0, 0, 0, 6, 1]
+    );
+    assert_eq!(body(HostMsg::ProbeRequest { epoch: 1 }), [0x24, 1]);
+    assert_eq!(body(HostMsg::InputRequest { nonce: 1 }), [0x25, 1, 0, 0, 0]);
+    // A probe mode that does not exist does not decode.
+    assert!(HostMsg::decode(&[0x11, 1, 0, 0, 0, 0, 0, 6, 3]).is_err());
+}
