@@ -249,11 +249,12 @@ pub enum Inputs {
     /// (a block that comes first, in the same line or call, is refused). It
     /// has no inputs for M66: a wait is refused at its line.
     External,
-    /// A machine that probes and reads its inputs by itself (a kerf-link
-    /// board of protocol version 2): probe moves as for `External`, and an
-    /// M66 wait is left as it is too, its value given with
-    /// [`WorldInterpreter::wait_done`] before another block runs.
-    Board,
+    /// A machine that probes by itself and may read its inputs (a kerf-link
+    /// board of protocol version 2): probe moves as for `External`; with
+    /// `waits`, an M66 wait is left as it is too, its value given with
+    /// [`WorldInterpreter::wait_done`] before another block runs (without,
+    /// it is refused at its line: kerfd does not read the board's inputs).
+    Board { waits: bool },
 }
 
 /// The interpreter as the language layer's [`kerf_gcode::Machine`], with the
@@ -372,7 +373,22 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     Ok(())
                 }
             }
-            Inputs::Board => {
+            Inputs::Board { waits: false }
+                if let Some(m) = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Io(IoCommand::Wait { .. }))) =>
+            {
+                Err(Error::new(
+                    m.line,
+                    1,
+                    ErrorKind::Unsupported {
+                        what: "input waits (M66) through kerfd on a kerf-link board: kerfd does \
+                               not read the board's inputs yet (kerf run --backend board does)"
+                            .into(),
+                    },
+                ))
+            }
+            Inputs::Board { .. } => {
                 self.probe_pending = moves
                     .iter()
                     .find(|m| matches!(m.kind, MoveKind::Probe { .. }))

@@ -610,6 +610,27 @@ impl Backend for BoardBackend {
     }
 }
 
+/// A probe job's motion source: ends once the board has given the probe's
+/// outcome (it stopped the probe move where its input tripped): the rest of
+/// the move's samples would only be thrown away. Lock-free per sample.
+pub struct UntilProbeDone<S> {
+    pub inner: S,
+    pub board: BoardControl,
+}
+
+impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for UntilProbeDone<S> {
+    type Error = S::Error;
+    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<kerf_rt::Item>, S::Error> {
+        if self.board.probe_done() {
+            return Ok(None);
+        }
+        self.inner.next(cmd)
+    }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        self.inner.braking_tail(max, tail)
+    }
+}
+
 // ---------------------------------------------------------------------------
 // driving a link over a port
 

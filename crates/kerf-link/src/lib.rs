@@ -33,7 +33,7 @@ pub mod serve;
 pub mod testing;
 pub mod wire;
 
-pub use backend::{BoardBackend, BoardControl, LinkSnapshot, link_options};
+pub use backend::{BoardBackend, BoardControl, LinkSnapshot, UntilProbeDone, link_options};
 pub use board::{AxisLimits, Board, BoardSpec, Executed};
 pub use error::LinkError;
 pub use host::{HostLink, LinkOptions, StreamSetup};

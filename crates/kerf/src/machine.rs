@@ -181,7 +181,7 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
         // (`board`: pass 1 checks the program with every probe running to
         // its end point and every M66 waiting its timeout).
         setup.inputs = if setup.profile == run::Profile::Planned {
-            kerf_interp::sim_world::Inputs::Board
+            kerf_interp::sim_world::Inputs::Board { waits: true }
         } else {
             kerf_interp::sim_world::Inputs::Unavailable
         };

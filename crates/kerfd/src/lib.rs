@@ -27,6 +27,7 @@
 //!
 //! The wire protocol, message by message, is in docs/protocol.md.
 
+mod board_probe;
 pub mod codes;
 pub mod connection;
 pub mod error;

@@ -139,7 +139,7 @@ impl Work {
     pub fn is_feeding(&self) -> bool {
         matches!(
             self.actions.front(),
-            Some(Action::Push(_, _) | Action::Probe(_))
+            Some(Action::Push(_, _) | Action::Probe(_) | Action::BoardProbe(_))
         )
     }
 }
@@ -150,6 +150,9 @@ enum Action {
     /// Queue a probe move on a grbl board's job (its outcome is read when
     /// the job ends).
     Probe(Move),
+    /// A probe move on a kerf-link board: a job of its own, the board's
+    /// probe armed (`board_probe`; its outcome is read when the job ends).
+    BoardProbe(Move),
     /// G4: once the machine has stopped, this many seconds.
     Dwell(f64),
     DwellUntil(Instant),
@@ -196,6 +199,8 @@ struct Job {
     /// `flush` was called since the last push.
     flushed: bool,
     aborting: Option<Abort>,
+    /// A kerf-link board's probe job: its outcome.
+    board_probe: Option<crate::board_probe::BoardProbe>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -260,6 +265,8 @@ struct Inner {
     /// A grbl board's probe move in its job: its outcome is read when the
     /// job ends (the line after it is interpreted only then).
     probe: Option<ProbeWait>,
+    /// The probe the next job on a kerf-link board arms.
+    board_probe_next: Option<crate::board_probe::BoardProbe>,
 }
 
 /// A probe move on a grbl board, until its job ends.
@@ -337,7 +344,7 @@ fn world(config: &Config, interp: Interpreter) -> WorldInterpreter {
     let inputs = match config.daemon.backend {
         DaemonBackend::Sim => Inputs::Sim(config.probe),
         DaemonBackend::Grbl => Inputs::External,
-        DaemonBackend::Board => Inputs::Unavailable,
+        DaemonBackend::Board => Inputs::Board { waits: false },
     };
     WorldInterpreter::new(interp, inputs)
 }
@@ -483,6 +490,7 @@ impl Machine {
             last_job: None,
             home_axis: None,
             probe: None,
+            board_probe_next: None,
         };
         Ok(Self {
             inner: Mutex::new(inner),
@@ -976,6 +984,14 @@ impl Machine {
                 MoveKind::Pause { optional: true } => {}
                 MoveKind::End => actions.push_back(Action::End),
                 MoveKind::ToolChange { tool } => actions.push_back(Action::ToolChange(tool)),
+                MoveKind::Probe { .. } if self.grbl.is_none() => {
+                    // A kerf-link board probes by itself, in a job of its
+                    // own; the line is answered (and the next one read)
+                    // once that job has ended and the outcome is in.
+                    actions.push_back(Action::AwaitJobEnd);
+                    actions.push_back(Action::BoardProbe(m));
+                    actions.push_back(Action::AwaitJobEnd);
+                }
                 MoveKind::Probe { .. } => {
                     // A grbl board probes by itself: the move is its job's
                     // last; the line is answered (and the next one read)
@@ -1062,6 +1078,29 @@ impl Machine {
                         return Step::Wait(work);
                     }
                     g.probe = wait;
+                    if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
+                        *q = end;
+                    }
+                }
+                Action::BoardProbe(mv) => {
+                    if self.in_alarm(g) {
+                        g.send(conn, &response::error(ErrorCode::SystemGcLock));
+                        return Step::Done;
+                    }
+                    let MoveKind::Probe { mode, .. } = &mv.kind else {
+                        continue;
+                    };
+                    g.board_probe_next = Some(crate::board_probe::BoardProbe::new(
+                        g.program_line,
+                        *mode,
+                    ));
+                    let end = move_end(&mv);
+                    let pushed = self.push(g, mv, JobKind::Program);
+                    g.board_probe_next = None;
+                    if let Err(mv) = pushed {
+                        work.actions.push_front(Action::BoardProbe(*mv));
+                        return Step::Wait(work);
+                    }
                     if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
                         *q = end;
                     }
@@ -1166,6 +1205,7 @@ impl Machine {
                 finishing: false,
                 flushed: false,
                 aborting: None,
+                board_probe: None,
             });
         }
         let config = g.config.clone();
@@ -1183,26 +1223,30 @@ impl Machine {
             start_mm: start,
         };
         let control = self.control.clone();
+        let board_probe = g.board_probe_next.take();
+        let probe = board_probe.clone();
         let thread = std::thread::Builder::new()
             .name("kerfd-job".into())
-            .spawn(move || {
-                let mut backend: Box<dyn Backend> =
-                    match (config.daemon.backend, &config.board.port) {
-                        (DaemonBackend::Board, Some(port)) => {
-                            // Opened for each job: a board that went away is
-                            // found again once it is back.
-                            let mut cfg = config.clone();
-                            cfg.period_s = period_s;
-                            match kerf_link::BoardBackend::open(port, &cfg) {
-                                Ok(board) => Box::new(board),
-                                Err(e) => {
-                                    return Err(BackendError::Other(format!("board {port}: {e}")));
-                                }
-                            }
-                        }
-                        _ => Box::new(Sim::new(&config)),
-                    };
-                run_job(&mut source, &mut *backend, &setup, &loop_config, &control)
+            .spawn(move || match (config.daemon.backend, &config.board.port) {
+                (DaemonBackend::Board, Some(port)) => {
+                    // Opened for each job: a board that went away is
+                    // found again once it is back.
+                    let mut cfg = config.clone();
+                    cfg.period_s = period_s;
+                    crate::board_probe::run_board_job(
+                        port,
+                        &cfg,
+                        source,
+                        &setup,
+                        &loop_config,
+                        &control,
+                        probe.as_ref(),
+                    )
+                }
+                _ => {
+                    let mut backend: Box<dyn Backend> = Box::new(Sim::new(&config));
+                    run_job(&mut source, &mut *backend, &setup, &loop_config, &control)
+                }
             })
             .map_err(|e| format!("cannot start the job thread: {e}"))?;
         Ok(Job {
@@ -1212,6 +1256,7 @@ impl Machine {
             finishing: false,
             flushed: false,
             aborting: None,
+            board_probe,
         })
     }
 
@@ -1577,12 +1622,84 @@ impl Machine {
         (running && w.progress_s > w.move_s + ProbeWait::MARGIN_S).then_some(*w)
     }
 
-    fn reap(&self, g: &mut Inner, job: Job) {
+    fn reap(&self, g: &mut Inner, mut job: Job) {
         let probe = g.probe.take();
+        let board_probe = job.board_probe.take();
         let aborting = job.aborting;
         let completed = self.reap_job(g, job);
         if let Some(w) = probe {
             self.probe_outcome(g, w, completed, aborting);
+        }
+        if let Some(p) = board_probe {
+            self.board_probe_outcome(g, &p, completed);
+        }
+    }
+
+    /// The outcome of a kerf-link board's probe job: `#5061`-`#5070` from
+    /// the board's report, the interpreter where the board stopped; a probe
+    /// that failed leaves the machine in alarm (ALARM:5 without contact,
+    /// ALARM:4 already in contact, as grbl), the line answered after it.
+    fn board_probe_outcome(
+        &self,
+        g: &mut Inner,
+        p: &crate::board_probe::BoardProbe,
+        completed: bool,
+    ) {
+        use kerf_link::ProbeOutcome;
+        if g.program.machine().probe_pending().is_none() {
+            // A reset meanwhile: the interpreter started again.
+            return;
+        }
+        let end = self.control.status().pos_mm;
+        let rest = position_of(&g.config, &end);
+        let msg = p.outcome();
+        if !completed {
+            g.program.machine_mut().probe_forgotten(rest);
+            g.broadcast_message(&format!(
+                "{} at line {} failed: the probe parameters are unchanged",
+                p.code, p.line
+            ));
+            return;
+        }
+        let fail = |g: &mut Inner, code: AlarmCode, why: &str| {
+            g.alarm.get_or_insert(code);
+            g.broadcast(&response::alarm(code));
+            g.broadcast_message(&format!("{} at line {} failed: {why}", p.code, p.line));
+        };
+        match msg {
+            Some(m) if m.outcome == ProbeOutcome::Tripped => {
+                let mut trip_mm = [0.0; MAX_AXES];
+                trip_mm[..usize::from(m.trip.n).min(MAX_AXES)].copy_from_slice(m.trip.as_slice());
+                let trip = position_of(&g.config, &trip_mm);
+                info!(line = p.line, "{}: tripped at {:?}, at rest at {:?}", p.code, m.trip.as_slice(), m.rest.as_slice());
+                g.program.machine_mut().probe_done(Some(trip), rest);
+            }
+            Some(m) if m.outcome == ProbeOutcome::NotTripped => {
+                g.program.machine_mut().probe_done(None, rest);
+                if p.mode.error_if_no_contact {
+                    fail(
+                        g,
+                        AlarmCode::ProbeFailContact,
+                        "the move ended without the probe changing state",
+                    );
+                }
+            }
+            Some(m) if m.outcome == ProbeOutcome::AlreadyTripped => {
+                g.program.machine_mut().probe_forgotten(rest);
+                fail(
+                    g,
+                    AlarmCode::ProbeFailInitial,
+                    "the probe was already in the state the move looks for",
+                );
+            }
+            _ => {
+                g.program.machine_mut().probe_forgotten(rest);
+                fail(
+                    g,
+                    AlarmCode::ProbeFailContact,
+                    "the board gave no probe outcome",
+                );
+            }
         }
     }
 

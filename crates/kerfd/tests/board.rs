@@ -166,3 +166,112 @@ fn board_without_a_port_is_refused_at_start() {
     let e = Background::start(o).err().expect("refused");
     assert!(e.to_string().contains("[board] port"), "{e}");
 }
+
+/// The reference board with a probe plane at machine Z `plane_z_mm`, at
+/// real time; what it executed, once stopped.
+fn probing_board(
+    plane_z_mm: f64,
+) -> (
+    String,
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<MemoryRecorder>,
+) {
+    let mut pty = Pty::open().unwrap();
+    let path = pty.path.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = Arc::clone(&stop);
+    let mut spec = BoardSpec::from_config(&kerf_config::Config::builtin());
+    spec.probe = Some(kerf_config::ProbeSurface {
+        plane_z_mm: Some(plane_z_mm),
+        box_mm: None,
+    });
+    let h = std::thread::spawn(move || {
+        let mut board = Board::new(spec);
+        let mut rec = MemoryRecorder::default();
+        let opts = ServeOptions {
+            speed: 1.0,
+            ..ServeOptions::default()
+        };
+        serve(&mut pty.master, &mut board, &opts, &mut rec, &s).unwrap();
+        rec
+    });
+    (path, stop, h)
+}
+
+#[test]
+fn a_probe_on_the_board_sets_its_parameters_before_the_next_line_is_read() {
+    let (path, stop, board) = probing_board(-3.0);
+    let d = Background::start(board_options(&path)).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    // The sender streams ahead (character counting): the line after the
+    // probe waits in kerfd's buffer until the probe has reported, and uses
+    // the trip height (work Z: machine -3 less G54's -1).
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90 G10 L2 P1 Z-1\nG38.2 Z-10 F300\nG1 Z[#5063 + 1] F1200\nG1 X[#5070 * 4]\n"),
+        128,
+    );
+    assert_eq!(answers, ["ok"; 4], "{:?}", c.log);
+    let r = c.wait_state(MachineState::Idle);
+    let (params, _) = c.command("$#");
+    let prb = params
+        .iter()
+        .find(|l| l.starts_with("[PRB:"))
+        .unwrap_or_else(|| panic!("{params:?}"));
+    // Latched within one sample (5 mm/s x 1 ms) below the plane.
+    assert!(prb.starts_with("[PRB:0.000,0.000,-3.00") && prb.ends_with(":1]"), "{prb}");
+    drop(c);
+    drop(d);
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Relaxed);
+    let rec = board.join().unwrap();
+    let lowest = rec
+        .executed
+        .iter()
+        .map(|e| e.pos_mm[2])
+        .fold(f64::INFINITY, f64::min);
+    // The board stopped a few um past the contact; nothing went further.
+    assert!((-3.02..=-3.0).contains(&lowest), "{lowest}");
+    // Then up to the trip height + 1 (work Z -1 less a few um: machine
+    // -2), and X to #5070 * 4.
+    let last = rec.executed.last().unwrap();
+    assert_eq!((last.pos_mm[0], last.pos_mm[1]), (4.0, 0.0));
+    assert!((-2.0051..=-2.0).contains(&last.pos_mm[2]), "{:?}", &last.pos_mm[..3]);
+    // The trip is latched before the board's stop ramp ends below it.
+    assert!(last.pos_mm[2] - 1.0 >= lowest && last.pos_mm[2] - 1.0 - lowest < 0.02, "{lowest}");
+    let m = mpos(&r);
+    assert!(near([m[0], m[1], -2.0], [4.0, 0.0, -2.0]) && (m[2] - last.pos_mm[2]).abs() < 1e-3, "{r:?}");
+}
+
+#[test]
+fn a_probe_without_contact_on_the_board_raises_alarm_5_and_nothing_after_it_runs() {
+    let (path, stop, board) = probing_board(-30.0);
+    let d = Background::start(board_options(&path)).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90\nG38.2 Z-2 F600\nG1 X10 F1200\nG1 Y10\n"),
+        128,
+    );
+    assert_eq!(answers[..2], ["ok", "ok"], "{:?}", c.log);
+    assert!(answers[2..].iter().all(|a| a == "error:9"), "{answers:?}");
+    assert!(c.log.iter().any(|l| l == "ALARM:5"), "{:?}", c.log);
+    assert!(
+        c.log.iter().any(|l| l.contains("G38.2 at line 2 failed")),
+        "{:?}",
+        c.log
+    );
+    // M66 is refused on kerfd's board backend, with the reason.
+    let (_, ok) = c.command("$X");
+    assert_eq!(ok, "ok");
+    let (msgs, answer) = c.command("M66 P0 L3 Q1");
+    assert_eq!(answer, "error:20", "{msgs:?}");
+    drop(c);
+    drop(d);
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Relaxed);
+    let rec = board.join().unwrap();
+    assert!(rec.executed.iter().all(|e| e.pos_mm[0] == 0.0));
+    let last = rec.executed.last().unwrap();
+    assert_eq!(last.pos_mm[2], -2.0);
+}

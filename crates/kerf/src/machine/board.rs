@@ -354,27 +354,6 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
 
 /// Plans and runs one job from `start`: the reader's next piece, or the one
 /// move given (a probe).
-/// A probe job's source: ends once the board has given the probe's outcome
-/// (the rest of the probe move's samples would only be thrown away).
-struct ProbeCut<S> {
-    inner: S,
-    board: kerf_link::BoardControl,
-    probing: bool,
-}
-
-impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for ProbeCut<S> {
-    type Error = String;
-    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<kerf_rt::Item>, String> {
-        if self.probing && self.board.probe_done() {
-            return Ok(None);
-        }
-        self.inner.next(cmd).map_err(|e| e.to_string())
-    }
-    fn braking_tail(&mut self, max: usize, tail: &mut Vec<kerf_rt::Sample>) -> bool {
-        self.inner.braking_tail(max, tail)
-    }
-}
-
 fn plan_job(
     cfg: &kerf_config::Config,
     verify: bool,
@@ -399,17 +378,21 @@ fn plan_job(
             .send(feeder)
             .map_err(|_| Failure::Usage("the program reader ended".into()))?,
     }
-    let mut source = ProbeCut {
-        inner: Counted::new(planned, r.pulled.clone()),
-        board: board.control(),
-        probing,
+    let source = Counted::new(planned, r.pulled.clone());
+    let mut source: Box<dyn kerf_rt::MotionSource<Error = String>> = if probing {
+        Box::new(kerf_link::UntilProbeDone {
+            inner: source,
+            board: board.control(),
+        })
+    } else {
+        Box::new(source)
     };
     let rt_setup = kerf_rt::Setup {
         axes: r.setup.axes.clone(),
         period_s: r.setup.period_s,
         start_mm: start,
     };
-    kerf_rt::run_job(&mut source, board, &rt_setup, &r.loop_cfg, r.control)
+    kerf_rt::run_job(&mut *source, board, &rt_setup, &r.loop_cfg, r.control)
         .map_err(|e| Failure::Usage(format!("{}: {e}", r.program)))
 }
 
