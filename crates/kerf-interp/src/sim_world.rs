@@ -223,6 +223,35 @@ mod tests {
     }
 
     #[test]
+    fn a_board_resolves_probes_and_waits_before_the_next_block() {
+        use kerf_gcode::Machine;
+        let block = |n: u32, text: &str| parse_line(n, text).unwrap();
+        let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::Board { waits: true });
+        let mut out = Vec::new();
+        w.execute(&block(1, "M66 P1 L3 Q2"), &mut out).unwrap();
+        assert!(matches!(
+            out.last().map(|m| &m.kind),
+            Some(MoveKind::Io(IoCommand::Wait { .. }))
+        ));
+        assert_eq!(w.wait_pending(), Some(1));
+        let e = w.execute(&block(2, "G0 X1"), &mut out).unwrap_err();
+        assert_eq!((e.line, e.code()), (2, "E0205"), "{e}");
+        w.wait_done(1.0);
+        assert_eq!(w.parameter(5399), Some(1.0));
+        w.execute(&block(2, "G38.3 Z-5 F100"), &mut out).unwrap();
+        assert_eq!(w.probe_pending(), Some(2));
+        // A validation pass: the interpreter's assumption stands.
+        w.assume_pending();
+        w.execute(&block(3, "G0 X1"), &mut out).unwrap();
+        // kerfd's board: probes yes, waits refused.
+        let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::Board { waits: false });
+        let e = w.execute(&block(1, "M66 P0 L3 Q1"), &mut out).unwrap_err();
+        assert!(e.to_string().contains("kerfd does not read"), "{e}");
+        w.execute(&block(2, "G38.2 Z-5 F100"), &mut out).unwrap();
+        assert_eq!(w.probe_pending(), Some(2));
+    }
+
+    #[test]
     fn waits_time_out_on_the_simulated_inputs() {
         let (moves, interp) = run(&["M66 P0 L3 Q2.5"], None);
         assert_eq!(moves[0].kind, MoveKind::Dwell { seconds: 2.5 });
@@ -411,7 +440,8 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     1,
                     ErrorKind::Unsupported {
                         what: "probing (G38.x) and input waits (M66) on this machine: \
-                               kerf-link boards do not report inputs yet"
+                               it reports no inputs (on a kerf-link board, kerf run probes \
+                               with the planned profile, the default)"
                             .into(),
                     },
                 )),

@@ -1170,8 +1170,11 @@ impl Board {
                             st.probe_armed = true;
                             // Armed where the board stands (before this
                             // tick's motion): already in the state that trips it?
-                            let now =
-                                probe_level(self.probe_input, self.spec.probe.as_ref(), &self.position);
+                            let now = probe_level(
+                                self.probe_input,
+                                self.spec.probe.as_ref(),
+                                &self.position,
+                            );
                             if mode.trips_on(now) {
                                 let mut at = [0.0; MAX_AXES];
                                 for slot in 0..ses.n {
@@ -1403,5 +1406,7 @@ fn probe_level(
     surface: Option<&kerf_config::ProbeSurface>,
     position: &[f64; MAX_AXES],
 ) -> bool {
-    set.unwrap_or_else(|| surface.is_some_and(|s| s.inside([position[0], position[1], position[2]])))
+    set.unwrap_or_else(|| {
+        surface.is_some_and(|s| s.inside([position[0], position[1], position[2]]))
+    })
 }

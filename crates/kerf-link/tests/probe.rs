@@ -64,9 +64,21 @@ fn a_probe_stops_at_the_contact_and_reports_the_latched_sample() {
     // Stopped on its own ramp, further along the move, within v^2 / 2a
     // (+ a sample) of the trip; nothing after the probe was executed.
     let past = z - p.rest.v[2];
-    assert!((0.0..0.004).contains(&past), "rest {} trip {z}", p.rest.v[2]);
-    assert!(s.host.executed() < total as u32 / 2, "{}", s.host.executed());
-    assert!(p.trip_index > 1400 && p.trip_index < 1510, "{}", p.trip_index);
+    assert!(
+        (0.0..0.004).contains(&past),
+        "rest {} trip {z}",
+        p.rest.v[2]
+    );
+    assert!(
+        s.host.executed() < total as u32 / 2,
+        "{}",
+        s.host.executed()
+    );
+    assert!(
+        p.trip_index > 1400 && p.trip_index < 1510,
+        "{}",
+        p.trip_index
+    );
     assert_eq!(s.board.last_probe(), Some(&p));
 }
 

@@ -22,7 +22,10 @@ struct PtyBoard {
 
 impl PtyBoard {
     /// A board for `config` at ten times real time, with `setup` applied.
-    fn start(config: &kerf_config::Config, setup: impl FnOnce(&mut Board) + Send + 'static) -> Self {
+    fn start(
+        config: &kerf_config::Config,
+        setup: impl FnOnce(&mut Board) + Send + 'static,
+    ) -> Self {
         let mut pty = Pty::open().unwrap();
         let path = pty.path.clone();
         let stop = Arc::new(AtomicBool::new(false));
@@ -124,7 +127,10 @@ fn g38_2_stops_on_the_plane_and_the_program_goes_on_from_there() {
     // own ramp: v^2 / 2a is 1 um here), and the moves after the probe
     // start where it stopped: 2 mm up from there, then X20.
     let lowest = path.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-    assert!(lowest > z - 0.004 && lowest <= z, "lowest {lowest}, trip {z}");
+    assert!(
+        lowest > z - 0.004 && lowest <= z,
+        "lowest {lowest}, trip {z}"
+    );
     let last = path.last().unwrap();
     assert_eq!(last[0], 20.0);
     assert!((last[2] - (lowest + 2.0)).abs() < 1e-4, "{last:?} {lowest}");
@@ -211,9 +217,17 @@ fn an_m66_input_the_board_lacks_is_an_error_at_its_line() {
     let dir = scratch("m66_missing");
     let (config, cfg) = machine(&dir, "plane_z_mm = -30.0");
     let board = PtyBoard::start(&cfg, |_| {});
-    let (out, stdout, stderr) = run(&dir, &config, "G21\nM66 P9 L3 Q1\nG1 X5 F3000\nM2\n", &board.path);
+    let (out, stdout, stderr) = run(
+        &dir,
+        &config,
+        "G21\nM66 P9 L3 Q1\nG1 X5 F3000\nM2\n",
+        &board.path,
+    );
     assert_eq!(out.status.code(), Some(3), "{stdout}\n{stderr}");
-    assert!(stderr.contains("probe.nc:2: M66: the board has 4 digital inputs"), "{stderr}");
+    assert!(
+        stderr.contains("probe.nc:2: M66: the board has 4 digital inputs"),
+        "{stderr}"
+    );
     assert!(board.finish().iter().all(|p| p[0] != 5.0));
 }
 

@@ -1090,10 +1090,8 @@ impl Machine {
                     let MoveKind::Probe { mode, .. } = &mv.kind else {
                         continue;
                     };
-                    g.board_probe_next = Some(crate::board_probe::BoardProbe::new(
-                        g.program_line,
-                        *mode,
-                    ));
+                    g.board_probe_next =
+                        Some(crate::board_probe::BoardProbe::new(g.program_line, *mode));
                     let end = move_end(&mv);
                     let pushed = self.push(g, mv, JobKind::Program);
                     g.board_probe_next = None;
@@ -1671,7 +1669,13 @@ impl Machine {
                 let mut trip_mm = [0.0; MAX_AXES];
                 trip_mm[..usize::from(m.trip.n).min(MAX_AXES)].copy_from_slice(m.trip.as_slice());
                 let trip = position_of(&g.config, &trip_mm);
-                info!(line = p.line, "{}: tripped at {:?}, at rest at {:?}", p.code, m.trip.as_slice(), m.rest.as_slice());
+                info!(
+                    line = p.line,
+                    "{}: tripped at {:?}, at rest at {:?}",
+                    p.code,
+                    m.trip.as_slice(),
+                    m.rest.as_slice()
+                );
                 g.program.machine_mut().probe_done(Some(trip), rest);
             }
             Some(m) if m.outcome == ProbeOutcome::NotTripped => {

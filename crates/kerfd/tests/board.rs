@@ -208,7 +208,9 @@ fn a_probe_on_the_board_sets_its_parameters_before_the_next_line_is_read() {
     // the trip height (work Z: machine -3 less G54's -1).
     let (answers, _) = stream(
         &mut c,
-        &program("G21 G90 G10 L2 P1 Z-1\nG38.2 Z-10 F300\nG1 Z[#5063 + 1] F1200\nG1 X[#5070 * 4]\n"),
+        &program(
+            "G21 G90 G10 L2 P1 Z-1\nG38.2 Z-10 F300\nG1 Z[#5063 + 1] F1200\nG1 X[#5070 * 4]\n",
+        ),
         128,
     );
     assert_eq!(answers, ["ok"; 4], "{:?}", c.log);
@@ -219,7 +221,10 @@ fn a_probe_on_the_board_sets_its_parameters_before_the_next_line_is_read() {
         .find(|l| l.starts_with("[PRB:"))
         .unwrap_or_else(|| panic!("{params:?}"));
     // Latched within one sample (5 mm/s x 1 ms) below the plane.
-    assert!(prb.starts_with("[PRB:0.000,0.000,-3.00") && prb.ends_with(":1]"), "{prb}");
+    assert!(
+        prb.starts_with("[PRB:0.000,0.000,-3.00") && prb.ends_with(":1]"),
+        "{prb}"
+    );
     drop(c);
     drop(d);
     std::thread::sleep(Duration::from_millis(100));
@@ -236,11 +241,21 @@ fn a_probe_on_the_board_sets_its_parameters_before_the_next_line_is_read() {
     // -2), and X to #5070 * 4.
     let last = rec.executed.last().unwrap();
     assert_eq!((last.pos_mm[0], last.pos_mm[1]), (4.0, 0.0));
-    assert!((-2.0051..=-2.0).contains(&last.pos_mm[2]), "{:?}", &last.pos_mm[..3]);
+    assert!(
+        (-2.0051..=-2.0).contains(&last.pos_mm[2]),
+        "{:?}",
+        &last.pos_mm[..3]
+    );
     // The trip is latched before the board's stop ramp ends below it.
-    assert!(last.pos_mm[2] - 1.0 >= lowest && last.pos_mm[2] - 1.0 - lowest < 0.02, "{lowest}");
+    assert!(
+        last.pos_mm[2] - 1.0 >= lowest && last.pos_mm[2] - 1.0 - lowest < 0.02,
+        "{lowest}"
+    );
     let m = mpos(&r);
-    assert!(near([m[0], m[1], -2.0], [4.0, 0.0, -2.0]) && (m[2] - last.pos_mm[2]).abs() < 1e-3, "{r:?}");
+    assert!(
+        near([m[0], m[1], -2.0], [4.0, 0.0, -2.0]) && (m[2] - last.pos_mm[2]).abs() < 1e-3,
+        "{r:?}"
+    );
 }
 
 #[test]

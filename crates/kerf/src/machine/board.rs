@@ -213,7 +213,7 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
                         if !report.outcome.is_completed() {
                             return Ok((report, None, None));
                         }
-                                let p = board.probe_outcome().ok_or_else(|| {
+                        let p = board.probe_outcome().ok_or_else(|| {
                             Failure::Stopped(format!(
                                 "{}:{line}: {name}: the board gave no probe outcome",
                                 r.program
@@ -266,11 +266,9 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
                                     r.program,
                                     xyz(&rest)
                                 );
-                                outcomes
-                                    .send(Outcome::Probe { trip: None, rest })
-                                    .map_err(|_| {
-                                        Failure::Usage("the program reader ended".into())
-                                    })?;
+                                outcomes.send(Outcome::Probe { trip: None, rest }).map_err(
+                                    |_| Failure::Usage("the program reader ended".into()),
+                                )?;
                             }
                             ProbeOutcome::AlreadyTripped => {
                                 let m = failed(if mode.toward {
@@ -291,8 +289,10 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
                         mode,
                         timeout_s,
                     }) => {
-                        let value = wait_input(&mut board, input, mode, timeout_s)
-                            .map_err(|e| Failure::Stopped(format!("{}:{}: M66: {e}", r.program, m.line)))?;
+                        let value =
+                            wait_input(&mut board, input, mode, timeout_s).map_err(|e| {
+                                Failure::Stopped(format!("{}:{}: M66: {e}", r.program, m.line))
+                            })?;
                         crate::report!(
                             "kerf run: {}:{}: M66: {} (#5399 = {value})",
                             r.program,
