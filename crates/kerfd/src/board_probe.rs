@@ -78,11 +78,20 @@ pub(crate) fn run_board_job(
     if let Some(p) = outcome {
         // The loop's last sample is where the host stopped sending; the
         // board stopped at its trip (and its ramp).
-        let mut pos_mm = [0.0; MAX_AXES];
+        let st = control.status();
+        let mut pos_mm = st.pos_mm;
         pos_mm[..usize::from(p.rest.n).min(MAX_AXES)].copy_from_slice(p.rest.as_slice());
         control.publish_idle(&kerf_rt::Snapshot {
+            t_s: st.t_s,
             pos_mm,
-            ..kerf_rt::Snapshot::default()
+            vel_mm_s: [0.0; MAX_AXES],
+            feed_mm_s: 0.0,
+            line: st.line,
+            spindle_rpm: st.spindle_rpm,
+            mist: st.mist,
+            flood: st.flood,
+            tool: st.tool,
+            digital_outputs: st.digital_outputs,
         });
     }
     Ok(report)

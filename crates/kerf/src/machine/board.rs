@@ -289,8 +289,8 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
                         mode,
                         timeout_s,
                     }) => {
-                        let value =
-                            wait_input(&mut board, input, mode, timeout_s).map_err(|e| {
+                        let value = wait_input(&mut board, input, mode, timeout_s, r.control)
+                            .map_err(|e| {
                                 Failure::Stopped(format!("{}:{}: M66: {e}", r.program, m.line))
                             })?;
                         crate::report!(
@@ -406,6 +406,7 @@ fn wait_input(
     input: Input,
     mode: WaitMode,
     timeout_s: f64,
+    control: &Control,
 ) -> Result<f64, String> {
     let read = |board: &mut BoardBackend| -> Result<f64, String> {
         let i = board.read_inputs().map_err(|e| e.to_string())?;
@@ -455,6 +456,10 @@ fn wait_input(
         }
         if Instant::now() >= deadline {
             return Ok(-1.0);
+        }
+        let cmd = control.commands();
+        if cmd.abort || cmd.emergency_stop {
+            return Err("stopped by the operator while waiting for the input".into());
         }
         std::thread::sleep(INPUT_POLL.min(deadline.saturating_duration_since(Instant::now())));
         prev = now;
