@@ -181,3 +181,57 @@ fn the_version_2_messages_match_the_documented_bytes() {
     // A probe mode that does not exist does not decode.
     assert!(HostMsg::decode(&[0x11, 1, 0, 0, 0, 0, 0, 6, 3]).is_err());
 }
+
+/// Trip error and overshoot against the feed, on the simulated line (the
+/// builtin machine: 1 ms, quantised 2^-16 mm). The trip is the first
+/// commanded position in contact: at most one sample's travel past the
+/// plane; the overshoot is the board's stop ramp, v^2 / 2a plus a sample.
+/// `cargo test -p kerf-link --test probe -- --nocapture trip_error` prints
+/// the table in docs/kerf-link.md, section 19.
+#[test]
+fn trip_error_and_overshoot_stay_within_a_sample_and_the_stop_ramp() {
+    // Off the samples' grid.
+    const PLANE: f64 = -3.000_37;
+    let a = BoardSpec::from_config(&kerf_config::Config::builtin()).axes[2]
+        .unwrap()
+        .max_accel_mm_s2;
+    println!(
+        "| feed mm/min | trip past the plane, um | bound (feed x T), um | overshoot past the trip, um | v^2/2a, um |"
+    );
+    println!("|---|---|---|---|---|");
+    for feed_mm_min in [30.0, 120.0, 600.0, 1200.0, 3000.0] {
+        let v = feed_mm_min / 60.0;
+        let samples = z_move(0.0, -10.0, v);
+        let mut setup = setup_for(&samples, 3, PERIOD_S);
+        setup.start_mm[2] = 0.0;
+        let mut s = SimLink::new(
+            spec(PLANE, 2),
+            LinkOptions::default(),
+            Faults::default(),
+            Faults::default(),
+            11,
+        );
+        s.connect(&setup).unwrap();
+        s.host
+            .push_event(BoardEvent::Probe {
+                mode: ProbeMode::Contact,
+            })
+            .unwrap();
+        s.stream(&samples, 3, 60.0).unwrap();
+        let p = *s.host.probe_outcome().unwrap();
+        assert_eq!(p.outcome, ProbeOutcome::Tripped);
+        let past_um = (PLANE - p.trip.v[2]) * 1e3;
+        let over_um = (p.trip.v[2] - p.rest.v[2]) * 1e3;
+        let bound_um = v * PERIOD_S * 1e3 + 0.016;
+        let ramp_um = v * v / (2.0 * a) * 1e3;
+        println!("| {feed_mm_min} | {past_um:.3} | {bound_um:.3} | {over_um:.3} | {ramp_um:.3} |");
+        assert!(
+            (0.0..=bound_um).contains(&past_um),
+            "{feed_mm_min}: {past_um}"
+        );
+        assert!(
+            over_um >= 0.0 && over_um <= 1.1 * ramp_um + 2.0 * bound_um,
+            "{feed_mm_min}: {over_um} vs {ramp_um}"
+        );
+    }
+}
