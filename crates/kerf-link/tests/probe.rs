@@ -235,3 +235,32 @@ fn trip_error_and_overshoot_stay_within_a_sample_and_the_stop_ramp() {
         );
     }
 }
+
+/// On a line that damages and drops what it carries both ways, the probe's
+/// outcome still arrives (PROBE is asked for again until it does) and is
+/// the same as on a clean line.
+#[test]
+fn the_outcome_survives_a_noisy_line() {
+    let noisy = Faults::parse("corrupt=0.01,drop-frame=0.05").unwrap();
+    for seed in 0..8u64 {
+        let samples = z_move(0.0, -10.0, 2.0);
+        let mut setup = setup_for(&samples, 3, PERIOD_S);
+        setup.start_mm[2] = 0.0;
+        let mut s = SimLink::new(spec(-3.0, 2), LinkOptions::default(), noisy, noisy, seed);
+        s.connect(&setup).unwrap();
+        s.host
+            .push_event(BoardEvent::Probe {
+                mode: ProbeMode::Contact,
+            })
+            .unwrap();
+        s.stream(&samples, 3, 60.0).unwrap();
+        let p = s.host.probe_outcome().unwrap();
+        assert_eq!(p.outcome, ProbeOutcome::Tripped, "seed {seed}");
+        assert!(
+            (-3.002..=-3.0).contains(&p.trip.v[2]),
+            "seed {seed}: {:?}",
+            p.trip
+        );
+        assert_eq!(Some(p), s.board.last_probe(), "seed {seed}");
+    }
+}
