@@ -243,10 +243,10 @@ mod tests {
         // A validation pass: the interpreter's assumption stands.
         w.assume_pending();
         w.execute(&block(3, "G0 X1"), &mut out).unwrap();
-        // kerfd's board: probes yes, waits refused.
+        // Probes without waits.
         let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::Board { waits: false });
         let e = w.execute(&block(1, "M66 P0 L3 Q1"), &mut out).unwrap_err();
-        assert!(e.to_string().contains("kerfd does not read"), "{e}");
+        assert!(e.to_string().contains("its inputs are not read"), "{e}");
         w.execute(&block(2, "G38.2 Z-5 F100"), &mut out).unwrap();
         assert_eq!(w.probe_pending(), Some(2));
     }
@@ -282,7 +282,7 @@ pub enum Inputs {
     /// board of protocol version 2): probe moves as for `External`; with
     /// `waits`, an M66 wait is left as it is too, its value given with
     /// [`WorldInterpreter::wait_done`] before another block runs (without,
-    /// it is refused at its line: kerfd does not read the board's inputs).
+    /// it is refused at its line).
     Board { waits: bool },
 }
 
@@ -411,9 +411,7 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     m.line,
                     1,
                     ErrorKind::Unsupported {
-                        what: "input waits (M66) through kerfd on a kerf-link board: kerfd does \
-                               not read the board's inputs yet (kerf run --backend board does)"
-                            .into(),
+                        what: "input waits (M66) on this machine: its inputs are not read".into(),
                     },
                 ))
             }

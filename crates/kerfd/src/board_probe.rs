@@ -96,3 +96,117 @@ pub(crate) fn run_board_job(
     }
     Ok(report)
 }
+
+/// An M66 wait on a kerf-link board, polled by the machine (`Action::WaitInput`)
+/// once the moves before it have run: the board's inputs are read (INPUT_REQ,
+/// kerf-link version 2) every 10 ms until the condition holds or Q has passed.
+pub(crate) struct InputWait {
+    pub line: u32,
+    input: kerf_gcode::Input,
+    mode: kerf_gcode::WaitMode,
+    timeout_s: f64,
+    deadline: Option<std::time::Instant>,
+    last_read: Option<std::time::Instant>,
+    prev: Option<f64>,
+    board: Option<kerf_link::BoardBackend>,
+}
+
+/// What a poll of an [`InputWait`] found.
+pub(crate) enum WaitPoll {
+    Pending,
+    /// The value for `#5399` (-1: timed out).
+    Done(f64),
+    Failed(String),
+}
+
+/// How often a wait reads the board's inputs.
+const INPUT_POLL: std::time::Duration = std::time::Duration::from_millis(10);
+
+impl InputWait {
+    pub fn new(
+        line: u32,
+        input: kerf_gcode::Input,
+        mode: kerf_gcode::WaitMode,
+        timeout_s: f64,
+    ) -> Self {
+        Self {
+            line,
+            input,
+            mode,
+            timeout_s,
+            deadline: None,
+            last_read: None,
+            prev: None,
+            board: None,
+        }
+    }
+
+    /// Reads the input when due; bounded by the link's request timeouts.
+    pub fn poll(&mut self, config: &Config) -> WaitPoll {
+        use kerf_gcode::{Input, WaitMode};
+        use std::time::{Duration, Instant};
+        let now = Instant::now();
+        if self.last_read.is_some_and(|t| now - t < INPUT_POLL) {
+            return WaitPoll::Pending;
+        }
+        let deadline = *self
+            .deadline
+            .get_or_insert_with(|| now + Duration::from_secs_f64(self.timeout_s.clamp(0.0, 1e6)));
+        if self.board.is_none() {
+            let Some(port) = &config.board.port else {
+                return WaitPoll::Failed("no [board] port".into());
+            };
+            match kerf_link::BoardBackend::open(port, config) {
+                Ok(b) => self.board = Some(b),
+                Err(e) => return WaitPoll::Failed(format!("board {port}: {e}")),
+            }
+        }
+        let Some(board) = self.board.as_mut() else {
+            return WaitPoll::Pending;
+        };
+        let inputs = match board.read_inputs() {
+            Ok(i) => i,
+            Err(e) => return WaitPoll::Failed(e.to_string()),
+        };
+        self.last_read = Some(Instant::now());
+        let now_value = match self.input {
+            Input::Digital(n) if n < u32::from(inputs.digital_count) => {
+                f64::from((inputs.digital >> n) & 1)
+            }
+            Input::Analog(n) if n < u32::from(inputs.analog.n) => inputs.analog.v[n as usize],
+            Input::Digital(n) => {
+                return WaitPoll::Failed(format!(
+                    "the board has {} digital inputs; P{n} is not one",
+                    inputs.digital_count
+                ));
+            }
+            Input::Analog(n) => {
+                return WaitPoll::Failed(format!(
+                    "the board has {} analog inputs; E{n} is not one",
+                    inputs.analog.n
+                ));
+            }
+        };
+        if self.mode == WaitMode::Immediate {
+            return WaitPoll::Done(now_value);
+        }
+        if matches!(self.input, Input::Analog(_)) {
+            return WaitPoll::Failed("an analog input (E) is read at once only (L0)".into());
+        }
+        let prev = self.prev.replace(now_value);
+        let met = match self.mode {
+            WaitMode::High => now_value == 1.0,
+            WaitMode::Low => now_value == 0.0,
+            WaitMode::Rise => prev == Some(0.0) && now_value == 1.0,
+            WaitMode::Fall => prev == Some(1.0) && now_value == 0.0,
+            WaitMode::Immediate => true,
+        };
+        if met {
+            WaitPoll::Done(now_value)
+        } else if Instant::now() >= deadline {
+            WaitPoll::Done(-1.0)
+        } else {
+            WaitPoll::Pending
+        }
+    }
+}

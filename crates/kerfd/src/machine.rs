@@ -153,6 +153,9 @@ enum Action {
     /// A probe move on a kerf-link board: a job of its own, the board's
     /// probe armed (`board_probe`; its outcome is read when the job ends).
     BoardProbe(Move),
+    /// M66 on a kerf-link board: once the machine has stopped, its inputs
+    /// read until the condition or the timeout.
+    WaitInput(Box<crate::board_probe::InputWait>),
     /// G4: once the machine has stopped, this many seconds.
     Dwell(f64),
     DwellUntil(Instant),
@@ -344,7 +347,7 @@ fn world(config: &Config, interp: Interpreter) -> WorldInterpreter {
     let inputs = match config.daemon.backend {
         DaemonBackend::Sim => Inputs::Sim(config.probe),
         DaemonBackend::Grbl => Inputs::External,
-        DaemonBackend::Board => Inputs::Board { waits: false },
+        DaemonBackend::Board => Inputs::Board { waits: true },
     };
     WorldInterpreter::new(interp, inputs)
 }
@@ -578,10 +581,12 @@ impl Machine {
     /// effect, as in grbl).
     pub fn abandon(&self, conn: ConnId, work: Work) {
         let mut g = self.lock();
-        let unqueued = work
-            .actions
-            .iter()
-            .any(|a| matches!(a, Action::Push(..) | Action::Probe(_)));
+        let unqueued = work.actions.iter().any(|a| {
+            matches!(
+                a,
+                Action::Push(..) | Action::Probe(_) | Action::BoardProbe(_)
+            )
+        });
         if unqueued && let Some(p) = work.queued_to {
             warn!(
                 conn,
@@ -589,6 +594,14 @@ impl Machine {
             );
             g.program.machine_mut().interp.set_position(p);
             g.program.machine_mut().probe_forgotten(p);
+        }
+        // An M66 that never read: the next line is not held up by it.
+        if work
+            .actions
+            .iter()
+            .any(|a| matches!(a, Action::WaitInput(_)))
+        {
+            g.program.machine_mut().assume_pending();
         }
     }
 
@@ -960,6 +973,8 @@ impl Machine {
             // program goes on from the probe's end point.
             let at = g.program.machine().interp.state().position;
             g.program.machine_mut().probe_forgotten(at);
+            // Nor does it read inputs: an M66 leaves #5399 as it was.
+            g.program.machine_mut().assume_pending();
             if moves.iter().any(|m| matches!(m.kind, MoveKind::End)) {
                 self.end_program(g, conn);
             }
@@ -984,6 +999,16 @@ impl Machine {
                 MoveKind::Pause { optional: true } => {}
                 MoveKind::End => actions.push_back(Action::End),
                 MoveKind::ToolChange { tool } => actions.push_back(Action::ToolChange(tool)),
+                MoveKind::Io(kerf_gcode::IoCommand::Wait {
+                    input,
+                    mode,
+                    timeout_s,
+                }) => {
+                    actions.push_back(Action::AwaitJobEnd);
+                    actions.push_back(Action::WaitInput(Box::new(
+                        crate::board_probe::InputWait::new(g.program_line, input, mode, timeout_s),
+                    )));
+                }
                 MoveKind::Probe { .. } if self.grbl.is_none() => {
                     // A kerf-link board probes by itself, in a job of its
                     // own; the line is answered (and the next one read)
@@ -1101,6 +1126,33 @@ impl Machine {
                     }
                     if let (Some(q), Some(end)) = (work.queued_to.as_mut(), end) {
                         *q = end;
+                    }
+                }
+                Action::WaitInput(mut w) => {
+                    use crate::board_probe::WaitPoll;
+                    if g.job.is_some() {
+                        work.actions.push_front(Action::WaitInput(w));
+                        return Step::Wait(work);
+                    }
+                    if self.in_alarm(g) {
+                        g.send(conn, &response::error(ErrorCode::SystemGcLock));
+                        return Step::Done;
+                    }
+                    match w.poll(&g.config) {
+                        WaitPoll::Pending => {
+                            work.actions.push_front(Action::WaitInput(w));
+                            return Step::Wait(work);
+                        }
+                        WaitPoll::Done(v) => {
+                            info!(line = w.line, "M66: #5399 = {v}");
+                            g.program.machine_mut().wait_done(v);
+                        }
+                        WaitPoll::Failed(e) => {
+                            g.program.machine_mut().wait_done(-1.0);
+                            g.broadcast_message(&format!("M66 at line {} failed: {e}", w.line));
+                            g.send(conn, &response::error(ErrorCode::UnsupportedCommand));
+                            return Step::Done;
+                        }
                     }
                 }
                 Action::Dwell(seconds) => {

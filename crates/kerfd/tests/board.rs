@@ -276,11 +276,6 @@ fn a_probe_without_contact_on_the_board_raises_alarm_5_and_nothing_after_it_runs
         "{:?}",
         c.log
     );
-    // M66 is refused on kerfd's board backend, with the reason.
-    let (_, ok) = c.command("$X");
-    assert_eq!(ok, "ok");
-    let (msgs, answer) = c.command("M66 P0 L3 Q1");
-    assert_eq!(answer, "error:20", "{msgs:?}");
     drop(c);
     drop(d);
     std::thread::sleep(Duration::from_millis(100));
@@ -289,4 +284,40 @@ fn a_probe_without_contact_on_the_board_raises_alarm_5_and_nothing_after_it_runs
     assert!(rec.executed.iter().all(|e| e.pos_mm[0] == 0.0));
     let last = rec.executed.last().unwrap();
     assert_eq!(last.pos_mm[2], -2.0);
+}
+
+#[test]
+fn m66_reads_the_board_inputs_before_the_next_line() {
+    let (path, stop, board) = probing_board(-30.0);
+    let d = Background::start(board_options(&path)).expect("kerfd starts");
+    let mut c = Client::connect(d.addr);
+    // The board's inputs are all off: a wait for high times out (-1), a
+    // wait for low is met at once (0); the lines after them use #5399.
+    let t = std::time::Instant::now();
+    let (answers, _) = stream(
+        &mut c,
+        &program("G21 G90\nM66 P0 L3 Q0.3\nG1 X[#5399 + 2] F1200\nM66 P1 L4 Q5\nG1 Y[#5399 + 3]\n"),
+        128,
+    );
+    assert_eq!(answers, ["ok"; 5], "{:?}", c.log);
+    assert!(t.elapsed() >= Duration::from_millis(300));
+    let r = c.wait_state(MachineState::Idle);
+    assert!(near(mpos(&r), [1.0, 3.0, 0.0]), "{r:?}");
+    // An input the board does not have: error:20 with the reason.
+    let (msgs, answer) = c.command("M66 P9 L0");
+    assert_eq!(answer, "error:20", "{msgs:?}");
+    assert!(
+        c.log
+            .iter()
+            .any(|l| l.contains("M66 at line") && l.contains("4 digital inputs")),
+        "{:?}",
+        c.log
+    );
+    drop(c);
+    drop(d);
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Relaxed);
+    let rec = board.join().unwrap();
+    let last = rec.executed.last().unwrap();
+    assert_eq!((last.pos_mm[0], last.pos_mm[1]), (1.0, 3.0));
 }
