@@ -1003,7 +1003,7 @@ impl Machine {
                     input,
                     mode,
                     timeout_s,
-                }) => {
+                }) if g.config.daemon.backend == DaemonBackend::Board => {
                     actions.push_back(Action::AwaitJobEnd);
                     actions.push_back(Action::WaitInput(Box::new(
                         crate::board_probe::InputWait::new(g.program_line, input, mode, timeout_s),
