@@ -379,7 +379,7 @@ fn plan_job(
             .map_err(|_| Failure::Usage("the program reader ended".into()))?,
     }
     let source = Counted::new(planned, r.pulled.clone());
-    let mut source: Box<dyn kerf_rt::MotionSource<Error = String>> = if probing {
+    let mut source: Box<dyn kerf_rt::MotionSource<Error = kerf_rt::BackendError>> = if probing {
         Box::new(kerf_link::UntilProbeDone {
             inner: source,
             board: board.control(),
