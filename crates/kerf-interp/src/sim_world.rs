@@ -223,6 +223,35 @@ mod tests {
     }
 
     #[test]
+    fn a_board_resolves_probes_and_waits_before_the_next_block() {
+        use kerf_gcode::Machine;
+        let block = |n: u32, text: &str| parse_line(n, text).unwrap();
+        let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::Board { waits: true });
+        let mut out = Vec::new();
+        w.execute(&block(1, "M66 P1 L3 Q2"), &mut out).unwrap();
+        assert!(matches!(
+            out.last().map(|m| &m.kind),
+            Some(MoveKind::Io(IoCommand::Wait { .. }))
+        ));
+        assert_eq!(w.wait_pending(), Some(1));
+        let e = w.execute(&block(2, "G0 X1"), &mut out).unwrap_err();
+        assert_eq!((e.line, e.code()), (2, "E0205"), "{e}");
+        w.wait_done(1.0);
+        assert_eq!(w.parameter(5399), Some(1.0));
+        w.execute(&block(2, "G38.3 Z-5 F100"), &mut out).unwrap();
+        assert_eq!(w.probe_pending(), Some(2));
+        // A validation pass: the interpreter's assumption stands.
+        w.assume_pending();
+        w.execute(&block(3, "G0 X1"), &mut out).unwrap();
+        // Probes without waits.
+        let mut w = WorldInterpreter::new(Interpreter::default(), Inputs::Board { waits: false });
+        let e = w.execute(&block(1, "M66 P0 L3 Q1"), &mut out).unwrap_err();
+        assert!(e.to_string().contains("its inputs are not read"), "{e}");
+        w.execute(&block(2, "G38.2 Z-5 F100"), &mut out).unwrap();
+        assert_eq!(w.probe_pending(), Some(2));
+    }
+
+    #[test]
     fn waits_time_out_on_the_simulated_inputs() {
         let (moves, interp) = run(&["M66 P0 L3 Q2.5"], None);
         assert_eq!(moves[0].kind, MoveKind::Dwell { seconds: 2.5 });
@@ -239,8 +268,9 @@ pub enum Inputs {
     /// The simulated machine: its `[probe]` surface (none: the probe never
     /// trips), its inputs all off ([`resolve`]).
     Sim(Option<ProbeSurface>),
-    /// A machine that does not report inputs (a kerf-link board today):
-    /// G38.x and M66 waits are refused at their line.
+    /// A machine that does not report inputs (a kerf-link board driven by
+    /// kerfd, or by the constant profile): G38.x and M66 waits are refused
+    /// at their line.
     Unavailable,
     /// A machine that probes by itself (a grbl board runs G38.x and reports
     /// where it tripped): a probe move is left as it is, and its outcome is
@@ -248,6 +278,12 @@ pub enum Inputs {
     /// (a block that comes first, in the same line or call, is refused). It
     /// has no inputs for M66: a wait is refused at its line.
     External,
+    /// A machine that probes by itself and may read its inputs (a kerf-link
+    /// board of protocol version 2): probe moves as for `External`; with
+    /// `waits`, an M66 wait is left as it is too, its value given with
+    /// [`WorldInterpreter::wait_done`] before another block runs (without,
+    /// it is refused at its line).
+    Board { waits: bool },
 }
 
 /// The interpreter as the language layer's [`kerf_gcode::Machine`], with the
@@ -262,6 +298,8 @@ pub struct WorldInterpreter {
     /// not known yet, and the last probe's trip point and whether it
     /// tripped before it (the interpreter assumes a trip at the end point).
     probe_pending: Option<(u32, Position, bool)>,
+    /// [`Inputs::Board`]: the line of the M66 wait whose value is not known yet.
+    wait_pending: Option<u32>,
 }
 
 impl WorldInterpreter {
@@ -270,7 +308,30 @@ impl WorldInterpreter {
             interp,
             inputs,
             probe_pending: None,
+            wait_pending: None,
         }
+    }
+
+    /// The line of an M66 wait executed whose value has not been given
+    /// ([`Inputs::Board`]).
+    pub fn wait_pending(&self) -> Option<u32> {
+        self.wait_pending
+    }
+
+    /// The value of the pending wait (`#5399`: the input's value, -1 on a
+    /// timeout).
+    pub fn wait_done(&mut self, value: f64) {
+        self.interp.input_result(value);
+        self.wait_pending = None;
+    }
+
+    /// Goes on without the outcomes of the pending probe and wait (a
+    /// validation pass, before the machine runs): the interpreter's own
+    /// assumption stands (the probe trips at its end point, the wait leaves
+    /// `#5399` as it was).
+    pub fn assume_pending(&mut self) {
+        self.probe_pending = None;
+        self.wait_pending = None;
     }
 
     /// The line of a probe move executed whose outcome has not been given
@@ -301,15 +362,15 @@ impl WorldInterpreter {
 
 impl kerf_gcode::Machine for WorldInterpreter {
     fn execute(&mut self, block: &kerf_gcode::Block, out: &mut Vec<Move>) -> Result<(), Error> {
-        if let Some((probe, ..)) = self.probe_pending {
+        if let Some(probe) = self.probe_pending.map(|p| p.0).or(self.wait_pending) {
             return Err(Error::new(
                 block.line,
                 1,
                 ErrorKind::Unsupported {
                     what: format!(
-                        "a block run before the probe at line {probe} has reported (on this \
-                         machine a probe's outcome is known once the board stops: give G38.x \
-                         a line of its own, outside subroutines and loops)"
+                        "a block run before the probe or input wait at line {probe} has \
+                         reported (on this machine its outcome is known once the board stops: \
+                         give G38.x and M66 a line of their own, outside subroutines and loops)"
                     ),
                 },
             ));
@@ -341,6 +402,30 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     Ok(())
                 }
             }
+            Inputs::Board { waits: false }
+                if let Some(m) = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Io(IoCommand::Wait { .. }))) =>
+            {
+                Err(Error::new(
+                    m.line,
+                    1,
+                    ErrorKind::Unsupported {
+                        what: "input waits (M66) on this machine: its inputs are not read".into(),
+                    },
+                ))
+            }
+            Inputs::Board { .. } => {
+                self.probe_pending = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Probe { .. }))
+                    .map(|m| (m.line, last_probe.machine, last_probe.tripped));
+                self.wait_pending = moves
+                    .iter()
+                    .find(|m| matches!(m.kind, MoveKind::Io(IoCommand::Wait { .. })))
+                    .map(|m| m.line);
+                Ok(())
+            }
             Inputs::Sim(probe) => resolve(&mut moves, &mut self.interp, probe.as_ref()),
             Inputs::Unavailable => match moves.iter().find(|m| {
                 matches!(
@@ -353,7 +438,8 @@ impl kerf_gcode::Machine for WorldInterpreter {
                     1,
                     ErrorKind::Unsupported {
                         what: "probing (G38.x) and input waits (M66) on this machine: \
-                               kerf-link boards do not report inputs yet"
+                               it reports no inputs (on a kerf-link board, kerf run probes \
+                               with the planned profile, the default)"
                             .into(),
                     },
                 )),

@@ -16,7 +16,7 @@
 //! says so and names the last sample the board executed; nothing panics, and
 //! [`BoardBackend::reopen`] (or the next `start`) opens the device again.
 
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -27,7 +27,7 @@ use serialport::SerialPort;
 
 use crate::error::LinkError;
 use crate::host::{BoardView, HostLink, LinkOptions, LinkStats, Phase, StreamSetup};
-use crate::wire::{BoardEvent, Units};
+use crate::wire::{BoardEvent, InputsMsg, ProbeMode, ProbeMsg, Units};
 
 /// Axis ids in kerf's order.
 const AXIS_NAMES: [&str; MAX_AXES] = ["x", "y", "z", "a", "b", "c"];
@@ -106,6 +106,9 @@ struct Shared {
     /// The operator command waiting for the IO thread (CTL_*).
     control: AtomicU8,
     snapshot: Mutex<LinkSnapshot>,
+    /// The board ended the stream at its probe's outcome (lock-free: the
+    /// motion source reads it per sample).
+    probe_done: AtomicBool,
 }
 
 /// Hold, resume and abort the board itself, from any thread. (The realtime
@@ -126,6 +129,13 @@ impl BoardControl {
     pub fn abort(&self) {
         self.shared.control.store(CTL_ABORT, Ordering::Release);
     }
+    /// The board has given the outcome of the stream's probe (it stopped
+    /// the probe move, or ran it to the end): the rest of the move's samples
+    /// are not needed. Lock-free.
+    pub fn probe_done(&self) -> bool {
+        self.shared.probe_done.load(Ordering::Acquire)
+    }
+
     pub fn snapshot(&self) -> LinkSnapshot {
         self.shared
             .snapshot
@@ -173,6 +183,11 @@ pub struct BoardBackend {
     started_at: Option<Instant>,
     /// The error that ended the current stream, for calls after it.
     failure: Option<String>,
+    /// The probe to arm at the start of the next stream (version 2).
+    probe_next: Option<ProbeMode>,
+    /// The board ended this stream at its probe's trip: the samples still
+    /// coming are not sent (the move was cut short there).
+    probe_ended: bool,
 }
 
 impl BoardBackend {
@@ -211,6 +226,8 @@ impl BoardBackend {
             t0_s: 0.0,
             started_at: None,
             failure: None,
+            probe_next: None,
+            probe_ended: false,
         };
         b.reopen()?;
         Ok(b)
@@ -269,6 +286,41 @@ impl BoardBackend {
         }
     }
 
+    /// Arms the board's probe for the whole of the next stream (a probe move,
+    /// G38.x, streamed as a job of its own): the board stops it where the
+    /// input trips, and [`BoardBackend::probe_outcome`] says where. Refused
+    /// at `start` by a board older than kerf-link version 2.
+    pub fn arm_probe_next(&mut self, mode: ProbeMode) {
+        self.probe_next = Some(mode);
+    }
+
+    /// The probe outcome of the last stream, once it ended (armed with
+    /// [`BoardBackend::arm_probe_next`]).
+    pub fn probe_outcome(&self) -> Option<ProbeMsg> {
+        self.link.as_ref().and_then(|l| l.probe_outcome()).copied()
+    }
+
+    /// Reads the board's inputs (INPUT_REQ -> INPUTS, kerf-link version 2),
+    /// between streams. Bounded by the link's request timeouts.
+    pub fn read_inputs(&mut self) -> Result<InputsMsg, LinkError> {
+        if self.io.is_some() {
+            return Err(LinkError::Usage(
+                "reading the inputs while a stream runs".into(),
+            ));
+        }
+        if self.port.is_none() || self.link.is_none() {
+            self.reopen()?;
+        }
+        let (Some(port), Some(link)) = (self.port.as_mut(), self.link.as_mut()) else {
+            return Err(LinkError::Usage("no link".into()));
+        };
+        link.ask_inputs(self.clock.now_us())?;
+        pump_until(&mut **port, link, self.clock, |l| l.phase() == Phase::Ready)?;
+        link.inputs()
+            .copied()
+            .ok_or_else(|| LinkError::Usage("no INPUTS answer".into()))
+    }
+
     /// What the board executes for `pos_mm` in this link's units.
     pub fn quantise(&self, pos_mm: f64) -> Option<f64> {
         self.opts.units.quantise(pos_mm)
@@ -311,6 +363,10 @@ impl BoardBackend {
             ids.push(id as u8);
             steps.push(s);
         }
+        let probe = self.probe_next.take();
+        if probe.is_some() {
+            link.check_inputs("probing (G38.x)")?;
+        }
         let stream = StreamSetup {
             period_s: setup.period_s,
             axis_names: setup.axes.clone(),
@@ -336,6 +392,7 @@ impl BoardBackend {
         let (tx, rx) = rtrb::RingBuffer::new(channel);
         let shared = Arc::clone(&self.shared);
         shared.control.store(CTL_NONE, Ordering::Release);
+        shared.probe_done.store(false, Ordering::Release);
         let clock = self.clock;
         let handle = std::thread::Builder::new()
             .name("kerf-link".into())
@@ -348,6 +405,10 @@ impl BoardBackend {
         self.t0_s = 0.0;
         self.started_at = Some(Instant::now());
         self.failure = None;
+        self.probe_ended = false;
+        if let Some(mode) = probe {
+            self.send(Item::Event(BoardEvent::Probe { mode }))?;
+        }
         Ok(())
     }
 
@@ -383,6 +444,9 @@ impl BoardBackend {
     }
 
     fn send(&mut self, item: Item) -> Result<(), LinkError> {
+        if self.probe_ended {
+            return Ok(());
+        }
         let Some(io) = &mut self.io else {
             return Err(match &self.failure {
                 Some(f) => LinkError::Stopped(f.clone()),
@@ -404,9 +468,14 @@ impl BoardBackend {
                 Err(_) => break,
             }
         }
-        let e = self
-            .collect(false)
-            .unwrap_or_else(|| LinkError::Usage("the link thread ended".into()));
+        let e = match self.collect(false) {
+            // The probe tripped: the board stopped the stream there.
+            None if self.probe_outcome().is_some() => {
+                self.probe_ended = true;
+                return Ok(());
+            }
+            e => e.unwrap_or_else(|| LinkError::Usage("the link thread ended".into())),
+        };
         self.failure = Some(e.to_string());
         Err(e)
     }
@@ -444,14 +513,14 @@ impl BoardBackend {
     }
 
     fn end(&mut self) -> Result<String, LinkError> {
-        if self.io.is_none() {
+        if self.io.is_none() && !self.probe_ended {
             return Err(match self.failure.take() {
                 Some(f) => LinkError::Stopped(f),
                 None => LinkError::Usage("finish without a stream".into()),
             });
         }
         self.send(Item::End)?;
-        if let Some(e) = self.collect(false) {
+        if let Some(e) = self.collect(false).filter(|_| !self.probe_ended) {
             self.failure = Some(e.to_string());
             return Err(e);
         }
@@ -538,6 +607,27 @@ impl Backend for BoardBackend {
     }
     fn finish(&mut self) -> Result<String, BackendError> {
         self.end().map_err(to_backend)
+    }
+}
+
+/// A probe job's motion source: ends once the board has given the probe's
+/// outcome (it stopped the probe move where its input tripped): the rest of
+/// the move's samples would only be thrown away. Lock-free per sample.
+pub struct UntilProbeDone<S> {
+    pub inner: S,
+    pub board: BoardControl,
+}
+
+impl<S: kerf_rt::MotionSource> kerf_rt::MotionSource for UntilProbeDone<S> {
+    type Error = S::Error;
+    fn next(&mut self, cmd: &kerf_rt::Commands) -> Result<Option<kerf_rt::Item>, S::Error> {
+        if self.board.probe_done() {
+            return Ok(None);
+        }
+        self.inner.next(cmd)
+    }
+    fn braking_tail(&mut self, max: usize, tail: &mut Vec<Sample>) -> bool {
+        self.inner.braking_tail(max, tail)
     }
 }
 
@@ -669,6 +759,9 @@ fn io_loop(
             }
         }
         link.flush_if_hungry();
+        if link.probe_outcome().is_some() {
+            shared.probe_done.store(true, Ordering::Release);
+        }
         let now = clock.now_us();
         link.poll(now, &mut out);
         write_out(&mut *port, &mut link, &mut out);
