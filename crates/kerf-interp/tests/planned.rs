@@ -273,6 +273,15 @@ fn short_moves_on_unequal_axes_land_at_rest_and_end() {
 }
 
 #[test]
+fn rapids_into_dwells_stop_within_the_jerk_limit() {
+    let mut c = Config::builtin();
+    for axis in &mut c.axes {
+        axis.travel_mm = [-1000.0, 1000.0];
+    }
+    check("rapids into dwells", &c, program("rapids_into_dwells.ngc"));
+}
+
+#[test]
 fn a_move_into_a_dwell_holds_its_feed_until_it_must_brake() {
     let c = config(200.0, 2000.0, 50_000.0, 0.001);
     let t = check("dwell", &c, program("dwell.ngc"));

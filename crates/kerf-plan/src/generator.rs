@@ -388,9 +388,22 @@ impl<const D: usize> Generator<D> {
         let v2 = self.m.v_mm_s * self.m.v_mm_s;
         let mut a_t = f64::INFINITY;
         let mut j_t = f64::INFINITY;
+        // On a straight line (no curvature at any node on the way: the nodes
+        // of lines are exact zeros) an axis' jerk is T_i times the path's,
+        // with no curvature or coupling terms: the approach may take the
+        // whole of it (less a margin for rounding), not the share the
+        // look-ahead leaves. With the share only, braking that follows the
+        // envelope at the look-ahead's own jerk could reach the stop on the
+        // edge of what that jerk allows, where no quintic with it fits: the
+        // stop was overshot and landed on (1.50x X's jerk limit at the end of
+        // `G0 X30 Y10 Z-8` before a dwell, on the shipped machine).
+        let mut j_straight = f64::INFINITY;
+        let mut straight = true;
         let mut k = w.interval(self.m.s_mm, hint);
         while k < w.len() {
             let n = w.node(k);
+            straight &=
+                n.curvature.iter().all(|&c| c == 0.0) && n.curvature_rate.iter().all(|&c| c == 0.0);
             for i in 0..D {
                 let t = n.tangent[i].abs().max(1e-12);
                 let centripetal = n.curvature[i].abs() * v2;
@@ -398,11 +411,15 @@ impl<const D: usize> Generator<D> {
                 a_t = a_t.min((a_axis - centripetal).max(0.25 * a_axis) / t);
                 j_t = j_t
                     .min((1.0 - sh.jerk_curvature - sh.jerk_coupling) * limits.jerk_mm_s3[i] / t);
+                j_straight = j_straight.min(STRAIGHT_JERK_SHARE * limits.jerk_mm_s3[i] / t);
             }
             if n.s_mm > stop_s {
                 break;
             }
             k += 1;
+        }
+        if straight && j_straight.is_finite() {
+            j_t = j_t.max(j_straight);
         }
         (a_t, j_t)
     }
@@ -1039,6 +1056,10 @@ fn axis_speeds_ok<const D: usize>(
 fn jump_reach(v: f64, a: f64, ts: f64) -> f64 {
     4.0 * (v.abs() * ts + a.abs() * ts * ts) + 1e-9
 }
+
+/// Share of each axis' jerk a stop's quintic approach takes on a straight
+/// line (see `approach_limits`).
+const STRAIGHT_JERK_SHARE: f64 = 0.95;
 
 /// The jerk the braking look-ahead assumes is available for ramping the
 /// acceleration: the tangential share left after the curvature terms.
