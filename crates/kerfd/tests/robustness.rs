@@ -48,6 +48,22 @@ fn read_for(s: &mut TcpStream, for_: Duration) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
+/// What arrives on `s` until `done` holds for it or `limit` passes.
+fn read_until(s: &mut TcpStream, limit: Duration, done: impl Fn(&str) -> bool) -> String {
+    s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+    let end = Instant::now() + limit;
+    let mut out = Vec::new();
+    let mut buf = [0u8; 4096];
+    while Instant::now() < end && !done(&String::from_utf8_lossy(&out)) {
+        match s.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => out.extend_from_slice(&buf[..n]),
+            Err(_) => {}
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
 /// Item 11: a streamer reset mid-program while a line waited for queue
 /// room; the next client's G-code continues from where the queue ends (no
 /// "does not start where the previous one ended" alarm).
@@ -181,7 +197,13 @@ fn closed_connections_free_their_slot_at_once() {
     let _held = Client::connect(d.addr);
     for i in 0..100 {
         let mut s = TcpStream::connect(d.addr).unwrap();
-        let hello = read_for(&mut s, Duration::from_millis(30));
+        // Until the banner arrives (a loaded machine may take longer than
+        // any fixed window: 30 ms failed once under load).
+        let mut hello = read_until(&mut s, Duration::from_secs(10), |t| {
+            t.contains(BANNER) || t.contains("at most")
+        });
+        // A refusal is written with the banner: a little longer for it.
+        hello.push_str(&read_for(&mut s, Duration::from_millis(30)));
         assert!(
             hello.contains(BANNER) && !hello.contains("at most"),
             "connection {i}: {hello:?}"
