@@ -56,18 +56,9 @@ fn bench(config: &Config, seconds: f64, producer_fifo: bool) {
     }
     // The reader side, as `kerf run` has it: moves pushed as the queue allows.
     let reader = std::thread::spawn(move || {
-        for mut m in moves {
-            loop {
-                match feeder.try_push(m) {
-                    Ok(()) => break,
-                    Err(planned::Full(back)) => {
-                        if feeder.ended() {
-                            return;
-                        }
-                        m = *back;
-                        std::thread::sleep(std::time::Duration::from_millis(2));
-                    }
-                }
+        for m in moves {
+            if !feeder.push_waiting(m) {
+                return;
             }
         }
         feeder.finish();

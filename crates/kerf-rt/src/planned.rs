@@ -82,6 +82,25 @@ impl Feeder {
         })
     }
 
+    /// Queues a move, waiting (polling every 2 ms) while the queue is full;
+    /// false if the source ended first (finished, aborted or failed), which
+    /// bounds the wait.
+    pub fn push_waiting(&self, mv: Move) -> bool {
+        let mut mv = mv;
+        loop {
+            match self.try_push(mv) {
+                Ok(()) => return true,
+                Err(Full(back)) => {
+                    if self.ended() {
+                        return false;
+                    }
+                    mv = *back;
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                }
+            }
+        }
+    }
+
     /// The stream paused: run to rest at the end of what was sent (a later move
     /// then starts from rest there).
     pub fn flush(&self) {

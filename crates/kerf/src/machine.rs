@@ -330,18 +330,9 @@ fn run_inner(args: &run::Args, choice: Choice) -> Result<ExitCode, Failure> {
                 .name("kerf-reader".into())
                 .spawn(move || {
                     for m in moves.by_ref() {
-                        let Ok(mut m) = m else { return };
-                        loop {
-                            match feeder.try_push(m) {
-                                Ok(()) => break,
-                                Err(kerf_rt::planned::Full(back)) => {
-                                    if feeder.ended() {
-                                        return;
-                                    }
-                                    m = *back;
-                                    std::thread::sleep(Duration::from_millis(2));
-                                }
-                            }
+                        let Ok(m) = m else { return };
+                        if !feeder.push_waiting(m) {
+                            return;
                         }
                     }
                     let _ = state_tx.send(moves.machine().clone());

@@ -117,18 +117,8 @@ pub(super) fn run(r: BoardRun<'_>) -> Result<ExitCode, Failure> {
                         }
                         continue 'pieces;
                     }
-                    let mut m = m;
-                    loop {
-                        match feeder.try_push(m) {
-                            Ok(()) => break,
-                            Err(kerf_rt::planned::Full(back)) => {
-                                if feeder.ended() {
-                                    return;
-                                }
-                                m = *back;
-                                std::thread::sleep(Duration::from_millis(2));
-                            }
-                        }
+                    if !feeder.push_waiting(m) {
+                        return;
                     }
                 }
             }
