@@ -34,18 +34,7 @@ fn reset(s: TcpStream) {
 
 /// Reads what arrives within `for_`, as text.
 fn read_for(s: &mut TcpStream, for_: Duration) -> String {
-    s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
-    let end = Instant::now() + for_;
-    let mut out = Vec::new();
-    let mut buf = [0u8; 4096];
-    while Instant::now() < end {
-        match s.read(&mut buf) {
-            Ok(0) => break,
-            Ok(n) => out.extend_from_slice(&buf[..n]),
-            Err(_) => {}
-        }
-    }
-    String::from_utf8_lossy(&out).into_owned()
+    read_until(s, for_, |_| false)
 }
 
 /// What arrives on `s` until `done` holds for it or `limit` passes.
