@@ -31,7 +31,11 @@ pub fn write_fixed(out: &mut String, value: f64, decimals: u8) {
         return;
     }
     let mut n = value;
-    if n < 0.0 {
+    // A sign for every negative value, as grbl's printFloat (-0.00008 is
+    // "-0.000"), and for negative zero too, which is what "-0.000" reads
+    // back as: so a printed report read and printed again is the same text
+    // (fuzz target grbl_board_output).
+    if n.is_sign_negative() {
         out.push('-');
         n = -n;
     }
